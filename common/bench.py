@@ -1,0 +1,69 @@
+"""`hairbot bench NAME`: each benchmark prints a readable table, or one JSON object with --json."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import socket
+import subprocess
+import sys
+import time
+from typing import Callable
+
+# name -> (module, function returning {"rows": [dict, ...], "notes": [str, ...]}); modules load lazily.
+BENCHES: dict[str, tuple[str, str]] = {
+    "bus": ("common.bench", "bench_bus"),
+}
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("bench", help="benchmarks that print a table (or --json)")
+    p.add_argument("name", choices=sorted(BENCHES))
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    p.add_argument("--seconds", type=float, default=5.0, help="length of each timed run")
+    p.set_defaults(func=cmd_bench)
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    module, func = BENCHES[args.name]
+    fn: Callable[[argparse.Namespace], dict] = getattr(importlib.import_module(module), func)
+    result = fn(args)
+    print(json.dumps(result, indent=2) if args.json else format_table(result))
+    return 0
+
+
+def format_table(result: dict) -> str:
+    rows = result["rows"]
+    cols = list(dict.fromkeys(k for r in rows for k in r))
+    cell = lambda v: f"{v:.2f}" if isinstance(v, float) else str(v)  # noqa: E731
+    widths = {c: max(len(c), *(len(cell(r.get(c, ""))) for r in rows)) for c in cols}
+    lines = ["  ".join(c.ljust(widths[c]) for c in cols), "  ".join("-" * widths[c] for c in cols)]
+    lines += ["  ".join(cell(r.get(c, "")).ljust(widths[c]) for c in cols) for r in rows]
+    return "\n".join(lines + [""] + result.get("notes", []))
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def bench_bus(args: argparse.Namespace) -> dict:
+    from common.bench_bus import memcpy_baseline, run_case, synthetic_frame
+
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    router = subprocess.Popen([sys.executable, "-m", "common.cli", "run", "router", "--set", f'router.listen=["{endpoint}"]'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.0)
+        rows = [run_case(endpoint, 30.0, args.seconds, False), run_case(endpoint, 30.0, args.seconds, True),
+                run_case(endpoint, 0.0, min(args.seconds, 3.0), False)]
+    finally:
+        router.terminate()
+        router.wait(5)
+    raw = len(synthetic_frame(0).encode())
+    base = memcpy_baseline(raw)
+    notes = [f"payload {raw} bytes raw; memcpy of it: {base['memcpy_ms']:.3f} ms ({base['memcpy_frames_per_s']:.0f} frames/s), the physical limit",
+             "latency: publisher stamp to decoded message in the subscriber, through the local Zenoh router (client-router-client)"]
+    return {"rows": rows, "notes": notes, "memcpy": base}

@@ -1,0 +1,274 @@
+"""Typed publish/subscribe over one Zenoh session per process.
+
+`open_bus(settings, service)` is a context manager giving a `Bus`: typed publishers that stamp
+`seq` and apply the topic's QoS, an `Inbox` that collects subscriptions (latest-only slots for
+STREAM topics, ordered queues for commands) and decodes in the caller's thread, queryables, and
+liveliness. Zenoh callbacks only store bytes and wake the inbox: no work happens in them.
+"""
+
+from __future__ import annotations
+
+import collections
+import contextlib
+import json
+import logging
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterator
+
+import zenoh
+
+from common import keys
+from common.errors import ConfigError, MessageError
+from common.topics import QoS, Topic, topic
+from common.wire import Message, spec
+
+log = logging.getLogger("hairbot.bus")
+
+_PRIORITY = {QoS.STREAM: zenoh.Priority.DATA, QoS.COMMAND: zenoh.Priority.INTERACTIVE_HIGH, QoS.STOP: zenoh.Priority.REAL_TIME}
+COMMAND_QUEUE = 1024  # commands are small and rare; a backlog this long means a stuck consumer
+
+
+@dataclass(kw_only=True)
+class BusSettings:
+    """[bus]: how this process joins the Zenoh network."""
+
+    mode: str = spec("client", choices=("client", "peer"), doc="client of a router (the default topology), or peer")
+    connect: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="router endpoints")
+    listen: list[str] = spec(list, doc="endpoints to listen on (peer mode)")
+    prefix: str = spec("", max_len=200, doc="namespace for every key, one per robot, e.g. lab/jaco1")
+    shm_pool_mb: int = spec(256, lo=0, hi=4096, doc="shared-memory pool for local RGB-D frames; 0 disables SHM")
+    compress_images: bool = spec(False, doc="JPEG/PNG frames and masks, for links between machines")
+    connect_timeout_s: float = spec(10.0, lo=0, hi=600, doc="how long to wait for the router at start")
+    zenoh_config: str = spec("", doc="optional Zenoh JSON5 file applied before these settings")
+
+    def __post_init__(self) -> None:
+        keys.validate_prefix(self.prefix)
+
+
+@dataclass(kw_only=True)
+class RouterSettings:
+    """[router]: the Zenoh router `hairbot up` starts on this machine."""
+
+    listen: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="where the router listens; other apps connect here")
+
+
+def zenoh_config(settings: BusSettings, *, mode: str | None = None, listen: list[str] | None = None,
+                 connect: list[str] | None = None) -> zenoh.Config:
+    if settings.zenoh_config:
+        try:
+            conf = zenoh.Config.from_file(settings.zenoh_config)
+        except Exception as exc:
+            raise ConfigError(f"[bus] zenoh_config {settings.zenoh_config!r}: {exc}") from None
+    else:
+        conf = zenoh.Config()
+    values = {
+        "mode": mode or settings.mode,
+        "connect/endpoints": settings.connect if connect is None else connect,
+        "connect/timeout_ms": int(settings.connect_timeout_s * 1000),
+        "listen/endpoints": settings.listen if listen is None else listen,
+        "scouting/multicast/enabled": False,  # containers have no multicast; endpoints are explicit
+        "transport/shared_memory/enabled": settings.shm_pool_mb > 0,
+    }
+    if settings.shm_pool_mb > 0:
+        values["transport/shared_memory/transport_optimization/pool_size"] = settings.shm_pool_mb * 1024 * 1024
+    for path, value in values.items():
+        conf.insert_json5(path, json.dumps(value))
+    return conf
+
+
+@dataclass
+class Counters:
+    received: collections.Counter = field(default_factory=collections.Counter)
+    dropped: collections.Counter = field(default_factory=collections.Counter)
+    published: collections.Counter = field(default_factory=collections.Counter)
+
+
+class RateLimitedLog:
+    """Logs a repeated warning at most once per `period_s` per key, saying how many were suppressed."""
+
+    def __init__(self, logger: logging.Logger, period_s: float = 5.0):
+        self._log, self._period, self._last, self._suppressed = logger, period_s, {}, collections.Counter()
+
+    def warning(self, key: str, text: str) -> None:
+        now = time.monotonic()
+        if now - self._last.get(key, -1e9) >= self._period:
+            extra = f" ({self._suppressed[key]} more suppressed)" if self._suppressed[key] else ""
+            self._log.warning("%s%s", text, extra)
+            self._last[key], self._suppressed[key] = now, 0
+        else:
+            self._suppressed[key] += 1
+
+
+@dataclass
+class Received:
+    topic: str
+    message: Message
+
+
+class Inbox:
+    """Subscriptions feeding one consumer thread. STOP topics are served first, then commands, then streams."""
+
+    def __init__(self, counters: Counters, bad_log: RateLimitedLog):
+        self._cond = threading.Condition()
+        self._queues: dict[str, collections.deque] = {}
+        self._topics: dict[str, Topic] = {}
+        self._order: list[str] = []
+        self._counters, self._bad_log = counters, bad_log
+
+    def _add(self, t: Topic) -> Callable[[zenoh.Sample], None]:
+        self._queues[t.name] = collections.deque(maxlen=1 if t.qos is QoS.STREAM else COMMAND_QUEUE)
+        self._topics[t.name] = t
+        rank = {QoS.STOP: 0, QoS.COMMAND: 1, QoS.STREAM: 2}
+        self._order = sorted(self._queues, key=lambda n: rank[self._topics[n].qos])
+
+        def on_sample(sample: zenoh.Sample, name: str = t.name) -> None:
+            data = sample.payload.to_bytes()
+            with self._cond:
+                self._queues[name].append(data)
+                self._cond.notify_all()
+
+        return on_sample
+
+    def get(self, timeout: float | None = None) -> Received | None:
+        """The next valid message, or None after `timeout` seconds. Malformed payloads are counted, logged and skipped."""
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            with self._cond:
+                name = next((n for n in self._order if self._queues[n]), None)
+                while name is None:
+                    remaining = None if deadline is None else deadline - time.monotonic()
+                    if remaining is not None and remaining <= 0:
+                        return None
+                    self._cond.wait(remaining)
+                    name = next((n for n in self._order if self._queues[n]), None)
+                payload = self._queues[name].popleft()
+            self._counters.received[name] += 1
+            try:
+                return Received(name, self._topics[name].message.decode(payload))
+            except MessageError as exc:
+                self._counters.dropped[name] += 1
+                self._bad_log.warning(name, f"dropped malformed message on {name}: {exc}")
+
+    def drain(self, name: str) -> list[Message]:
+        """Every valid message waiting on one topic, oldest first (for control loops that poll)."""
+        out = []
+        with self._cond:
+            payloads = list(self._queues[name])
+            self._queues[name].clear()
+        for payload in payloads:
+            self._counters.received[name] += 1
+            try:
+                out.append(self._topics[name].message.decode(payload))
+            except MessageError as exc:
+                self._counters.dropped[name] += 1
+                self._bad_log.warning(name, f"dropped malformed message on {name}: {exc}")
+        return out
+
+
+class Publisher:
+    """A typed publisher: sets `seq`, encodes with the topic's QoS, and feeds observers (rerun)."""
+
+    def __init__(self, bus: Bus, t: Topic):
+        self.topic, self._bus, self._seq = t, bus, 0
+        self._pub = bus.raw_publisher(t.name)
+
+    def put(self, message: Message) -> bytes:
+        if not isinstance(message, self.topic.message):
+            raise TypeError(f"{self.topic.name} carries {self.topic.message.__name__}, not {type(message).__name__}")
+        message.seq = self._seq
+        self._seq += 1
+        payload = message.encode(compress=self._bus.settings.compress_images)
+        self._pub.put(payload)
+        self._bus.counters.published[self.topic.name] += 1
+        for observer in self._bus.observers:
+            observer(self.topic.name, message)
+        return payload
+
+    def has_subscribers(self) -> bool:
+        return bool(self._pub.matching_status.matching)
+
+
+class Bus:
+    def __init__(self, session: zenoh.Session, settings: BusSettings, service: str):
+        self.session, self.settings, self.service = session, settings, service
+        self.counters = Counters()
+        self.bad_log = RateLimitedLog(logging.getLogger(f"hairbot.{service}"))
+        self.observers: list[Callable[[str, Message], None]] = []
+        self._keep: list[object] = []  # declared entities live as long as the bus
+
+    def key(self, name: str) -> str:
+        return keys.key(name, self.settings.prefix)
+
+    def close(self) -> None:
+        for entity in reversed(self._keep):
+            with contextlib.suppress(Exception):  # the session is closing anyway
+                entity.undeclare()
+        self._keep.clear()
+
+    def raw_publisher(self, name: str) -> zenoh.Publisher:
+        """A Zenoh publisher of already-encoded payloads on a topic, with that topic's QoS (for replay)."""
+        t = topic(name)
+        reliable = t.qos is not QoS.STREAM
+        pub = self.session.declare_publisher(
+            self.key(name), encoding=zenoh.Encoding.APPLICATION_OCTET_STREAM,
+            congestion_control=zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP,
+            priority=_PRIORITY[t.qos], express=reliable,
+            reliability=zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
+        )
+        self._keep.append(pub)
+        return pub
+
+    def subscribe_raw(self, key_expr: str, callback: Callable[[zenoh.Sample], None]) -> None:
+        """Raw samples on any key expression (recorder, launcher); `callback` runs in a Zenoh thread."""
+        self._keep.append(self.session.declare_subscriber(key_expr, callback))
+
+    def watch_liveliness(self, callback: Callable[[zenoh.Sample], None]) -> None:
+        """PUT/DELETE samples as services come and go, starting with those already up."""
+        self._keep.append(self.session.liveliness().declare_subscriber(
+            keys.liveliness_pattern(self.settings.prefix), callback, history=True))
+
+    def publisher(self, name: str) -> Publisher:
+        return Publisher(self, topic(name))
+
+    def inbox(self, *names: str) -> Inbox:
+        inbox = Inbox(self.counters, self.bad_log)
+        for name in names:
+            self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name))))
+        return inbox
+
+    def queryable(self, name: str, handler: Callable[[zenoh.Query], None]) -> None:
+        """Serve queries on a topic's key; `handler` runs in a Zenoh thread and must only hand work off."""
+        self._keep.append(self.session.declare_queryable(self.key(name), handler))
+
+    def declare_alive(self) -> None:
+        self._keep.append(self.session.liveliness().declare_token(keys.liveliness_key(self.service, self.settings.prefix)))
+
+    def alive_services(self, timeout: float = 1.0) -> list[str]:
+        found = []
+        for reply in self.session.liveliness().get(keys.liveliness_pattern(self.settings.prefix), timeout=timeout):
+            if reply.ok is not None:
+                found.append(keys.service_of_liveliness_key(str(reply.ok.key_expr), self.settings.prefix))
+        return sorted(found)
+
+
+@contextlib.contextmanager
+def open_bus(settings: BusSettings, service: str, *, alive: bool = True) -> Iterator[Bus]:
+    """Open this process's Zenoh session; closed on exit from the block (never left to finalizers)."""
+    try:
+        session = zenoh.open(zenoh_config(settings))
+    except zenoh.ZError as exc:
+        where = ", ".join(settings.connect) or "(no endpoints)"
+        raise ConfigError(
+            f"cannot join the bus at {where}: {exc}. Start the router first (`hairbot up` starts it; "
+            "`hairbot run router` alone), or point [bus] connect at a running one."
+        ) from None
+    bus = Bus(session, settings, service)
+    try:
+        if alive:
+            bus.declare_alive()
+        yield bus
+    finally:
+        bus.close()
+        session.close()

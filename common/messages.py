@@ -1,0 +1,196 @@
+"""The messages of the bus: one typed, versioned dataclass per topic (see `common.topics`).
+
+Joint angles are in radians in the Kinova SDK's convention; positions in metres in the robot base
+frame; pixels are (x right, y down) in the 640x480 colour image the mask and paths refer to.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import struct
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.errors import MessageError
+from common.wire import Message, spec
+
+_I64 = 2**63 - 1
+MAX_W, MAX_H = 1920, 1080
+METHODS = ("image", "straight", "mesh")
+
+
+def _id(**kw):  # short identifiers: request, path and trajectory ids
+    return spec(max_len=64, **kw)
+
+
+@dataclass(kw_only=True)
+class FromFrame(Message):
+    """Anything computed from a camera frame names that frame, so every output traces back to it."""
+
+    frame_stamp_ns: int = spec(lo=0, hi=_I64, doc="stamp_ns of the camera frame this came from")
+    frame_seq: int = spec(lo=0, hi=_I64, doc="seq of that frame")
+
+
+@dataclass(kw_only=True)
+class RgbdFrame(Message):
+    """A colour image with depth registered to it, its intrinsics and the camera-to-base transform."""
+
+    source: str = spec(choices=("sim", "replay", "kinect", "test"))
+    K: np.ndarray = spec(dtype="float64", shape=(3, 3), doc="intrinsics, pixels")
+    T_base_cam: np.ndarray = spec(dtype="float64", shape=(4, 4), doc="maps camera-frame points (OpenCV axes) to the base frame")
+    depth_scale: float = spec(lo=1e-5, hi=1.0, doc="metres per depth unit (0.001: millimetres)")
+    rgb: np.ndarray = spec(dtype="uint8", shape=(None, None, 3), max_elems=MAX_W * MAX_H * 3, compress="jpeg")
+    depth: np.ndarray = spec(dtype="uint16", shape=(None, None), max_elems=MAX_W * MAX_H, compress="png", doc="0 = no reading")
+
+    def check(self) -> None:
+        h, w = self.rgb.shape[:2]
+        if self.depth.shape != (h, w) or not (0 < w <= MAX_W and 0 < h <= MAX_H):
+            raise MessageError(f"RgbdFrame: depth {self.depth.shape} must match rgb {self.rgb.shape[:2]} (at most {MAX_W}x{MAX_H})")
+
+
+@dataclass(kw_only=True)
+class HairMask(FromFrame):
+    """Where the hair is in a frame, with the plane fitted to its 3D points."""
+
+    mask: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1, compress="png", doc="1 = hair")
+    probability: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, compress="png", doc="smoothed network output, 0..255")
+    plane_ok: bool = spec(doc="false when too few hair pixels had depth for a plane")
+    plane_point: np.ndarray = spec(dtype="float64", shape=(3,), doc="a point of the hair plane, camera frame, m")
+    plane_normal: np.ndarray = spec(dtype="float64", shape=(3,), doc="unit normal, camera frame, pointing at the camera")
+    infer_ms: float = spec(lo=0, hi=1e6)
+    refine_ms: float = spec(lo=0, hi=1e6)
+
+    def check(self) -> None:
+        if self.probability.shape != self.mask.shape:
+            raise MessageError("HairMask: probability and mask shapes differ")
+
+
+@dataclass(kw_only=True)
+class PathRequest(Message):
+    """A start point picked by the user (a click on the camera view) and how to plan from it."""
+
+    request_id: str = _id()
+    x: float = spec(lo=0, hi=MAX_W, doc="pixel column")
+    y: float = spec(lo=0, hi=MAX_H, doc="pixel row")
+    method: str = spec("image", choices=METHODS)
+    flip: bool = spec(False, doc="go the other way along the flow")
+    straightness: float = spec(0.0, lo=0.0, hi=1.0, doc="0 follows the flow exactly, 1 is straightest (method straight)")
+    frame_seq: int = spec(-1, lo=-1, hi=_I64, doc="the frame the user clicked on; -1 = the latest")
+
+
+@dataclass(kw_only=True)
+class PathCandidate(FromFrame):
+    """The planner's answer to a PathRequest: a pixel path, or the reason there is none."""
+
+    request_id: str = _id()
+    path_id: str = _id()
+    ok: bool = spec()
+    reason: str = spec("", doc="why there is no path (ok false), in plain words")
+    method: str = spec(choices=METHODS)
+    params: dict[str, float] = spec(dict, doc="the parameters used (step, straightness, ...)")
+    points: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * 4096, doc="(x, y) pixels")
+    stop_reason: str = spec("", doc="why the path ended")
+    compute_ms: float = spec(0.0, lo=0, hi=1e6)
+
+
+@dataclass(kw_only=True)
+class TrajectoryPreview(FromFrame):
+    """What the arm would do for a path: shown to the user, executed only after an exact accept."""
+
+    trajectory_id: str = _id()
+    path_id: str = _id()
+    request_id: str = _id()
+    ok: bool = spec()
+    reason: str = spec("")
+    content_hash: str = spec(max_len=64, doc="sha256 hex of dt, q and comb_poses (see common.trajectory_hash)")
+    dt: float = spec(lo=1e-4, hi=1.0, doc="sample period, s")
+    q: np.ndarray = spec(dtype="float64", shape=(None, 6), max_elems=6 * 60_000, doc="joint samples, rad")
+    comb_poses: np.ndarray = spec(dtype="float64", shape=(None, 4, 4), max_elems=16 * 4096, doc="comb pose per path point, base frame")
+    duration_s: float = spec(lo=0, hi=600)
+    peak_joint_speed: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad/s")
+    peak_comb_speed: float = spec(lo=0, hi=10, doc="m/s")
+    expected_force_n: float = spec(0.0, lo=0, hi=1000)
+    unreachable: list[str] = spec(list, doc="one line per path point that failed IK: 'index: reason'")
+
+
+def trajectory_hash(dt: float, q: np.ndarray, comb_poses: np.ndarray) -> str:
+    """The content hash a Decision must name: sha256 over dt, the joint samples and the comb poses."""
+    h = hashlib.sha256(struct.pack("<d", float(dt)))
+    h.update(np.ascontiguousarray(q, dtype="<f8").tobytes())
+    h.update(np.ascontiguousarray(comb_poses, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+@dataclass(kw_only=True)
+class Decision(Message):
+    """Accept or reject one preview, naming it by id and content hash."""
+
+    trajectory_id: str = _id()
+    content_hash: str = spec(max_len=64)
+    accept: bool = spec()
+    source: str = spec("", max_len=64, doc="who decided: ui, cli, ...")
+
+
+@dataclass(kw_only=True)
+class Stop(Message):
+    """Halt the arm now. The envelope alone is enough."""
+
+    reason: str = spec("")
+    source: str = spec("", max_len=64)
+
+
+@dataclass(kw_only=True)
+class ArmState(Message):
+    """The arm at the control rate."""
+
+    backend: str = spec(choices=("sim", "jaco"))
+    q: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad, Kinova SDK convention")
+    dq: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad/s")
+    force_n: float = spec(lo=0, hi=1000, doc="estimated force on the comb")
+    status: str = spec(choices=("idle", "moving", "stopping", "stopped", "fault"))
+    trajectory_id: str = _id(default="")
+    progress: float = spec(0.0, lo=0, hi=1)
+    stop_reason: str = spec("")
+
+
+@dataclass(kw_only=True)
+class ArmEvent(Message):
+    """A change in what the arm does with a trajectory: started, done, stopped, rejected, fault."""
+
+    trajectory_id: str = _id(default="")
+    event: str = spec(choices=("started", "done", "stopped", "rejected", "fault"))
+    reason: str = spec("")
+
+
+@dataclass(kw_only=True)
+class Heartbeat(Message):
+    """Sent at >= 5 Hz by whoever accepted a stroke while it runs; silence for 0.5 s stops the arm."""
+
+    source: str = spec(max_len=64)
+    trajectory_id: str = _id(default="")
+
+
+@dataclass(kw_only=True)
+class SimStroke(Message):
+    """A stroke the simulated arm executed, handed to the simulated world so the hair moves."""
+
+    trajectory_id: str = _id()
+    poses: np.ndarray = spec(dtype="float64", shape=(None, 4, 4), max_elems=16 * 60_000, doc="comb poses, base frame")
+    times_s: np.ndarray = spec(dtype="float64", shape=(None,), max_elems=60_000)
+    width_m: float = spec(lo=0, hi=0.5)
+    depth_m: float = spec(lo=-0.1, hi=0.1)
+
+    def check(self) -> None:
+        if len(self.poses) != len(self.times_s):
+            raise MessageError("SimStroke: poses and times_s differ in length")
+
+
+@dataclass(kw_only=True)
+class ServiceStats(Message):
+    """Once a second from every service: what it received, dropped and published."""
+
+    service: str = spec(max_len=64)
+    received: dict[str, float] = spec(dict, doc="messages received per topic since start")
+    dropped: dict[str, float] = spec(dict, doc="malformed messages dropped per topic")
+    published: dict[str, float] = spec(dict, doc="messages published per topic")

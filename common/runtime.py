@@ -1,0 +1,153 @@
+"""The one shape every service has: parse config, open the bus, run the loop, shut down on a signal.
+
+A service is a module `services/NAME/main.py` with a `Settings` dataclass (its config section)
+and `run(ctx: ServiceContext)`, a loop that returns once `ctx.running()` turns false. `serve()`
+wraps it: config, logging, one Zenoh session, a liveliness token, stats once a second, rerun,
+and SIGINT/SIGTERM handling (a second signal, or 2 s without the loop returning, ends the process).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from types import ModuleType
+from typing import Any
+
+from common.bus import Bus, BusSettings, open_bus
+from common.config import Config
+from common.errors import ConfigError, HairbotError
+from common.messages import ServiceStats
+from common.wire import spec
+
+SERVICES = ("camera_kinect", "segmenter", "planner", "trajectory", "arm_jaco", "ui_bridge")
+SHUTDOWN_GRACE_S = 2.0
+
+
+@dataclass(kw_only=True)
+class LogSettings:
+    """[log]: how services log."""
+
+    level: str = spec("info", choices=("debug", "info", "warning", "error"))
+    format: str = spec("text", choices=("text", "json"), doc="json: one object per line, for log collectors")
+
+
+class _Formatter(logging.Formatter):
+    def __init__(self, service: str, as_json: bool):
+        super().__init__()
+        self.service, self.as_json = service, as_json
+
+    def format(self, record: logging.LogRecord) -> str:
+        ts = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime(record.created)) + f".{int(record.msecs):03d}Z"
+        text = record.getMessage()
+        if record.exc_info:
+            text += "\n" + self.formatException(record.exc_info)
+        if self.as_json:
+            return json.dumps({"ts": ts, "service": self.service, "level": record.levelname.lower(),
+                               "logger": record.name, "msg": text})
+        return f"{ts} {self.service:<13} {record.levelname:<7} {text}"
+
+
+def setup_logging(service: str, settings: LogSettings) -> logging.Logger:
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Formatter(service, settings.format == "json"))
+    root = logging.getLogger()
+    root.handlers[:] = [handler]
+    root.setLevel(settings.level.upper())
+    return logging.getLogger(f"hairbot.{service}")
+
+
+@dataclass
+class ServiceContext:
+    name: str
+    settings: Any
+    config: Config
+    bus: Bus
+    log: logging.Logger
+    stop_event: threading.Event
+
+    def running(self) -> bool:
+        return not self.stop_event.is_set()
+
+    def sleep(self, seconds: float) -> bool:
+        """Sleep unless asked to stop; returns whether the service is still running."""
+        return not self.stop_event.wait(seconds)
+
+
+def inputs_of(service: str) -> list[str]:
+    """The topics `service` subscribes to, from the contract in common.topics."""
+    from common.topics import TOPICS
+
+    return [t.name for t in TOPICS.values() if service in t.subscribers]
+
+
+def consume(ctx: ServiceContext) -> None:
+    """Loop for a service whose logic lands later: subscribes to its inputs, validates and drops them."""
+    inbox = ctx.bus.inbox(*inputs_of(ctx.name))
+    ctx.log.info("waiting on %s (no output yet)", ", ".join(inputs_of(ctx.name)))
+    while ctx.running():
+        inbox.get(timeout=0.1)
+
+
+def service_module(name: str) -> ModuleType:
+    if name not in SERVICES:
+        raise ConfigError(f"unknown service {name!r}; services: {', '.join(SERVICES)}")
+    return importlib.import_module(f"services.{name}.main")
+
+
+def _publish_stats(ctx: ServiceContext) -> None:
+    pub = ctx.bus.publisher("service/stats")
+    c = ctx.bus.counters
+    while ctx.sleep(1.0):
+        pub.put(ServiceStats(service=ctx.name, received=dict(c.received), dropped=dict(c.dropped),
+                             published=dict(c.published)))
+
+
+def _install_signals(stop: threading.Event, log: logging.Logger) -> None:
+    def on_signal(signum: int, _frame: Any) -> None:
+        if stop.is_set():
+            os._exit(130)  # second signal: the user means it
+        log.info("received %s, stopping", signal.Signals(signum).name)
+        stop.set()
+        # A loop stuck in a native call must not keep the process alive past the grace period.
+        timer = threading.Timer(SHUTDOWN_GRACE_S, lambda: os._exit(1))
+        timer.daemon = True
+        timer.start()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+
+def serve(name: str, config: Config) -> int:
+    """Run service `name` until a signal; returns the process exit code."""
+    module = service_module(name)
+    log = setup_logging(name, config.section("log", LogSettings))
+    try:
+        settings = config.section(name, module.Settings)
+        bus_settings = config.section("bus", BusSettings)
+    except ConfigError as exc:
+        log.error("bad config: %s", exc)
+        return 2
+    stop = threading.Event()
+    _install_signals(stop, log)
+    try:
+        with open_bus(bus_settings, name) as bus:
+            from common import observe  # rerun is heavy: only imported by processes that run
+
+            observe.attach(bus, config.section("rerun", observe.RerunSettings))
+            ctx = ServiceContext(name, settings, config, bus, log, stop)
+            threading.Thread(target=_publish_stats, args=(ctx,), daemon=True, name="stats").start()
+            log.info("started (%s)", ", ".join(f"{f.name}={getattr(settings, f.name)!r}" for f in dataclasses.fields(settings)))
+            module.run(ctx)
+    except HairbotError as exc:
+        log.error("%s", exc)
+        return 1
+    log.info("stopped")
+    return 0

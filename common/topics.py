@@ -1,0 +1,72 @@
+"""Every topic of the bus: its message, quality of service, publishers and subscribers.
+
+This table is the public contract; `docs/bus.md` is generated from it (`python -m common.docs`) and
+a test keeps the two in step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from common import messages as m
+from common.wire import Message
+
+
+class QoS(Enum):
+    """How a topic is delivered.
+
+    STREAM: latest-only. Publishers drop under congestion; subscribers keep only the newest message
+    (a slow subscriber skips frames, never queues them).
+    COMMAND: reliable, high priority, express; subscribers queue every message in order.
+    STOP: as COMMAND, at the highest priority.
+    """
+
+    STREAM = "stream"
+    COMMAND = "command"
+    STOP = "stop"
+
+
+@dataclass(frozen=True)
+class Topic:
+    name: str
+    message: type[Message]
+    qos: QoS
+    publishers: tuple[str, ...]
+    subscribers: tuple[str, ...]
+    doc: str
+
+
+TOPICS: dict[str, Topic] = {t.name: t for t in (
+    Topic("camera/rgbd", m.RgbdFrame, QoS.STREAM, ("camera_kinect", "replay"), ("segmenter", "planner", "trajectory", "ui_bridge"),
+          "Colour + registered depth at the camera's rate (30 Hz)."),
+    Topic("hair/mask", m.HairMask, QoS.STREAM, ("segmenter",), ("planner", "trajectory", "ui_bridge"),
+          "Hair mask of each processed frame, its probability and the hair plane."),
+    Topic("path/request", m.PathRequest, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("planner",),
+          "A start point to plan from. Also served as a Zenoh query on the same key (reply: PathCandidate)."),
+    Topic("path/candidate", m.PathCandidate, QoS.COMMAND, ("planner",), ("trajectory", "ui_bridge"),
+          "A planned pixel path, or the reason there is none."),
+    Topic("arm/trajectory", m.TrajectoryPreview, QoS.COMMAND, ("trajectory",), ("arm_jaco", "ui_bridge"),
+          "The preview of what the arm would do; nothing moves until a Decision names its id and hash."),
+    Topic("arm/decision", m.Decision, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco", "trajectory"),
+          "Accept or reject a preview."),
+    Topic("arm/stop", m.Stop, QoS.STOP, ("ui_bridge", "hairbot stroke", "any app"), ("arm_jaco",),
+          "Halt now. Any well-formed message stops motion within one control cycle."),
+    Topic("arm/state", m.ArmState, QoS.STREAM, ("arm_jaco",), ("ui_bridge", "trajectory"),
+          "Joint state, force and status at the control rate (100 Hz)."),
+    Topic("arm/event", m.ArmEvent, QoS.COMMAND, ("arm_jaco",), ("ui_bridge", "hairbot stroke"),
+          "Trajectory started / done / stopped (with the reason) / rejected / fault."),
+    Topic("ui/heartbeat", m.Heartbeat, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco",),
+          "Liveness of whoever accepted the running stroke; 0.5 s of silence stops the arm."),
+    Topic("sim/stroke", m.SimStroke, QoS.COMMAND, ("arm_jaco",), ("camera_kinect",),
+          "Strokes the simulated arm executed, so the simulated hair moves (sim backends only)."),
+    Topic("service/stats", m.ServiceStats, QoS.COMMAND, ("every service",), ("hairbot up",),
+          "Per-service counters once a second."),
+)}
+
+
+def topic(name: str) -> Topic:
+    try:
+        return TOPICS[name]
+    except KeyError:
+        raise ValueError(f"unknown topic {name!r}; topics: {', '.join(TOPICS)}") from None

@@ -1,0 +1,139 @@
+"""`hairbot segment` (one image, offline) and `hairbot train-segmenter`.
+
+    hairbot segment RGB.png [--depth DEPTH.png --camera CAMERA.json] --out MASK.png [--weights W.pt]
+    hairbot train-segmenter --sim-dir DIR [--figaro DIR] [--celebamask DIR] --out RUN_DIR
+
+CAMERA.json: {"K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "depth_scale": 0.001} (metres per depth
+unit). DEPTH.png: uint16, registered to RGB.png, 0 = no depth. MASK.png: 0 / 255, the size of
+RGB.png. `segment` prints a JSON summary (hair pixels, hair plane in the camera frame, timings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 224x168, got {text!r}") from None
+    return width, height
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    segment = subparsers.add_parser("segment", help="segment the hair in one image (no temporal smoothing)")
+    segment.add_argument("rgb", type=Path, metavar="RGB.png")
+    segment.add_argument("--depth", type=Path, metavar="DEPTH.png", help="uint16 depth registered to RGB")
+    segment.add_argument("--camera", type=Path, metavar="CAMERA.json", help='{"K": 3x3, "depth_scale": 0.001}')
+    segment.add_argument("--out", type=Path, required=True, metavar="MASK.png")
+    segment.add_argument("--weights", type=Path, help="weights file (default: the shipped weights)")
+    segment.add_argument("--device", help="cpu or cuda (default: cuda when present)")
+    segment.set_defaults(func=run_segment)
+
+    train = subparsers.add_parser("train-segmenter", help="train the hair segmentation network")
+    data = train.add_argument_group("data (at least one; each source's train split trains, its test split scores)")
+    data.add_argument("--sim-dir", type=Path, action="append", default=[], help="folder of `hairbot sim dataset`")
+    data.add_argument("--figaro", type=Path, help="Figaro1k folder (holds Original/ and GT/)")
+    data.add_argument("--celebamask", type=Path, help="CelebAMask-HQ folder (holds CelebA-HQ-img/)")
+    train.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="checkpoints: last.pt, best.pt")
+    train.add_argument("--resume", type=Path, metavar="RUN_DIR/last.pt", help="continue with its settings")
+    train.add_argument("--imagenet-weights", type=Path, metavar="squeezenet1_1-b8a52dc0.pth",
+                       help="torchvision SqueezeNet 1.1 ImageNet state_dict to start the encoder from")
+    train.add_argument("--input-size", type=_size, default=(224, 168), metavar="WxH")
+    train.add_argument("--epochs", type=int, default=30)
+    train.add_argument("--batch-size", type=int, default=16)
+    train.add_argument("--lr", type=float, default=1e-3)
+    train.add_argument("--weight-decay", type=float, default=1e-4)
+    train.add_argument("--dice-weight", type=float, default=0.0, help="loss = BCE + this x (1 - Dice)")
+    train.add_argument("--no-augment", action="store_true")
+    train.add_argument("--seed", type=int, default=0)
+    train.add_argument("--workers", type=int, default=0, help="data loading processes")
+    train.add_argument("--device", help="cpu or cuda (default: cuda when present)")
+    train.set_defaults(func=run_train)
+
+
+def _load_camera(path: Path) -> tuple[np.ndarray, float]:
+    camera = json.loads(path.read_text())
+    K = np.asarray(camera["K"], dtype=np.float64)
+    if K.shape != (3, 3):
+        raise ValueError(f"{path}: K must be 3x3, got {K.shape}")
+    return K, float(camera.get("depth_scale", 0.001))
+
+
+def run_segment(args: argparse.Namespace) -> int:
+    import torch
+
+    from services.segmenter.datasets import read_rgb
+    from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
+    from services.segmenter.segment import Segmenter
+
+    rgb = read_rgb(args.rgb)
+    depth = None
+    if args.depth is not None:
+        depth = cv2.imread(str(args.depth), cv2.IMREAD_UNCHANGED)
+        if depth is None or depth.dtype != np.uint16 or depth.ndim != 2:
+            print(f"error: {args.depth} is not a single-channel uint16 depth image", file=sys.stderr)
+            return 2
+    K, depth_scale = _load_camera(args.camera) if args.camera else (None, 0.001)
+    try:
+        segmenter = Segmenter.from_weights(
+            args.weights or DEFAULT_WEIGHTS_PATH, device=torch.device(args.device) if args.device else None
+        )
+    except WeightsNotFoundError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    result = segmenter.segment_image(rgb, depth, K, depth_scale)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    if not cv2.imwrite(str(args.out), result.mask.astype(np.uint8) * 255):
+        print(f"error: cannot write {args.out}", file=sys.stderr)
+        return 1
+    plane = result.plane
+    summary = {
+        "mask": str(args.out),
+        "hair_pixels": int(result.mask.sum()),
+        "plane": None if plane is None else {
+            "point_m": plane.point.round(4).tolist(), "normal": plane.normal.round(4).tolist(),
+            "rms_m": round(plane.rms_m, 4), "points": plane.n_points,
+        },
+        "timing_ms": {k: round(v, 2) for k, v in vars(result.timing).items()},
+    }
+    print(json.dumps(summary))
+    return 0
+
+
+def run_train(args: argparse.Namespace) -> int:
+    import torch
+
+    from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, sim_folder
+    from services.segmenter.training import TrainConfig, checkpoint_config, train
+
+    sources = [sim_folder(d) for d in args.sim_dir]
+    sources += [figaro1k(args.figaro)] if args.figaro else []
+    sources += [celebamask_hq(args.celebamask)] if args.celebamask else []
+    if not sources:
+        print("error: give at least one data source: --sim-dir, --figaro or --celebamask", file=sys.stderr)
+        return 2
+    everything = sum(sources[1:], sources[0])
+    train_set, val_set = everything.split(TRAIN), everything.split(TEST)
+    print(f"{len(train_set)} training and {len(val_set)} held-out samples")
+    if args.resume:
+        config = checkpoint_config(args.resume)
+    else:
+        config = TrainConfig(
+            input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
+            batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
+            dice_weight=args.dice_weight, seed=args.seed, workers=args.workers, augment=not args.no_augment,
+        )
+    device = torch.device(args.device) if args.device else None
+    history = train(train_set, val_set, config, args.out, resume=args.resume,
+                    imagenet_weights=args.imagenet_weights, device=device)
+    best = max(history, key=lambda r: r.val_iou)
+    print(f"best held-out IoU {best.val_iou:.4f} (F1 {best.val_f1:.4f}) at epoch {best.epoch}: {args.out / 'best.pt'}")
+    return 0

@@ -1,0 +1,81 @@
+"""The hair plane H: a plane through the visible hair's 3D points, for orienting the comb.
+
+The trajectory module points the comb's teeth along -normal and projects path tangents onto H
+(the paper's Sec. "Trajectory Generation"). Hair on a head is curved, so the wanted plane is the
+one that best fits the whole visible patch, not the flattest sub-patch RANSAC would pick; but
+the depth image also brings outliers (flying pixels at the hair's edge, background seen through
+it, mask errors). Hence iteratively reweighted least squares with Tukey's biweight on the
+point-to-plane distances, started from the points within 3 MADs of the median depth.
+
+Camera frame, OpenCV convention (x right, y down, z forward, metres). The normal is a unit
+vector pointing toward the camera (normal . point < 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.segmenter.refinement import MAD_TO_SIGMA
+
+TUKEY_C = 4.685  # Tukey's constant: 95% efficiency on Gaussian residuals
+MIN_SCALE_M = 0.002  # below the Kinect's depth noise at ~0.8 m: keeps the weights from collapsing
+MIN_POINTS = 20
+
+
+@dataclass(frozen=True)
+class HairPlane:
+    """point: (3,) metres, on the plane (weighted centroid of the hair). normal: (3,) unit, toward
+    the camera. rms_m: weighted RMS point-to-plane distance. n_points: points used in the fit."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    rms_m: float
+    n_points: int
+
+
+def backproject(
+    mask: np.ndarray, depth: np.ndarray, K: np.ndarray, depth_scale: float, max_points: int = 5000
+) -> np.ndarray:
+    """(N, 3) camera-frame points, metres, of mask pixels with depth (a strided subsample of at
+    most `max_points`). depth: uint16 (H, W), 0 = none; K: 3x3 intrinsics in pixels."""
+    rows, cols = np.nonzero(mask & (depth > 0))
+    step = max(1, rows.size // max_points)
+    rows, cols = rows[::step], cols[::step]
+    z = depth[rows, cols].astype(np.float64) * depth_scale
+    x = (cols - K[0, 2]) * z / K[0, 0]
+    y = (rows - K[1, 2]) * z / K[1, 1]
+    return np.stack([x, y, z], axis=1)
+
+
+def _weighted_plane(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    centroid = weights @ points / weights.sum()
+    centred = points - centroid
+    scatter = (centred * weights[:, None]).T @ centred
+    _, vectors = np.linalg.eigh(scatter)  # ascending eigenvalues: the first is the normal
+    return centroid, vectors[:, 0]
+
+
+def fit_hair_plane(points: np.ndarray, iterations: int = 10) -> HairPlane | None:
+    """Robust plane through (N, 3) camera-frame points; None with fewer than 20 points."""
+    if len(points) < MIN_POINTS:
+        return None
+    z = points[:, 2]
+    z_median = np.median(z)
+    z_spread = max(MAD_TO_SIGMA * np.median(np.abs(z - z_median)), MIN_SCALE_M)
+    weights = (np.abs(z - z_median) <= 3.0 * z_spread).astype(np.float64)
+    if weights.sum() < 3:
+        return None
+    centroid, normal = _weighted_plane(points, weights)
+    for _ in range(iterations):
+        residual = (points - centroid) @ normal
+        scale = max(MAD_TO_SIGMA * np.median(np.abs(residual)), MIN_SCALE_M)
+        u = residual / (TUKEY_C * scale)
+        weights = np.where(np.abs(u) < 1.0, (1.0 - u**2) ** 2, 0.0)
+        centroid, normal = _weighted_plane(points, weights)
+    residual = (points - centroid) @ normal
+    rms = float(np.sqrt(weights @ residual**2 / weights.sum()))
+    if normal @ centroid > 0.0:  # the camera is at the origin: flip to face it
+        normal = -normal
+    return HairPlane(point=centroid, normal=normal / np.linalg.norm(normal), rms_m=rms, n_points=len(points))

@@ -1,0 +1,142 @@
+"""The hair segmentation network: SqueezeNet 1.1 encoder, deconvolution decoder with skips.
+
+As in the paper, the encoder is SqueezeNet and the decoder mirrors it with transposed
+convolutions (ConvTranspose2d); skip connections from the encoder's 1/8, 1/4 and 1/2 outputs
+bring back the boundary detail lost at 1/16. The output is one logit channel at the input's
+resolution (sigmoid gives the hair probability).
+
+Input: float32 RGB in [0, 1], (N, 3, H, W); ImageNet normalisation happens inside the model so
+every caller feeds the same thing. The network's input size is a setting saved with the weights
+(`input_width` x `input_height`); the full-resolution frame is resized to it by the caller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from services.segmenter.squeezenet import OUT_CHANNELS, SKIP_CHANNELS, SqueezeNetEncoder
+
+WEIGHTS_FORMAT = "hairbot-segmenter-weights/1"
+CHECKPOINT_FORMAT = "hairbot-segmenter-checkpoint/1"
+# Where the shipped default weights live (package data, written by `hairbot train-segmenter`).
+DEFAULT_WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "hair_segmenter.pt"
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelConfig:
+    """Settings saved with the weights. Input size in pixels (width, height) of the network."""
+
+    input_width: int = 224
+    input_height: int = 168
+    decoder_channels: tuple[int, int, int, int] = (128, 64, 32, 16)  # at 1/16, 1/8, 1/4, 1/2
+
+    def __post_init__(self) -> None:
+        if self.input_width < 32 or self.input_height < 32:
+            raise ValueError(f"input size {self.input_width}x{self.input_height} is below 32x32")
+        object.__setattr__(self, "decoder_channels", tuple(self.decoder_channels))
+
+
+class UpBlock(nn.Module):
+    """Transposed conv x2, then fuse with a 1x1-projected encoder skip by a 3x3 conv."""
+
+    def __init__(self, in_ch: int, skip_ch: int, out_ch: int) -> None:
+        super().__init__()
+        self.up = nn.ConvTranspose2d(in_ch, out_ch, kernel_size=4, stride=2, padding=1, bias=False)
+        self.up_norm = nn.BatchNorm2d(out_ch)
+        # Projecting the skip keeps the fuse conv small (the skips carry 64-256 channels).
+        self.skip = nn.Conv2d(skip_ch, out_ch, kernel_size=1, bias=False)
+        self.fuse = nn.Conv2d(2 * out_ch, out_ch, kernel_size=3, padding=1, bias=False)
+        self.fuse_norm = nn.BatchNorm2d(out_ch)
+
+    def forward(self, x: torch.Tensor, skip: torch.Tensor) -> torch.Tensor:
+        # SqueezeNet's unpadded conv and ceil-mode pools give odd sizes: output_size picks the
+        # transposed conv's output padding so the result lines up with the skip (2n or 2n + 1).
+        x = self.up(x, output_size=skip.shape[-2:])
+        x = F.relu(self.up_norm(x), inplace=True)
+        x = torch.cat([x, self.skip(skip)], 1)
+        return F.relu(self.fuse_norm(self.fuse(x)), inplace=True)
+
+
+class HairSegNet(nn.Module):
+    """(N, 3, H, W) RGB in [0, 1] -> (N, 1, H, W) hair logits."""
+
+    def __init__(self, config: ModelConfig = ModelConfig()) -> None:
+        super().__init__()
+        self.config = config
+        c16, c8, c4, c2 = config.decoder_channels
+        self.encoder = SqueezeNetEncoder()
+        self.reduce = nn.Sequential(
+            nn.Conv2d(OUT_CHANNELS, c16, kernel_size=1, bias=False), nn.BatchNorm2d(c16), nn.ReLU(inplace=True)
+        )
+        skip2, skip4, skip8 = SKIP_CHANNELS
+        self.up8 = UpBlock(c16, skip8, c8)
+        self.up4 = UpBlock(c8, skip4, c4)
+        self.up2 = UpBlock(c4, skip2, c2)
+        self.head = nn.Conv2d(c2, 1, kernel_size=1)
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    def forward(self, rgb: torch.Tensor) -> torch.Tensor:
+        (skip2, skip4, skip8), x = self.encoder((rgb - self.mean) / self.std)
+        x = self.up8(self.reduce(x), skip8)
+        x = self.up4(x, skip4)
+        x = self.up2(x, skip2)
+        # The last step 1/2 -> 1 is bilinear: a learned layer there costs the most and adds little.
+        return F.interpolate(self.head(x), size=rgb.shape[-2:], mode="bilinear", align_corners=False)
+
+
+def default_device() -> torch.device:
+    """CUDA when present, otherwise CPU."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
+class WeightsNotFoundError(FileNotFoundError):
+    """No segmenter weights at the given path; the message says how to get them."""
+
+
+def weights_payload(model: HairSegNet) -> dict:
+    """What a weights file holds: format tag, model config and the state_dict."""
+    return {"format": WEIGHTS_FORMAT, "config": asdict(model.config), "state_dict": model.state_dict()}
+
+
+def save_weights(model: HairSegNet, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(weights_payload(model), path)
+
+
+def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
+    """Build the network from a weights file (or a training checkpoint) in eval mode on `device`."""
+    if not path.is_file():
+        raise WeightsNotFoundError(
+            f"no segmenter weights at {path}. Train them with `hairbot train-segmenter --sim-dir DIR "
+            "--out RUN_DIR` (or --figaro DIR / --celebamask DIR) and pass `--weights RUN_DIR/best.pt`"
+        )
+    payload = torch.load(path, map_location="cpu", weights_only=True)
+    if isinstance(payload, dict) and payload.get("format") == CHECKPOINT_FORMAT:
+        payload = payload["weights"]
+    if not isinstance(payload, dict) or payload.get("format") != WEIGHTS_FORMAT:
+        raise ValueError(f"{path} is not a hairbot segmenter weights file ({WEIGHTS_FORMAT})")
+    model = HairSegNet(ModelConfig(**payload["config"]))
+    model.load_state_dict(payload["state_dict"], strict=True)
+    return model.to(device or default_device()).eval()
+
+
+def prepare_for_inference(model: nn.Module, input_size: tuple[int, int], device: torch.device) -> torch.jit.ScriptModule:
+    """Trace and freeze `model` for one input size (width, height) in channels-last layout.
+
+    Measured on 2 CPU cores at 224x168: 27 ms eager, 15 ms channels-last, 11.5 ms traced, frozen
+    (BatchNorm folded into the convolutions) and channels-last (services/segmenter/benchmark.py).
+    """
+    model = model.to(device).eval().to(memory_format=torch.channels_last)
+    width, height = input_size
+    example = torch.zeros(1, 3, height, width, device=device).contiguous(memory_format=torch.channels_last)
+    with torch.inference_mode():
+        return torch.jit.freeze(torch.jit.trace(model, example))

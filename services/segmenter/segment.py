@@ -1,0 +1,139 @@
+"""The segmenter: network at its small input size, probability back at full resolution, then
+the paper's refinement and the hair plane.
+
+Per frame: resize the colour image to the network's input (hair is a large region: a small
+input is enough and keeps the network inside the frame budget), hair probability, temporal
+smoothing (stream mode only; at the network's resolution, which is equivalent and cheaper, see
+temporal_smoothing.py), bilinear upsampling to the frame, spatial refinement at full
+resolution (refinement.py) and, with depth and intrinsics, the hair plane (hair_plane.py).
+
+Images: colour uint8 RGB (H, W, 3); depth uint16 (H, W) registered to the colour image, 0 = no
+depth, `depth_scale` metres per unit (Kinect: 0.001); K 3x3 intrinsics in pixels.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
+from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, load_weights, prepare_for_inference
+from services.segmenter.refinement import RefinementConfig, refine_mask
+from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
+
+
+@dataclass(frozen=True)
+class SegmentTiming:
+    """Milliseconds: network (resize, inference), refine (smoothing, upsampling, refinement), plane."""
+
+    network_ms: float
+    refine_ms: float
+    plane_ms: float
+
+
+@dataclass(frozen=True)
+class SegmentationResult:
+    """mask: bool (H, W), refined. probability: float32 (H, W) in [0, 1], the network's (smoothed
+    in stream mode) before refinement. plane: camera frame, None without depth and K or hair.
+    smoothing_reset: the temporal filter restarted at this frame (always True for one image)."""
+
+    mask: np.ndarray
+    probability: np.ndarray
+    plane: HairPlane | None
+    smoothing_reset: bool
+    timing: SegmentTiming
+
+
+class Segmenter:
+    """Holds the prepared network and, for a stream, the temporal filter's state."""
+
+    def __init__(
+        self,
+        model: nn.Module,
+        *,
+        input_size: tuple[int, int],
+        device: torch.device | None = None,
+        refinement: RefinementConfig = RefinementConfig(),
+        smoothing: SmoothingConfig = SmoothingConfig(),
+    ) -> None:
+        """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels."""
+        self.input_size = input_size
+        self.device = device or default_device()
+        self.refinement = refinement
+        self._network = prepare_for_inference(model, input_size, self.device)
+        self._smoother = ExponentialMaskSmoother(smoothing)
+
+    @classmethod
+    def from_weights(
+        cls,
+        path: Path = DEFAULT_WEIGHTS_PATH,
+        *,
+        device: torch.device | None = None,
+        input_size: tuple[int, int] | None = None,
+        refinement: RefinementConfig = RefinementConfig(),
+        smoothing: SmoothingConfig = SmoothingConfig(),
+    ) -> Segmenter:
+        """Load a weights file; the input size defaults to the one it was trained at."""
+        device = device or default_device()
+        model = load_weights(path, device)
+        size = input_size or (model.config.input_width, model.config.input_height)
+        return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing)
+
+    def network_probability(self, rgb: np.ndarray) -> np.ndarray:
+        """Hair probability, float32 (h, w) at the network's input size."""
+        small = cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA)
+        tensor = torch.from_numpy(small).to(self.device).permute(2, 0, 1)[None].float().div_(255.0)
+        with torch.inference_mode():
+            logits = self._network(tensor.contiguous(memory_format=torch.channels_last))
+            return torch.sigmoid(logits)[0, 0].cpu().numpy()
+
+    def segment_frame(
+        self,
+        rgb: np.ndarray,
+        stamp_ns: int,
+        depth: np.ndarray | None = None,
+        K: np.ndarray | None = None,
+        depth_scale: float = 0.001,
+    ) -> SegmentationResult:
+        """One frame of a stream stamped `stamp_ns`: with temporal smoothing."""
+        return self._segment(rgb, depth, K, depth_scale, stamp_ns)
+
+    def segment_image(
+        self, rgb: np.ndarray, depth: np.ndarray | None = None, K: np.ndarray | None = None, depth_scale: float = 0.001
+    ) -> SegmentationResult:
+        """One image on its own: no temporal smoothing, the stream's state is left untouched."""
+        return self._segment(rgb, depth, K, depth_scale, None)
+
+    def _segment(
+        self, rgb: np.ndarray, depth: np.ndarray | None, K: np.ndarray | None, depth_scale: float, stamp_ns: int | None
+    ) -> SegmentationResult:
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError(f"colour must be uint8 (H, W, 3), got {rgb.dtype} {rgb.shape}")
+        if depth is not None and depth.shape != rgb.shape[:2]:
+            raise ValueError(f"depth {depth.shape} is not registered to colour {rgb.shape[:2]}")
+        started = time.perf_counter()
+        probability = self.network_probability(rgb)
+        network_done = time.perf_counter()
+        reset = True
+        if stamp_ns is not None:
+            probability = self._smoother.update(probability, stamp_ns)
+            reset = self._smoother.last_update_reset
+        height, width = rgb.shape[:2]
+        probability = cv2.resize(probability, (width, height), interpolation=cv2.INTER_LINEAR)
+        mask = refine_mask(probability, rgb, depth, depth_scale, self.refinement)
+        refine_done = time.perf_counter()
+        plane = None
+        if depth is not None and K is not None:
+            plane = fit_hair_plane(backproject(mask, depth, np.asarray(K, dtype=np.float64), depth_scale))
+        timing = SegmentTiming(
+            network_ms=1e3 * (network_done - started),
+            refine_ms=1e3 * (refine_done - network_done),
+            plane_ms=1e3 * (time.perf_counter() - refine_done),
+        )
+        return SegmentationResult(mask=mask, probability=probability, plane=plane, smoothing_reset=reset, timing=timing)

@@ -1,0 +1,207 @@
+"""Training loop for the hair segmentation network: binary cross-entropy (the paper's loss),
+optionally plus Dice, AdamW with a cosine learning rate, IoU and F1 on the held-out split after
+every epoch, checkpoints that resume exactly, and a seed that fixes the run.
+
+Files in `out_dir`: `last.pt` (model, optimiser, schedule, epoch, history: what --resume reads),
+`best.pt` (weights of the epoch with the best held-out IoU: what `hairbot segment --weights` and
+the segmenter service load) and `history.json` (per-epoch loss and scores, readable).
+
+Reproducibility: augmentation draws from a generator seeded by (seed, epoch, sample index) and the
+shuffle order by (seed, epoch), so a resumed run sees the same data as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import TextIO
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import DataLoader
+
+from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
+from services.segmenter.datasets import SampleSource
+from services.segmenter.metrics import grouped_scores, mask_score, mean_score
+from services.segmenter.model import (
+    CHECKPOINT_FORMAT, HairSegNet, ModelConfig, default_device, save_weights, weights_payload,
+)
+from services.segmenter.progress import ProgressBar
+from services.segmenter.squeezenet import load_imagenet_weights
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainConfig:
+    """Input size in pixels; learning rate per step; dice_weight 0 = BCE alone."""
+
+    input_width: int = 224
+    input_height: int = 168
+    epochs: int = 30
+    batch_size: int = 16
+    learning_rate: float = 1e-3
+    weight_decay: float = 1e-4
+    dice_weight: float = 0.0
+    seed: int = 0
+    workers: int = 0
+    augment: bool = True
+
+    def __post_init__(self) -> None:
+        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0 or self.dice_weight < 0.0:
+            raise ValueError("epochs and batch_size must be >= 1, learning_rate > 0, dice_weight >= 0")
+
+
+class NetworkSamples(torch.utils.data.Dataset):
+    """Samples as network tensors: image float32 (3, h, w) in [0, 1], mask float32 (1, h, w)."""
+
+    def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None, seed: int) -> None:
+        self.samples, self.size, self.augmentation, self.seed = samples, size, augmentation, seed
+        self.epoch = 0
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+        sample = self.samples[index]
+        if self.augmentation is None:
+            rgb, mask = fit_to_input(sample.rgb, sample.mask, self.size)
+        else:
+            rng = np.random.default_rng((self.seed, self.epoch, index))
+            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation)
+        image = torch.from_numpy(rgb).permute(2, 0, 1).float().div_(255.0)
+        return image, torch.from_numpy(mask).float()[None]
+
+
+def segmentation_loss(logits: torch.Tensor, target: torch.Tensor, dice_weight: float) -> torch.Tensor:
+    """Binary cross-entropy on logits, plus dice_weight x (1 - soft Dice) averaged per image."""
+    loss = F.binary_cross_entropy_with_logits(logits, target)
+    if dice_weight > 0.0:
+        p = torch.sigmoid(logits).flatten(1)
+        t = target.flatten(1)
+        dice = (2.0 * (p * t).sum(1) + 1.0) / (p.sum(1) + t.sum(1) + 1.0)  # +1: empty masks score 1
+        loss = loss + dice_weight * (1.0 - dice).mean()
+    return loss
+
+
+@dataclass(frozen=True)
+class EpochReport:
+    epoch: int  # 1-based
+    train_loss: float
+    val_iou: float
+    val_f1: float
+    val_by_style: dict[str, tuple[float, float, int]]  # style -> (IoU, F1, images)
+    seconds: float
+
+
+@torch.no_grad()
+def evaluate(model: HairSegNet, samples: NetworkSamples, metas: Sequence[Mapping[str, str]], device: torch.device, batch_size: int) -> tuple[float, float, dict]:
+    """Mean held-out IoU and F1 at the network's resolution (threshold 0.5), and per style."""
+    model.eval()
+    scores = []
+    for images, masks in DataLoader(samples, batch_size=batch_size):
+        predicted = model(images.to(device)) > 0.0  # logit 0 = probability 0.5
+        for p, t in zip(predicted.cpu().numpy()[:, 0], masks.numpy()[:, 0] > 0.5, strict=True):
+            scores.append(mask_score(p, t))
+    overall = mean_score(scores)
+    by_style = {k: (v.iou, v.f1, v.count) for k, v in grouped_scores(scores, metas, "style").items()}
+    return overall.iou, overall.f1, by_style
+
+
+def train(
+    train_set: SampleSource,
+    val_set: SampleSource,
+    config: TrainConfig,
+    out_dir: Path,
+    *,
+    resume: Path | None = None,
+    imagenet_weights: Path | None = None,
+    device: torch.device | None = None,
+    log: Callable[[str], None] = print,
+    progress_stream: TextIO | None = sys.stderr,
+) -> list[EpochReport]:
+    """Train (or resume) and return the history of every epoch so far."""
+    if len(train_set) == 0 or len(val_set) == 0:
+        raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
+    device = device or default_device()
+    torch.manual_seed(config.seed)
+    size = (config.input_width, config.input_height)
+    model = HairSegNet(ModelConfig(input_width=config.input_width, input_height=config.input_height))
+    if imagenet_weights is not None and resume is None:
+        load_imagenet_weights(model.encoder, imagenet_weights)
+    model.to(device)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    steps_per_epoch = -(-len(train_set) // config.batch_size)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=config.epochs * steps_per_epoch)
+    history: list[EpochReport] = []
+    if resume is not None:
+        state = _load_checkpoint(resume)
+        if state["train_config"] != asdict(config):
+            raise ValueError(f"{resume} was trained with {state['train_config']}, not {asdict(config)}")
+        model.load_state_dict(state["weights"]["state_dict"])
+        optimizer.load_state_dict(state["optimizer"])
+        schedule.load_state_dict(state["schedule"])
+        history = [EpochReport(**report) for report in state["history"]]
+        log(f"resumed from {resume} after epoch {len(history)}")
+    augmentation = AugmentationConfig() if config.augment else None
+    train_samples = NetworkSamples(train_set, size, augmentation, config.seed)
+    val_samples = NetworkSamples(val_set, size, None, config.seed)
+    val_metas = [val_set.meta(i) for i in range(len(val_set))]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for epoch in range(len(history) + 1, config.epochs + 1):
+        started = time.perf_counter()
+        train_samples.epoch = epoch
+        shuffle = torch.Generator().manual_seed(config.seed * 100_003 + epoch)
+        loader = DataLoader(train_samples, batch_size=config.batch_size, shuffle=True, generator=shuffle,
+                            num_workers=config.workers, drop_last=False)
+        model.train()
+        bar = ProgressBar(f"epoch {epoch}/{config.epochs}", steps_per_epoch, progress_stream)
+        total, seen = 0.0, 0
+        for images, masks in loader:
+            loss = segmentation_loss(model(images.to(device)), masks.to(device), config.dice_weight)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            schedule.step()
+            total += float(loss) * len(images)
+            seen += len(images)
+            bar.step(f"loss {total / seen:.4f}", images=len(images))
+        bar.close()
+        iou, f1, by_style = evaluate(model, val_samples, val_metas, device, config.batch_size)
+        report = EpochReport(epoch, total / seen, iou, f1, by_style, time.perf_counter() - started)
+        is_best = not history or iou > max(r.val_iou for r in history)
+        history.append(report)
+        _save(model, optimizer, schedule, config, history, out_dir, is_best)
+        log(f"epoch {epoch}/{config.epochs}: loss {report.train_loss:.4f}, held-out IoU {iou:.4f}, "
+            f"F1 {f1:.4f}{' (best)' if is_best else ''}, {report.seconds:.1f} s")
+    return history
+
+
+def _load_checkpoint(path: Path) -> dict:
+    state = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not a training checkpoint (a last.pt written by train-segmenter)")
+    return state
+
+
+def checkpoint_config(path: Path) -> TrainConfig:
+    """The configuration a checkpoint was trained with: a resumed run continues with it."""
+    return TrainConfig(**_load_checkpoint(path)["train_config"])
+
+
+def _save(model: HairSegNet, optimizer: torch.optim.Optimizer, schedule: torch.optim.lr_scheduler.LRScheduler,
+          config: TrainConfig, history: list[EpochReport], out_dir: Path, is_best: bool) -> None:
+    state = {
+        "format": CHECKPOINT_FORMAT, "weights": weights_payload(model), "optimizer": optimizer.state_dict(),
+        "schedule": schedule.state_dict(), "train_config": asdict(config), "history": [asdict(r) for r in history],
+    }
+    # Write then rename, so an interrupted save never leaves a corrupt last.pt to resume from.
+    partial = out_dir / "last.pt.partial"
+    torch.save(state, partial)
+    partial.replace(out_dir / "last.pt")
+    if is_best:
+        save_weights(model, out_dir / "best.pt")
+    (out_dir / "history.json").write_text(json.dumps([asdict(r) for r in history], indent=1))

@@ -1,0 +1,169 @@
+"""Inverse kinematics along a comb path: damped least squares on the numpy JACO model.
+
+`solve_path` takes the whole sequence of tool poses (approach, stroke, retreat) and returns one
+joint solution per pose plus a reachability report, never a silently shortened path:
+
+1. The first pose is solved from the given seed (the arm's current state), which picks the arm's
+   configuration branch for the whole stroke.
+2. All other poses are solved together, as one batch, starting from that first solution: numpy
+   costs about the same per iteration for 1 pose as for 100, so this is ~20x faster than a
+   pose-by-pose loop, and bounded steps from a common seed keep every solution on the same branch.
+3. Walking the path in order, any pose whose batch solution did not converge or jumps too far from
+   its predecessor's is solved again, warm-started from the predecessor's solution when that one
+   was reached.
+4. Continuous joints are unwrapped to lie within pi of their predecessor; a remaining joint step
+   larger than `max_joint_jump_rad` between neighbours is reported as a flip.
+
+Errors: position in metres (tool origin), orientation as the angle (rad) of R_target R^T.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from services.trajectory import jaco_model as jm
+
+
+@dataclass(frozen=True, kw_only=True)
+class IKSettings:
+    """Tolerances and step control of the damped-least-squares solver."""
+
+    position_tolerance_m: float = 1e-3
+    orientation_tolerance_rad: float = float(np.radians(1.0))
+    max_iterations: int = 80
+    damping: float = 1e-2  # lambda^2 of DLS, in the weighted error's units (m^2)
+    orientation_weight_m_per_rad: float = 0.1  # 1 deg of orientation error weighs like 1.7 mm
+    max_step_rad: float = 0.15  # largest change of any joint in one iteration
+    max_joint_jump_rad: float = 0.35  # largest change of any joint between neighbouring poses
+
+
+class IKFailure(str, Enum):
+    """Why a pose was not reached."""
+
+    POSITION = "position_error"  # the tool origin stayed farther than the tolerance from the target
+    ORIENTATION = "orientation_error"  # the position converged but the orientation did not
+    JOINT_LIMIT = "joint_limit"  # not converged with joint 2 or 3 pressed against its limit
+    JOINT_JUMP = "joint_jump"  # reached, but a joint moves too far from the previous pose's solution
+
+
+@dataclass(frozen=True)
+class PoseReport:
+    index: int
+    position_error_m: float
+    orientation_error_rad: float
+    failure: IKFailure | None  # None: reached
+
+
+@dataclass(frozen=True)
+class PathIK:
+    """Joint solutions q (N, 6) in rad, SDK convention, and one report per pose."""
+
+    q: np.ndarray
+    reports: tuple[PoseReport, ...]
+
+    @property
+    def reachable(self) -> bool:
+        return all(r.failure is None for r in self.reports)
+
+    @property
+    def failures(self) -> tuple[PoseReport, ...]:
+        return tuple(r for r in self.reports if r.failure is not None)
+
+
+def _pose_errors(targets: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) position and (N, 3) rotation-vector errors, target minus current."""
+    return targets[:, :3, 3] - poses[:, :3, 3], jm.rotation_error(targets[:, :3, :3], poses[:, :3, :3])
+
+
+def solve_batch(
+    targets: np.ndarray,
+    seeds: np.ndarray,
+    tool: jm.Tool | None,
+    limits: jm.JointLimits,
+    settings: IKSettings,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Solve N independent poses (N, 4, 4) from seeds (N, 6).
+
+    Returns q (N, 6), position errors (N,) in m, orientation errors (N,) in rad, and (N,) bool:
+    a bounded joint sits at its limit. Converged poses stop moving; the rest iterate on.
+    """
+    q = np.array(seeds, dtype=np.float64)
+    weight = np.array([1.0, 1.0, 1.0] + [settings.orientation_weight_m_per_rad] * 3)
+    lower = np.where(limits.bounded, limits.lower, -np.inf)
+    upper = np.where(limits.bounded, limits.upper, np.inf)
+    q = np.clip(q, lower, upper)
+    active = np.arange(len(q))
+    pos_err = np.full(len(q), np.inf)
+    rot_err = np.full(len(q), np.inf)
+    for _ in range(settings.max_iterations + 1):
+        J, poses = jm.jacobian(q[active], tool)
+        dp, dr = _pose_errors(targets[active], poses)
+        pos_err[active] = np.linalg.norm(dp, axis=1)
+        rot_err[active] = np.linalg.norm(dr, axis=1)
+        done = (pos_err[active] < settings.position_tolerance_m) & (rot_err[active] < settings.orientation_tolerance_rad)
+        active = active[~done]
+        if active.size == 0:
+            break
+        keep = ~done
+        Jw = J[keep] * weight[None, :, None]
+        error = (np.concatenate([dp[keep], dr[keep]], axis=1) * weight)[..., None]
+        # dq = J^T (J J^T + lambda^2 I)^-1 e: well behaved near singularities (the wrist aligned).
+        gram = Jw @ np.swapaxes(Jw, 1, 2) + settings.damping * np.eye(6)
+        dq = (np.swapaxes(Jw, 1, 2) @ np.linalg.solve(gram, error))[..., 0]
+        biggest = np.max(np.abs(dq), axis=1, keepdims=True)
+        dq *= np.minimum(1.0, settings.max_step_rad / np.maximum(biggest, 1e-12))
+        q[active] = np.clip(q[active] + dq, lower, upper)
+    at_limit = np.any(limits.bounded & ((q <= lower + 1e-9) | (q >= upper - 1e-9)), axis=1)
+    return q, pos_err, rot_err, at_limit
+
+
+def _failure(pos_err: float, rot_err: float, at_limit: bool, settings: IKSettings) -> IKFailure | None:
+    if pos_err < settings.position_tolerance_m and rot_err < settings.orientation_tolerance_rad:
+        return None
+    if at_limit:
+        return IKFailure.JOINT_LIMIT
+    if pos_err >= settings.position_tolerance_m:
+        return IKFailure.POSITION
+    return IKFailure.ORIENTATION
+
+
+def _unwrap_to(q: np.ndarray, reference: np.ndarray, continuous: np.ndarray) -> np.ndarray:
+    """Shift continuous joints of q by whole turns to lie within pi of `reference`."""
+    turns = np.round((q - reference) / (2 * np.pi))
+    return np.where(continuous, q - turns * 2 * np.pi, q)
+
+
+def solve_path(
+    targets: np.ndarray,
+    q_seed: np.ndarray,
+    tool: jm.Tool | None = None,
+    limits: jm.JointLimits | None = None,
+    settings: IKSettings | None = None,
+) -> PathIK:
+    """Joint solutions for tool poses `targets` (N, 4, 4) along a path, from q_seed (6,) in rad."""
+    limits = limits or jm.JointLimits()
+    settings = settings or IKSettings()
+    targets = np.asarray(targets, dtype=np.float64)
+    n = len(targets)
+    continuous = ~limits.bounded
+    first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
+    q, pos_err, rot_err, at_limit = solve_batch(targets, np.repeat(first[0], n, axis=0), tool, limits, settings)
+    q[0], pos_err[0], rot_err[0], at_limit[0] = first[0][0], first[1][0], first[2][0], first[3][0]
+    reports = [PoseReport(0, float(pos_err[0]), float(rot_err[0]), _failure(pos_err[0], rot_err[0], at_limit[0], settings))]
+    for i in range(1, n):
+        q[i] = _unwrap_to(q[i], q[i - 1], continuous)
+        failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
+        # Re-solve from the predecessor only where that is a good warm start (it was reached);
+        # inside an unreachable stretch a retry per pose would cost ~10 ms each and fail anyway.
+        retry = failure is not None or np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
+        if retry and reports[-1].failure is None:
+            one = solve_batch(targets[i : i + 1], q[i - 1 : i], tool, limits, settings)
+            q[i], pos_err[i], rot_err[i], at_limit[i] = _unwrap_to(one[0][0], q[i - 1], continuous), one[1][0], one[2][0], one[3][0]
+            failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
+        if failure is None and np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad:
+            failure = IKFailure.JOINT_JUMP
+        reports.append(PoseReport(i, float(pos_err[i]), float(rot_err[i]), failure))
+    return PathIK(q, tuple(reports))

@@ -1,0 +1,177 @@
+"""Kinematic model of the Kinova JACO 2, six joints, curved 60-degree wrist (j2n6s300).
+
+Built from the classic Denavit-Hartenberg parameters that the arm's firmware uses (published in
+Kinova's ROS driver, kinova_arm_kinematics.cpp). Joint angles are those the Kinova SDK reports,
+converted to radians: DH angle theta_i = SIGN[i] * q_i + OFFSET[i]. A real arm's readings need no
+translation anywhere in the system.
+
+Frames (all 4x4 float64 homogeneous matrices mapping a local frame into the base frame, metres):
+- base: Kinova's DH frame 0, origin at the bottom of the base, z up along joint 1.
+- end effector ("flange" on the CLI): DH frame 6, on the hand's axis 0.16 m (D6) beyond the wrist,
+  at the 3-finger hand's grasp point; z points out of the hand, away from the wrist.
+- tool: a fixed transform from the end effector, `Tool.T_ee_tool`; the comb tool's origin is at its
+  teeth tips, its z axis along the teeth (see `comb_tool`).
+
+The numpy functions here are the fast path (IK, timing, validation); `jaco_urdf.py` turns the same
+parameters into a URDF for pytorch-kinematics, and the tests check that both agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# DH parameters from the arm's firmware (metres, radians).
+D1, D2, D3, D4, D5, D6, E2 = 0.2755, 0.41, 0.2073, 0.0741, 0.0741, 0.16, -0.0098
+_HALF_WRIST = np.radians(60.0) / 2.0
+_WRIST_RATIO = np.sin(_HALF_WRIST) / np.sin(2.0 * _HALF_WRIST)
+DH_A = np.array([0.0, D2, 0.0, 0.0, 0.0, 0.0])
+DH_D = np.array([
+    D1,
+    0.0,
+    E2,
+    -(D3 + _WRIST_RATIO * D4),
+    -(_WRIST_RATIO * D4 + _WRIST_RATIO * D5),
+    -(_WRIST_RATIO * D5 + D6),
+])
+DH_ALPHA = np.array([np.pi / 2, np.pi, np.pi / 2, 2 * _HALF_WRIST, 2 * _HALF_WRIST, np.pi])
+SIGN = np.array([-1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+OFFSET = np.array([0.0, -np.pi / 2, np.pi / 2, 0.0, -np.pi, np.pi / 2])
+
+# Kinova's "home" position as the SDK reports it (275, 167.5, 57.5, 240, 82.5, 75 degrees).
+HOME_Q = np.radians([275.0, 167.5, 57.5, 240.0, 82.5, 75.0])
+
+N_JOINTS = 6
+
+
+@dataclass(frozen=True, kw_only=True)
+class JointLimits:
+    """Per-joint limits in the SDK convention (rad, rad/s, rad/s^2, rad/s^3).
+
+    Ranges: joints 2 and 3 are bounded (Kinova's URDF: [47, 313] and [19, 341] degrees); joints
+    1, 4, 5, 6 are continuous (lower = -inf, upper = +inf). Velocities are the URDF's (36 deg/s for
+    joints 1-3, 48 deg/s for 4-6). Kinova publishes no acceleration or jerk limits; ours are chosen
+    for an arm touching a head: at a ~0.7 m lever arm, 0.6 rad/s^2 is ~0.4 m/s^2 at the comb, and a
+    jerk of 3 rad/s^3 takes 0.2 s to reach that acceleration, so every change of speed is gradual.
+    """
+
+    lower: np.ndarray = field(default_factory=lambda: np.radians([-np.inf, 47.0, 19.0, -np.inf, -np.inf, -np.inf]))
+    upper: np.ndarray = field(default_factory=lambda: np.radians([np.inf, 313.0, 341.0, np.inf, np.inf, np.inf]))
+    velocity: np.ndarray = field(default_factory=lambda: np.radians([36.0, 36.0, 36.0, 48.0, 48.0, 48.0]))
+    acceleration: np.ndarray = field(default_factory=lambda: np.array([0.6, 0.6, 0.6, 0.8, 0.8, 0.8]))
+    jerk: np.ndarray = field(default_factory=lambda: np.array([3.0, 3.0, 3.0, 4.0, 4.0, 4.0]))
+
+    def __post_init__(self) -> None:
+        for name in ("lower", "upper", "velocity", "acceleration", "jerk"):
+            value = np.asarray(getattr(self, name), dtype=np.float64)
+            if value.shape != (N_JOINTS,):
+                raise ValueError(f"JointLimits.{name} must have {N_JOINTS} values, got shape {value.shape}")
+            object.__setattr__(self, name, value)
+        if np.any(self.lower >= self.upper):
+            raise ValueError("JointLimits: every lower bound must be below its upper bound")
+        if np.any(self.velocity <= 0) or np.any(self.acceleration <= 0) or np.any(self.jerk <= 0):
+            raise ValueError("JointLimits: velocity, acceleration and jerk limits must be positive")
+
+    @property
+    def bounded(self) -> np.ndarray:
+        """(6,) bool: which joints have a finite range (joints 2 and 3 on the JACO)."""
+        return np.isfinite(self.lower) & np.isfinite(self.upper)
+
+
+@dataclass(frozen=True)
+class Tool:
+    """A rigid tool: its name and the 4x4 pose of the tool frame in the end-effector frame."""
+
+    name: str
+    T_ee_tool: np.ndarray
+
+    def __post_init__(self) -> None:
+        matrix = np.asarray(self.T_ee_tool, dtype=np.float64)
+        if matrix.shape != (4, 4) or not np.allclose(matrix[3], [0, 0, 0, 1]):
+            raise ValueError(f"Tool {self.name!r}: T_ee_tool must be a 4x4 homogeneous matrix")
+        if not np.allclose(matrix[:3, :3] @ matrix[:3, :3].T, np.eye(3), atol=1e-9):
+            raise ValueError(f"Tool {self.name!r}: the rotation part of T_ee_tool is not orthonormal")
+        object.__setattr__(self, "T_ee_tool", matrix)
+
+
+def comb_tool(offset_m: float = 0.12, yaw_rad: float = 0.0) -> Tool:
+    """The comb held in the hand: origin at the teeth tips, `offset_m` along end-effector z.
+
+    Tool z is along the teeth (pointing out of the hand, into the hair when combing), tool y is
+    the direction the comb sweeps, x = y cross z runs along the comb's spine. `yaw_rad` turns the
+    comb about z in the hand, for grips that do not line the spine up with the hand's x axis.
+    """
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    matrix = np.eye(4)
+    matrix[:2, :2] = [[c, -s], [s, c]]
+    matrix[2, 3] = offset_m
+    return Tool("comb", matrix)
+
+
+def forward_kinematics_frames(q: np.ndarray) -> np.ndarray:
+    """Poses of DH frames 0..6 for joint angles q (..., 6) in rad; returns (..., 7, 4, 4)."""
+    q = np.asarray(q, dtype=np.float64)
+    theta = SIGN * q + OFFSET
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
+    # Classic DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha), built for every joint at once.
+    links = np.zeros(q.shape + (4, 4))
+    links[..., 0, 0], links[..., 0, 1], links[..., 0, 2] = ct, -st * ca, st * sa
+    links[..., 1, 0], links[..., 1, 1], links[..., 1, 2] = st, ct * ca, -ct * sa
+    links[..., 2, 1], links[..., 2, 2] = sa, ca
+    links[..., 0, 3], links[..., 1, 3], links[..., 2, 3] = DH_A * ct, DH_A * st, DH_D
+    links[..., 3, 3] = 1.0
+    frames = np.empty(q.shape[:-1] + (N_JOINTS + 1, 4, 4))
+    frames[..., 0, :, :] = np.eye(4)
+    for i in range(N_JOINTS):
+        frames[..., i + 1, :, :] = frames[..., i, :, :] @ links[..., i, :, :]
+    return frames
+
+
+def forward_kinematics(q: np.ndarray, tool: Tool | None = None) -> np.ndarray:
+    """Pose (..., 4, 4) of the end effector, or of `tool` when given, for q (..., 6) in rad."""
+    pose = forward_kinematics_frames(q)[..., N_JOINTS, :, :]
+    return pose if tool is None else pose @ tool.T_ee_tool
+
+
+def jacobian(q: np.ndarray, tool: Tool | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Geometric Jacobian in the base frame and the pose, for q (..., 6) in rad.
+
+    Returns (J (..., 6, 6), pose (..., 4, 4)): rows 0-2 map dq to the tool origin's linear velocity
+    (m/s), rows 3-5 to its angular velocity (rad/s), both in base-frame axes.
+    """
+    frames = forward_kinematics_frames(q)
+    pose = frames[..., N_JOINTS, :, :]
+    if tool is not None:
+        pose = pose @ tool.T_ee_tool
+    # Joint i turns frame i about its parent's z axis; SIGN flips joint 1's direction.
+    axes = frames[..., :N_JOINTS, :3, 2] * SIGN[:, None]
+    origins = frames[..., :N_JOINTS, :3, 3]
+    lever = pose[..., None, :3, 3] - origins
+    J = np.empty(np.shape(q)[:-1] + (6, N_JOINTS))
+    J[..., :3, :] = np.swapaxes(np.cross(axes, lever), -1, -2)
+    J[..., 3:, :] = np.swapaxes(axes, -1, -2)
+    return J, pose
+
+
+def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rotation vector (..., 3) of R_target R^T in base axes: the angular step from R to R_target."""
+    dR = R_target @ np.swapaxes(R, -1, -2)
+    skew = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1)
+    cos_angle = np.clip((np.trace(dR, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos_angle)
+    sin_angle = np.sin(angle)
+    # Near 0 the ratio angle/(2 sin) tends to 1/2; near pi the skew part vanishes, so recover the
+    # axis from the symmetric part instead.
+    small = sin_angle < 1e-6
+    scale = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, sin_angle)))
+    vector = skew * scale[..., None]
+    near_pi = small & (cos_angle < 0)
+    if np.any(near_pi):
+        sym = (dR + np.eye(3)) / 2.0
+        axis_index = np.argmax(np.diagonal(sym, axis1=-2, axis2=-1), axis=-1)
+        axis = np.take_along_axis(sym, axis_index[..., None, None], axis=-1)[..., 0]
+        axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
+        vector = np.where(near_pi[..., None], axis * np.pi, vector)
+    return vector
