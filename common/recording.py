@@ -22,7 +22,7 @@ from typing import Iterator, NamedTuple
 import zenoh
 from mcap.exceptions import McapError
 from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Message as McapMessage
+from mcap.records import Channel, Footer, Message as McapMessage
 from mcap.writer import CompressionType, Writer
 
 from common.bus import BusSettings, open_bus
@@ -104,6 +104,8 @@ def read_recording(path: str | Path, topics: set[str] | None = None) -> Iterator
     with open(path, "rb") as f:
         try:
             for record in StreamReader(f, validate_crcs=True).records:
+                if isinstance(record, Footer):
+                    return
                 if isinstance(record, Channel):
                     channels[record.id] = record
                 elif isinstance(record, McapMessage):

@@ -1,0 +1,81 @@
+"""Record then replay through real processes: every message comes back, in order, byte-identical."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import threading
+import time
+
+from common.bench_bus import synthetic_frame
+from common.bus import open_bus
+from common.messages import PathRequest
+from common.recording import read_recording
+from tests.conftest import REPO, hairbot
+
+
+def per_topic(items):
+    out = {}
+    for topic, data in items:
+        out.setdefault(topic, []).append(data)
+    return out
+
+
+def _start_recorder(router_env, bus, out, topics):
+    proc = subprocess.Popen(hairbot("record", str(out), "--keys", *topics), cwd=REPO, env=router_env,
+                            stderr=subprocess.PIPE, text=True)
+    pubs = {t: bus.publisher(t) for t in topics}
+    deadline = time.monotonic() + 30
+    while not all(p.has_subscribers() for p in pubs.values()):
+        assert time.monotonic() < deadline and proc.poll() is None, "recorder did not subscribe"
+        time.sleep(0.05)
+    time.sleep(0.2)
+    return proc, pubs
+
+
+def test_record_then_replay_is_byte_identical_and_in_order(router_env, bus_settings, tmp_path):
+    out = tmp_path / "run.mcap"
+    sent: list[tuple[str, bytes]] = []
+    with open_bus(bus_settings, "test", alive=False) as bus:
+        proc, pubs = _start_recorder(router_env, bus, out, ["path/request", "camera/rgbd"])
+        for i in range(30):
+            sent.append(("path/request", pubs["path/request"].put(PathRequest(request_id=f"r{i}", x=1.0, y=2.0))))
+            if i % 3 == 0:
+                sent.append(("camera/rgbd", pubs["camera/rgbd"].put(synthetic_frame(i))))
+            time.sleep(0.02)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(10) == 0, proc.stderr.read()
+
+    recorded = [(r.topic, r.data) for r in read_recording(out)]
+    assert per_topic(recorded) == per_topic(sent)  # commands overtake frames (priority): order holds per topic
+    log_times = [r.log_time_ns for r in read_recording(out)]
+    span_s = (log_times[-1] - log_times[0]) / 1e9
+
+    got: list[tuple[str, bytes]] = []
+    lock = threading.Lock()
+    with open_bus(bus_settings, "test-replay", alive=False) as bus:
+        for topic in ("path/request", "camera/rgbd"):
+            bus.subscribe_raw(bus.key(topic), lambda s, t=topic: (lock.acquire(), got.append((t, s.payload.to_bytes())), lock.release()))
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        rc = subprocess.run(hairbot("replay", str(out)), cwd=REPO, env=router_env, capture_output=True, text=True, timeout=60)
+        elapsed = time.monotonic() - t0
+        time.sleep(0.5)
+    assert rc.returncode == 0, rc.stderr
+    assert per_topic(got) == per_topic(sent)
+    assert elapsed >= 0.9 * span_s, "replay keeps the original timing"
+
+
+def test_kill_9_loses_at_most_the_last_chunk(router_env, bus_settings, tmp_path):
+    out = tmp_path / "killed.mcap"
+    with open_bus(bus_settings, "test", alive=False) as bus:
+        proc, pubs = _start_recorder(router_env, bus, out, ["camera/rgbd"])
+        frames = [pubs["camera/rgbd"].put(synthetic_frame(i)) or time.sleep(0.05) for i in range(20)]
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(5)
+    got = list(read_recording(out))
+    per_chunk = 4 * 1024 * 1024 // len(synthetic_frame(0).encode()) + 1
+    assert len(frames) - per_chunk <= len(got) < len(frames) + 1
+    assert all(r.topic == "camera/rgbd" for r in got)
