@@ -1,16 +1,83 @@
-"""The camera_kinect service (its logic lands with its own issue; the bus wiring is real now)."""
+"""camera_kinect: publishes RGB-D frames on camera/rgbd from the simulated world, a recording or a Kinect v1."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext, consume
+import numpy as np
+
+from common.errors import ConfigError
+from common.messages import RgbdFrame
+from common.runtime import ServiceContext
+from common.wire import spec
+from services.camera_kinect.calibration import load_calibration
+from services.camera_kinect.sources import FrameSource
 
 
 @dataclass(kw_only=True)
 class Settings:
-    """[camera_kinect]: no settings yet."""
+    """[camera_kinect]: where frames come from."""
+
+    source: str = spec("sim", choices=("sim", "replay", "kinect"))
+    rate_hz: float = spec(30.0, lo=1, hi=60, doc="frames per second published")
+    calibration: str = spec("", doc="JSON with K and T_base_cam (see services/camera_kinect/README.md); sim: overrides the sim's")
+    sim_style: str = spec("medium-wavy", doc="sim: LENGTH-CURL, e.g. long-wavy")
+    sim_color: str = spec("brown", choices=("black", "brown", "auburn", "blond", "grey"))
+    sim_view: str = spec("left", choices=("left", "front", "right"))
+    sim_seed: int = spec(0, lo=0, hi=2**31)
+    sim_motion: float = spec(1.0, lo=0, hi=5, doc="sim: how much the person sways (0: still)")
+    replay_file: str = spec("", doc="replay: an MCAP file holding camera/rgbd")
+    replay_loop: bool = spec(True)
+    kinect_index: int = spec(0, lo=0, hi=16, doc="kinect: device index")
+
+
+def open_source(s: Settings) -> FrameSource:
+    calibration = load_calibration(s.calibration) if s.calibration else None
+    if s.source == "sim":
+        from services.camera_kinect.source_sim import SimSource
+
+        return SimSource(s.sim_style, s.sim_color, s.sim_view, s.sim_seed, s.sim_motion, s.rate_hz)
+    if s.source == "replay":
+        from services.camera_kinect.source_replay import ReplaySource
+
+        return ReplaySource(s.replay_file, s.replay_loop, s.rate_hz)
+    from services.camera_kinect.source_kinect import KinectSource
+
+    if calibration is None:
+        raise ConfigError("[camera_kinect] source kinect needs a calibration file (K and T_base_cam): set calibration")
+    return KinectSource(calibration, s.kinect_index, s.rate_hz)
 
 
 def run(ctx: ServiceContext) -> None:
-    consume(ctx)
+    s: Settings = ctx.settings
+    source = open_source(s)
+    override = load_calibration(s.calibration) if s.calibration and s.source == "sim" else None
+    pub = ctx.bus.publisher("camera/rgbd")
+    strokes = ctx.bus.inbox("sim/stroke") if s.source == "sim" else None
+    period, start = 1.0 / s.rate_hz, time.monotonic()
+    n = 0
+    try:
+        while ctx.running():
+            if strokes is not None:
+                for stroke in strokes.drain("sim/stroke"):
+                    source.apply_stroke(stroke.poses, stroke.times_s, stroke.width_m, stroke.depth_m)
+                    ctx.log.info("applied stroke %s (%d poses) to the simulated hair", stroke.trajectory_id, len(stroke.poses))
+            capture = source.read(time.monotonic() - start)
+            if capture is None:
+                ctx.log.info("source ended after %d frames", n)
+                break
+            K, T = (override.K, override.T_base_cam) if override else (capture.K, capture.T_base_cam)
+            pub.put(RgbdFrame(stamp_ns=time.time_ns(), source=source.name, K=np.asarray(K, float),
+                              T_base_cam=np.asarray(T, float), depth_scale=0.001, rgb=capture.rgb, depth=capture.depth_mm))
+            n += 1
+            # Deadline scheduling: a slow frame is followed by a shorter wait, never by a backlog.
+            next_due = start + n * period
+            if not ctx.sleep(max(0.0, next_due - time.monotonic())):
+                break
+            if time.monotonic() - next_due > period:
+                n = int((time.monotonic() - start) / period)
+    finally:
+        source.close()
+    while ctx.running():  # a finished replay stays up (and visible) until stopped
+        ctx.sleep(0.2)

@@ -113,3 +113,17 @@ def test_missing_router_gives_a_clear_error(tmp_path):
     out = subprocess.run(hairbot("run", "planner"), cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 1
     assert "cannot join the bus at tcp/127.0.0.1:9" in out.stderr and "hairbot up" in out.stderr
+
+
+def test_outside_program_stop_decodes_as_a_valid_stop(router_env, bus_settings, tmp_path):
+    """examples/emergency_stop.py uses only zenoh + msgpack and the documented schema."""
+    src = (REPO / "examples/emergency_stop.py").read_text().replace("tcp/127.0.0.1:7447", bus_settings.connect[0])
+    script = tmp_path / "stop.py"
+    script.write_text(src)
+    with open_bus(bus_settings, "t", alive=False) as bus:
+        inbox = bus.inbox("arm/stop")
+        time.sleep(0.3)
+        out = subprocess.run([sys.executable, str(script), "test", "reason"], capture_output=True, text=True, timeout=30)
+        assert out.returncode == 0, out.stderr
+        got = inbox.get(timeout=5)
+    assert got is not None and got.message.reason == "test reason" and bus.counters.dropped["arm/stop"] == 0

@@ -1,0 +1,51 @@
+# `docker compose up`: the Zenoh router and one container per service, all from one image.
+# Services are clients of the router (no multicast in containers). Other apps join at tcp/127.0.0.1:7447.
+# The web page is on http://127.0.0.1:8080 (published on loopback only).
+x-service: &service
+  build: .
+  image: hairbot:latest
+  restart: unless-stopped
+  depends_on: [zenoh]
+  environment:
+    HAIRBOT__BUS__CONNECT: '["tcp/zenoh:7447"]'
+    HAIRBOT__BUS__CONNECT_TIMEOUT_S: "60"
+  volumes:
+    - ./config:/app/config:ro
+
+services:
+  zenoh:
+    image: eclipse/zenoh:1.10.2
+    restart: unless-stopped
+    command: ["--listen", "tcp/0.0.0.0:7447", "--no-multicast-scouting"]
+    ports:
+      - "127.0.0.1:7447:7447"
+
+  camera_kinect:
+    <<: *service
+    command: ["run", "camera_kinect"]
+    devices:
+      - /dev/bus/usb:/dev/bus/usb  # a real Kinect v1 ([camera_kinect] source = "kinect")
+
+  segmenter:
+    <<: *service
+    command: ["run", "segmenter"]  # on an NVIDIA host add -f docker-compose.gpu.yml
+
+  planner:
+    <<: *service
+    command: ["run", "planner"]
+
+  trajectory:
+    <<: *service
+    command: ["run", "trajectory"]
+
+  arm_jaco:
+    <<: *service
+    command: ["run", "arm_jaco"]
+    devices:
+      - /dev/bus/usb:/dev/bus/usb  # the JACO's USB link ([arm_jaco] backend = "jaco")
+
+  ui_bridge:
+    <<: *service
+    command: ["run", "ui_bridge"]
+    ports:
+      - "127.0.0.1:8080:8080"
