@@ -35,6 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_config_arguments(up)
     up.add_argument("--rerun", nargs="+", metavar="MODE", default=["off"],
                     help="off | serve (web viewer on localhost) | save FILE.rrd | view (native viewer)")
+    up.add_argument("--rerun-port", type=int, default=RERUN_PORT, help="the rerun gRPC server's port")
     up.add_argument("--services", default=",".join(SERVICES), help="comma-separated subset to start")
     up.add_argument("--start-timeout", type=float, default=90.0, help="seconds for every service to come up")
     up.add_argument("--log-dir", default=os.environ.get("HAIRBOT_LOG_DIR", str(Path.home() / ".local/state/hairbot/logs")))
@@ -145,8 +146,8 @@ class Monitor:
         return n / window
 
 
-def _rerun_command(mode: list[str]) -> list[str] | None:
-    base = ["rerun", "--bind", "127.0.0.1", "--port", str(RERUN_PORT)]
+def _rerun_command(mode: list[str], port: int) -> list[str] | None:
+    base = ["rerun", "--bind", "127.0.0.1", "--port", str(port)]
     if mode[0] == "off":
         return None
     if mode[0] == "serve":
@@ -171,16 +172,24 @@ def _table(children: list[Child], monitor: Monitor) -> str:
     return "\n".join(lines)
 
 
+def _signal_group(p: subprocess.Popen, sig: int) -> None:
+    """Each child leads its own process group: signal all of it (the `rerun` wrapper has a child)."""
+    try:
+        os.killpg(p.pid, sig)
+    except ProcessLookupError:
+        pass
+
+
 def _stop_all(procs: list[subprocess.Popen]) -> None:
     for p in procs:
         if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
+            _signal_group(p, signal.SIGINT)  # as Ctrl-C: rerun finishes its .rrd on SIGINT
     deadline = time.monotonic() + STOP_TIMEOUT_S
     for p in procs:
         try:
             p.wait(max(0.0, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
-            p.kill()
+            _signal_group(p, signal.SIGKILL)
             p.wait()
 
 
@@ -219,15 +228,18 @@ def _up(args: argparse.Namespace) -> int:
     support: list[Child] = []  # router (and rerun), stopped last
     children: list[Child] = []
     try:
-        rerun_cmd = _rerun_command(args.rerun)
+        rerun_cmd = _rerun_command(args.rerun, args.rerun_port)
         if rerun_cmd:
             if shutil.which("rerun") is None:
                 raise ConfigError("--rerun needs the `rerun` command of rerun-sdk on PATH")
             from common.observe import disable_analytics
 
             disable_analytics()
-            support.append(spawn("rerun", rerun_cmd))
-            env.update(HAIRBOT__RERUN__MODE="connect", HAIRBOT__RERUN__URL=f"rerun+http://127.0.0.1:{RERUN_PORT}/proxy",
+            viewer = spawn("rerun", rerun_cmd)
+            support.append(viewer)
+            if not _wait_port("127.0.0.1", args.rerun_port, 15.0, viewer.proc):
+                raise HairbotError(f"rerun did not start on port {args.rerun_port} (is another viewer running?):\n{viewer.tail()}")
+            env.update(HAIRBOT__RERUN__MODE="connect", HAIRBOT__RERUN__URL=f"rerun+http://127.0.0.1:{args.rerun_port}/proxy",
                        HAIRBOT__RERUN__RECORDING_ID=str(uuid.uuid4()))
         router = spawn("router", [sys.executable, "-m", "common.cli", "run", "router", *cfg_args])
         support.append(router)
@@ -235,7 +247,7 @@ def _up(args: argparse.Namespace) -> int:
             raise HairbotError(f"the Zenoh router did not start on {host}:{port}:\n{router.tail()}")
         print(f"router on tcp/{host}:{port}; logs in {log_dir}")
         if rerun_cmd and args.rerun[0] == "serve":
-            print(f"rerun web viewer: http://127.0.0.1:{RERUN_WEB_PORT}/?url=rerun%2Bhttp://127.0.0.1:{RERUN_PORT}/proxy")
+            print(f"rerun web viewer: http://127.0.0.1:{RERUN_WEB_PORT}/?url=rerun%2Bhttp://127.0.0.1:{args.rerun_port}/proxy")
         for name in names:
             children.append(spawn(name, [sys.executable, "-m", "common.cli", "run", name, *cfg_args]))
         return _supervise(children, bus_settings, args.start_timeout, stop)

@@ -68,7 +68,7 @@ class Visualizer:
             rr.log(topic, rr.Transform3D(translation=msg.T_base_cam[:3, 3], mat3x3=msg.T_base_cam[:3, :3]))
             h, w = msg.depth.shape
             rr.log(topic, rr.Pinhole(image_from_camera=msg.K, width=w, height=h))
-            rr.log(f"{topic}/rgb", rr.Image(msg.rgb))
+            rr.log(f"{topic}/rgb", rr.Image(msg.rgb).compress(jpeg_quality=80))
             rr.log(f"{topic}/depth", rr.DepthImage(msg.depth, meter=1.0 / msg.depth_scale))
         elif isinstance(msg, m.HairMask) and self._image_due(topic, stamp):
             rr.log(topic, rr.SegmentationImage(msg.mask))

@@ -56,3 +56,11 @@ def bus_settings(router_env):
     from common.bus import BusSettings
 
     return BusSettings(connect=[f"tcp/127.0.0.1:{router_env['HAIRBOT_TEST_PORT']}"])
+
+
+@pytest.fixture
+def up_env(tmp_path):
+    """Env for `hairbot up` with its own router port and log folder."""
+    endpoint = f'["tcp/127.0.0.1:{free_port()}"]'
+    return dict(os.environ, HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint, PYTHONUNBUFFERED="1",
+                HAIRBOT_LOG_DIR=str(tmp_path / "logs"))

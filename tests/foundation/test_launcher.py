@@ -2,23 +2,13 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import time
 
 import psutil
-import pytest
-
 from common.runtime import SERVICES
-from tests.conftest import REPO, free_port, hairbot
-
-
-@pytest.fixture
-def up_env(tmp_path):
-    endpoint = f'["tcp/127.0.0.1:{free_port()}"]'
-    return dict(os.environ, HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint, PYTHONUNBUFFERED="1",
-                HAIRBOT_LOG_DIR=str(tmp_path / "logs"))
+from tests.conftest import REPO, hairbot
 
 
 def test_up_status_and_clean_stop(up_env):

@@ -1,0 +1,26 @@
+"""`hairbot up --rerun save FILE`: the services' published messages land in one rerun recording."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+from tests.conftest import REPO, free_port, hairbot
+
+
+def test_rerun_save_records_camera_entities(up_env, tmp_path):
+    rrd = tmp_path / "run.rrd"
+    up = subprocess.Popen(hairbot("up", "--services", "camera_kinect", "--rerun", "save", str(rrd),
+                                  "--rerun-port", str(free_port())),
+                          cwd=REPO, env=up_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and (not rrd.exists() or rrd.stat().st_size < 2_000_000):
+        assert up.poll() is None, up.stdout.read()
+        time.sleep(0.5)
+    up.send_signal(signal.SIGINT)
+    out, _ = up.communicate(timeout=15)
+    assert up.returncode == 0, out
+    stats = subprocess.run(["rerun", "rrd", "stats", str(rrd)], capture_output=True, text=True, timeout=60)
+    for entity in ("/camera/rgbd", "/camera/rgbd/rgb", "/camera/rgbd/depth"):
+        assert f"{entity}:" in stats.stdout, stats.stdout + stats.stderr
