@@ -30,6 +30,7 @@ class Settings:
     replay_file: str = spec("", doc="replay: an MCAP file holding camera/rgbd")
     replay_loop: bool = spec(True)
     kinect_index: int = spec(0, lo=0, hi=16, doc="kinect: device index")
+    kinect_depth: str = spec("registered", choices=("registered", "raw11"), doc="kinect: libfreenect's registered mm, or raw 11-bit codes converted here (fakenect)")
 
 
 def open_source(s: Settings) -> FrameSource:
@@ -46,7 +47,7 @@ def open_source(s: Settings) -> FrameSource:
 
     if calibration is None:
         raise ConfigError("[camera_kinect] source kinect needs a calibration file (K and T_base_cam): set calibration")
-    return KinectSource(calibration, s.kinect_index, s.rate_hz)
+    return KinectSource(calibration, s.kinect_index, s.rate_hz, s.kinect_depth)
 
 
 def run(ctx: ServiceContext) -> None:

@@ -1,0 +1,163 @@
+"""The camera service as a real process: sim frames, strokes reaching the sim, replay, Kinect via fakenect."""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from common.bus import open_bus
+from common.errors import ConfigError, HardwareUnavailable
+from common.messages import RgbdFrame
+from services.camera_kinect.calibration import load_calibration
+from services.camera_kinect.fakenect_dump import write_fakenect_dump
+from services.camera_kinect.kinect_depth import mm_to_raw11, raw11_to_mm
+from tests.conftest import REPO, hairbot
+
+FAKENECT_DIR = next(iter(glob.glob("/usr/lib/*/fakenect")), None)
+
+
+def half_code_step_mm(mm) -> np.ndarray:
+    """Half the depth step between neighbouring 11-bit codes (3.07 mm x depth_m^2) plus rounding."""
+    return 0.5 * 3.0711 * (np.asarray(mm, float) / 1000) ** 2 + 1.0
+
+
+def _collect(inbox, n: int, timeout: float) -> list[RgbdFrame]:
+    frames, deadline = [], time.monotonic() + timeout
+    while len(frames) < n and time.monotonic() < deadline:
+        got = inbox.get(timeout=0.5)
+        if got:
+            frames.append(got.message)
+    return frames
+
+
+def _camera(router_env, *sets: str, env: dict | None = None) -> subprocess.Popen:
+    args = [a for s in sets for a in ("--set", s)]
+    return subprocess.Popen(hairbot("run", "camera_kinect", *args), cwd=REPO, env=env or router_env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _stop(proc: subprocess.Popen) -> str:
+    proc.send_signal(signal.SIGTERM)
+    out, _ = proc.communicate(timeout=10)
+    return out
+
+
+def test_sim_frames_at_the_camera_rate(router_env, bus_settings):
+    with open_bus(bus_settings, "t", alive=False) as bus:
+        inbox = bus.inbox("camera/rgbd")
+        proc = _camera(router_env)
+        try:
+            frames = _collect(inbox, 45, 90)
+        finally:
+            out = _stop(proc)
+    assert len(frames) == 45, out
+    f = frames[-1]
+    assert f.source == "sim" and f.rgb.shape == (480, 640, 3) and f.depth.dtype == np.uint16
+    assert 500 < np.median(f.depth[f.depth > 0]) < 1500, "the head is about 0.8 m away"
+    assert abs(f.K[0, 0] - 525) < 30 and np.allclose(f.T_base_cam[3], [0, 0, 0, 1])
+    rate = (len(frames) - 16) / ((frames[-1].stamp_ns - frames[15].stamp_ns) / 1e9)
+    # Paced at the configured 30 Hz, never faster; the speed figure itself is `hairbot sim bench`'s.
+    assert 8 < rate < 32, f"{rate:.1f} frames/s"
+
+
+def test_replay_source_publishes_the_recorded_frames(router_env, bus_settings, tmp_path):
+    from common.bench_bus import synthetic_frame
+    from common.recording import McapRecorder
+
+    rec = McapRecorder(tmp_path / "cam.mcap", ["camera/rgbd"])
+    originals = [synthetic_frame(i) for i in range(3)]
+    for f in originals:
+        rec.put("camera/rgbd", f.encode())
+    rec.close()
+    with open_bus(bus_settings, "t", alive=False) as bus:
+        inbox = bus.inbox("camera/rgbd")
+        proc = _camera(router_env, "camera_kinect.source=replay", f"camera_kinect.replay_file={tmp_path / 'cam.mcap'}")
+        try:
+            frames = _collect(inbox, 6, 30)
+        finally:
+            _stop(proc)
+    assert len(frames) == 6 and all(f.source == "replay" for f in frames)
+    assert any(np.array_equal(frames[-1].rgb, o.rgb) for o in originals)
+
+
+def test_bad_sources_fail_with_what_to_do(router_env, tmp_path):
+    out = subprocess.run(hairbot("run", "camera_kinect", "--set", "camera_kinect.source=replay"), cwd=REPO,
+                         env=router_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and "replay_file '' does not exist" in out.stderr and "hairbot record" in out.stderr
+    out = subprocess.run(hairbot("run", "camera_kinect", "--set", "camera_kinect.source=kinect"), cwd=REPO,
+                         env=router_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and "needs a calibration file" in out.stderr
+    bad = tmp_path / "cal.json"
+    bad.write_text(json.dumps({"K": np.eye(3).tolist(), "T_base_cam": (2 * np.eye(4)).tolist()}))
+    with pytest.raises(ConfigError, match="not a rigid transform"):
+        load_calibration(bad)
+
+
+def test_kinect_source_without_the_library_names_the_install_step(monkeypatch):
+    from services.camera_kinect import source_kinect
+
+    monkeypatch.setitem(sys.modules, "freenect", None)
+    cal = load_calibration(_write_calibration(Path(os.environ.get("TMPDIR", "/tmp")) / "hairbot-cal.json"))
+    with pytest.raises(HardwareUnavailable, match="apt-get install libfreenect-dev"):
+        source_kinect.KinectSource(cal, 0, 30.0)
+
+
+def test_raw11_round_trip_within_kinect_quantisation():
+    mm = np.arange(500, 4000, 7, dtype=np.uint16)
+    back = raw11_to_mm(mm_to_raw11(mm)).astype(float)
+    assert np.all(np.abs(back - mm) <= half_code_step_mm(mm))
+    assert raw11_to_mm(np.array([2047]))[0] == 0 and mm_to_raw11(np.array([0]))[0] == 2047
+
+
+def _depth_matches(got: np.ndarray, want_mm: np.ndarray) -> bool:
+    want = want_mm.astype(float)
+    valid = (want > 0) & (got > 0)
+    return valid.mean() > 0.3 and bool(np.all(np.abs(got[valid] - want[valid]) <= half_code_step_mm(want[valid])))
+
+
+def _write_calibration(path: Path, K=None, T=None) -> Path:
+    K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]]) if K is None else K
+    path.write_text(json.dumps({"K": np.asarray(K).tolist(), "T_base_cam": (np.eye(4) if T is None else T).tolist()}))
+    return path
+
+
+@pytest.mark.skipif(FAKENECT_DIR is None, reason="Debian's libfreenect (fakenect) not installed (.ci/run installs it)")
+def test_kinect_source_through_libfreenect_and_fakenect(router_env, bus_settings, tmp_path):
+    pytest.importorskip("freenect", reason="the [kinect] extra is not installed (.ci/run installs it)")
+    from services.sim_world.style import HairStyle
+    from services.sim_world.world import World
+
+    world = World(HairStyle.parse("medium-straight", color="blond"), seed=3, motion=0.0)
+    sims = [world.render("left", i / 30) for i in range(45)]  # 1.5 s of playback
+    write_fakenect_dump([(f.rgb, f.depth_mm) for f in sims], tmp_path / "dump")
+    # Debian's fakenect build lacks freenect_camera_to_world, which libfreenect_sync links against
+    # (nothing here calls it): a one-function shim makes the real binding load.
+    shim = tmp_path / "libcamera_to_world_shim.so"
+    (tmp_path / "shim.c").write_text("void freenect_camera_to_world(void *d, int x, int y, int z, double *wx, double *wy)"
+                                     " { (void)d; (void)x; (void)y; (void)z; *wx = 0; *wy = 0; }\n")
+    subprocess.run(["gcc", "-shared", "-fPIC", "-o", str(shim), str(tmp_path / "shim.c")], check=True)
+    cal = _write_calibration(tmp_path / "camera.json", sims[0].K, sims[0].T_base_cam)
+    env = dict(router_env, LD_LIBRARY_PATH=FAKENECT_DIR, LD_PRELOAD=str(shim), FAKENECT_PATH=str(tmp_path / "dump"))
+    with open_bus(bus_settings, "t", alive=False) as bus:
+        inbox = bus.inbox("camera/rgbd")
+        proc = _camera(router_env, "camera_kinect.source=kinect", "camera_kinect.kinect_depth=raw11",
+                       f"camera_kinect.calibration={cal}", env=env)
+        try:
+            frames = _collect(inbox, 4, 30)
+        finally:
+            out = _stop(proc)
+    assert len(frames) == 4, out
+    for f in frames:
+        assert f.source == "kinect" and np.allclose(f.K, sims[0].K) and np.allclose(f.T_base_cam, sims[0].T_base_cam)
+        assert any(np.array_equal(f.rgb, s.rgb) for s in sims), "colour comes through libfreenect unchanged"
+        # Colour and depth are separate streams in libfreenect: the depth may come from a neighbouring frame.
+        assert any(_depth_matches(f.depth, s.depth_mm) for s in sims), "depth is the dump's, within code quantisation"
