@@ -14,6 +14,7 @@ from typing import Callable
 # name -> (module, function returning {"rows": [dict, ...], "notes": [str, ...]}); modules load lazily.
 BENCHES: dict[str, tuple[str, str]] = {
     "bus": ("common.bench", "bench_bus"),
+    "planner": ("services.planner.bench", "bench_command"),
 }
 
 

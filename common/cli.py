@@ -20,6 +20,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("replay", "common.recording", "republish an MCAP recording with its original timing"),
     ("bench", "common.bench", "benchmarks that print a table (or --json)"),
     ("sim", "services.sim_world.cli", "the simulated head, hair and Kinect"),
+    ("plan", "services.planner.cli", "plan a combing path on one image (offline)"),
 ]
 
 

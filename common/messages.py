@@ -75,7 +75,7 @@ class PathRequest(Message):
     y: float = spec(lo=0, hi=MAX_H, doc="pixel row")
     method: str = spec("image", choices=METHODS)
     flip: bool = spec(False, doc="go the other way along the flow")
-    straightness: float = spec(0.0, lo=0.0, hi=1.0, doc="0 follows the flow exactly, 1 is straightest (method straight)")
+    straightness: float = spec(0.8, lo=0.0, hi=1.0, doc="method straight: 0 follows the flow exactly, 1 is straightest")
     frame_seq: int = spec(-1, lo=-1, hi=_I64, doc="the frame the user clicked on; -1 = the latest")
 
 
@@ -88,7 +88,7 @@ class PathCandidate(FromFrame):
     ok: bool = spec()
     reason: str = spec("", doc="why there is no path (ok false), in plain words")
     method: str = spec(choices=METHODS)
-    params: dict[str, float] = spec(dict, doc="the parameters used (step, straightness, ...)")
+    params: dict[str, float | str | bool] = spec(dict, doc="the parameters used (step_px, straightness, integrator, ...)")
     points: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * 4096, doc="(x, y) pixels")
     stop_reason: str = spec("", doc="why the path ended")
     compute_ms: float = spec(0.0, lo=0, hi=1e6)

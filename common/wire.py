@@ -186,12 +186,24 @@ def validate_value(cls: type, name: str, value: Any, hint: Any, s: Spec) -> Any:
         if not isinstance(value, list) or len(value) > MAX_LIST:
             raise _fail(cls, name, f"expected a list of at most {MAX_LIST} strings")
         return [_decode_str(cls, name, v, s) for v in value]
-    if typing.get_origin(hint) is dict and typing.get_args(hint) == (str, float):
+    if typing.get_origin(hint) is dict and typing.get_args(hint)[0] is str:
         if not isinstance(value, dict) or len(value) > 64:
-            raise _fail(cls, name, "expected a map of at most 64 str -> float")
-        return {_decode_str(cls, name, k, Spec(max_len=64)): validate_value(cls, name, v, float, Spec())
+            raise _fail(cls, name, "expected a map of at most 64 entries")
+        return {_decode_str(cls, name, k, Spec(max_len=64)): _decode_scalar(cls, name, v, typing.get_args(hint)[1])
                 for k, v in value.items()}
     raise _fail(cls, name, f"unsupported field type {hint!r}")  # a schema bug, caught by the round-trip tests
+
+
+def _decode_scalar(cls: type, name: str, value: Any, hint: Any) -> Any:
+    """A map value: float, or (for Scalar maps) also bool or a short str."""
+    allowed = typing.get_args(hint) or (hint,)
+    if bool in allowed and type(value) is bool:
+        return value
+    if str in allowed and type(value) is str:
+        return _decode_str(cls, name, value, Spec(max_len=256))
+    if float in allowed and type(value) is not bool:
+        return validate_value(cls, name, value, float, Spec())
+    raise _fail(cls, name, f"map value of type {type(value).__name__} not allowed")
 
 
 def _decode_str(cls: type, name: str, value: Any, s: Spec) -> str:

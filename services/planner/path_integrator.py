@@ -5,8 +5,9 @@ theta is defined modulo pi, so taken literally the step can point backwards and 
 on the spot; here each step's direction is the sign of (cos, sin) that agrees with the heading.
 
 Beyond the paper:
-- `straightness` in [0, 1): the heading is low-passed, h <- normalise(s h + (1 - s) d), d the flow
-  direction. 0 is the paper's path; towards 1 the stroke keeps its direction through waves.
+- `straightness` s in [0, 1]: the heading is low-passed, h <- normalise(s h + (1 - s) d), d the
+  flow direction. 0 is the paper's path; towards 1 the stroke keeps its direction through waves;
+  1 is a straight line along the flow at the start.
 - `integrator`: "euler" samples theta at the nearest pixel, as the paper does; "rk2" (midpoint)
   and "rk4" sample bilinearly and take higher-order steps, so they follow curved flow closely.
 Sampling interpolates doubled-angle vectors coherence * (cos 2 theta, sin 2 theta), zero outside
@@ -54,8 +55,8 @@ class PathParams:
     def __post_init__(self) -> None:
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
-        if not 0.0 <= self.straightness < 1.0:
-            raise ValueError(f"straightness must be in [0, 1), got {self.straightness}")
+        if not 0.0 <= self.straightness <= 1.0:
+            raise ValueError(f"straightness must be in [0, 1], got {self.straightness}")
         if self.step_px <= 0 or self.max_length_px <= 0 or self.max_turn_rad <= 0:
             raise ValueError("step_px, max_length_px and max_turn_rad must be positive")
 
@@ -99,7 +100,7 @@ class _Sampler:
         # ndarray.item in this per-step loop.
         self.c2 = memoryview(np.ascontiguousarray(flow.c2, np.float32).reshape(-1))
         self.s2 = memoryview(np.ascontiguousarray(flow.s2, np.float32).reshape(-1))
-        self.mask = memoryview(np.ascontiguousarray(flow.mask, np.uint8).reshape(-1))
+        self.mask = memoryview(np.ascontiguousarray(flow.mask).view(np.uint8).reshape(-1))
         self.h, self.w = flow.shape
         self.bilinear = bilinear
 

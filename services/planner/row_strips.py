@@ -2,8 +2,9 @@
 
 Why: OpenCV's Sobel, box and morphology filters run single-threaded at 640x480 on these machines,
 but they release the GIL, so threads on strips give close to a 2x speed-up on two cores. And a
-fresh 1 MB array costs page faults on first touch (measured: about 18 of 40 ms of the shock
-filter went to them), so hot paths write into `BufferPool` arrays kept between calls.
+fresh 1 MB array costs page faults on first touch (a first draft of the shock filter that
+allocated every intermediate ran in 39 ms, and in 22 ms with glibc's MALLOC_MMAP_THRESHOLD_
+raised so freed memory was reused), so hot paths write into `BufferPool` arrays kept between calls.
 
 Exactness: a filter whose output at a pixel depends only on input rows within `halo` rows of it
 gives the whole-image result. Each strip is computed with `halo` extra rows of real context on

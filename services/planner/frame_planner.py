@@ -1,0 +1,146 @@
+"""One frame's planning state: the orientation field kept ready, strokes planned on request.
+
+This is the pipeline the `plan` command and the planner service share: RGB -> grey -> shock
+filter (Algorithm 1) -> structure tensor orientation (Algorithm 2) -> flow field masked to the
+hair, once per frame; then per start point a path (Algorithm 3, or its straighter variant), or
+the mesh baseline (built from depth on its first use in the frame).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from services.planner.mesh_baseline import HairMesh, build_hair_mesh, plan_mesh_path
+from services.planner.path_integrator import FlowField, PathParams, trace_path
+from services.planner.plan_result import PlanError, PlanResult
+from services.planner.row_strips import Scratch
+from services.planner.shock_filter import shock_filter
+from services.planner.structure_tensor import OrientationField, find_orientations
+
+METHODS = ("image", "straight", "mesh")
+
+# "image" is the paper's Algorithm 3; "straight" trades some flow alignment for straighter strokes
+# (the paper's viewers preferred long straight strokes; ALGORITHMS.md has the measured trade-off).
+DEFAULT_PATH_PARAMS: dict[str, PathParams] = {
+    "image": PathParams(),
+    "straight": PathParams(integrator="rk2", straightness=0.8),
+}
+
+
+@dataclass(frozen=True)
+class DepthView:
+    """depth_m: (H, W) float32 metres (0 = none); k: 3x3 intrinsics (px); t_base_cam: 4x4 or None."""
+
+    depth_m: np.ndarray
+    k: np.ndarray
+    t_base_cam: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class MeshParams:
+    """Mesh baseline settings; see mesh_baseline.build_hair_mesh."""
+
+    stride: int = 4
+    max_edge_ratio: float = 4.0
+    bottom_band: float = 0.1
+
+
+class FramePlanner:
+    """Planning state of one frame. rgb: (H, W, 3) uint8 RGB; mask: (H, W), nonzero = hair."""
+
+    def __init__(
+        self,
+        rgb: np.ndarray,
+        mask: np.ndarray,
+        depth: DepthView | None = None,
+        mesh_params: MeshParams = MeshParams(),
+        scratch: Scratch | None = None,
+    ) -> None:
+        if rgb.ndim != 3 or rgb.shape[2] != 3:
+            raise ValueError(f"expected an (H, W, 3) RGB image, got shape {rgb.shape}")
+        if mask.shape != rgb.shape[:2]:
+            raise ValueError(f"mask shape {mask.shape} differs from the image's {rgb.shape[:2]}")
+        if depth is not None and depth.depth_m.shape != mask.shape:
+            raise ValueError(f"depth shape {depth.depth_m.shape} differs from the image's {mask.shape}")
+        self.mask = np.asarray(mask) != 0
+        self.depth = depth
+        self.mesh_params = mesh_params
+        grey = cv2.cvtColor(np.ascontiguousarray(rgb, np.uint8), cv2.COLOR_RGB2GRAY)
+        scratch = Scratch() if scratch is None else scratch
+        self.orientation: OrientationField = find_orientations(
+            shock_filter(grey, scratch=scratch), scratch=scratch
+        )
+        self.flow = FlowField.from_orientation(self.orientation, self.mask)
+        self._mesh: HairMesh | None = None
+
+    def mesh(self) -> HairMesh:
+        """The hair mesh of this frame, built on first use."""
+        if self._mesh is None:
+            if self.depth is None:
+                raise PlanError("no_depth", "the mesh method needs a depth image and the camera's K")
+            p = self.mesh_params
+            self._mesh = build_hair_mesh(
+                self.depth.depth_m, self.mask, self.depth.k, self.depth.t_base_cam,
+                stride=p.stride, max_edge_ratio=p.max_edge_ratio, bottom_band=p.bottom_band,
+            )  # fmt: skip
+        return self._mesh
+
+    def check_start(self, start: tuple[float, float]) -> None:
+        """Raise PlanError with the reason a stroke cannot start at pixel `start` (x, y)."""
+        h, w = self.mask.shape
+        if not self.mask.any():
+            raise PlanError("no_hair", "this frame's hair mask is empty")
+        col, row = int(round(start[0])), int(round(start[1]))
+        if not (0 <= col < w and 0 <= row < h):
+            raise PlanError("start_outside_image", f"start {start} is outside the {w}x{h} image")
+        if not self.mask[row, col]:
+            raise PlanError("start_outside_hair", f"start {start} is not on the hair mask")
+
+    def plan(
+        self,
+        start: tuple[float, float],
+        method: str = "image",
+        flip: bool = False,
+        crown: tuple[float, float] | None = None,
+        path_params: PathParams | None = None,
+    ) -> PlanResult:
+        """Plan one stroke from `start` (x, y) px. path_params override the method's defaults.
+
+        flip and crown only apply to the image-based methods (the mesh path always goes down).
+        Raises PlanError (with .reason) when there is no stroke to plan.
+        """
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        self.check_start(start)
+        mesh = self.mesh() if method == "mesh" else None  # per-frame work, not timed per stroke
+        began = time.perf_counter()
+        if mesh is not None:
+            pixels, points = plan_mesh_path(mesh, start)
+            if len(pixels) < 2:
+                raise PlanError("no_step_reached_bottom", f"{start} is already in the bottom of the hair")
+            return PlanResult(
+                points=pixels,
+                method=method,
+                params={**asdict(self.mesh_params), "in_base_frame": mesh.in_base_frame},
+                stop_reason="reached_bottom",
+                elapsed_s=time.perf_counter() - began,
+                points_3d=points,
+            )
+        params = path_params or DEFAULT_PATH_PARAMS[method]
+        traced = trace_path(self.flow, start, params, flip=flip, crown=crown)
+        if len(traced.points) < 2:
+            raise PlanError(
+                f"no_step_{traced.stop_reason.value}",
+                f"no stroke from {start}: the first step already stops ({traced.stop_reason.value})",
+            )
+        return PlanResult(
+            points=traced.points,
+            method=method,
+            params={**asdict(params), "flip": flip},
+            stop_reason=traced.stop_reason.value,
+            elapsed_s=time.perf_counter() - began,
+        )

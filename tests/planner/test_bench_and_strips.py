@@ -1,0 +1,34 @@
+"""The benchmark runs and reports what it promises; row strips reproduce whole-image filters."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from common.bench import format_table
+from services.planner.bench import bench_planner
+from services.planner.row_strips import Scratch, map_row_strips
+
+
+def test_bench_planner_reports_every_step() -> None:
+    result = bench_planner(repeats=2, n_starts=5)
+    rows = {row["step"]: row for row in result["rows"]}
+    for name in ("orientation_field", "shock_filter", "shock_filter_reference", "structure_tensor",
+                 "path_image", "path_straight", "mesh_build", "path_mesh"):  # fmt: skip
+        assert rows[name]["median_ms"] > 0.0, name
+    assert rows["path_image"]["failed_starts"] == 0
+    assert result["ratios"]["shock_filter_reference / shock_filter"] > 0.0
+    assert set(result["meets_targets"]) == {"orientation_field", "path_image"}
+    assert "orientation_field" in format_table(result)
+
+
+def test_map_row_strips_equals_the_whole_image_filter() -> None:
+    image = np.random.default_rng(0).uniform(0, 255, (101, 64)).astype(np.float32)
+    whole = cv2.GaussianBlur(image, (7, 7), 0)
+    for workers in (1, 2, 3):
+        out = np.empty_like(image)
+        map_row_strips(lambda s, _buf: (cv2.GaussianBlur(s, (7, 7), 0),), image, 3, [out], workers, Scratch())
+        np.testing.assert_allclose(out, whole, atol=1e-4)
+    too_thin = np.empty_like(image)
+    map_row_strips(lambda s, _buf: (cv2.GaussianBlur(s, (7, 7), 0),), image, 1, [too_thin], 3, Scratch())
+    assert np.abs(too_thin - whole).max() > 0.1  # a halo below the filter's reach shows seams
