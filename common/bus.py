@@ -105,6 +105,7 @@ class RateLimitedLog:
 class Received:
     topic: str
     message: Message
+    query: zenoh.Query | None = None  # set when the message came as a query: answer with Bus.reply
 
 
 class Inbox:
@@ -124,12 +125,23 @@ class Inbox:
         self._order = sorted(self._queues, key=lambda n: rank[self._topics[n].qos])
 
         def on_sample(sample: zenoh.Sample, name: str = t.name) -> None:
-            data = sample.payload.to_bytes()
-            with self._cond:
-                self._queues[name].append(data)
-                self._cond.notify_all()
+            self._push(name, sample.payload.to_bytes(), None)
 
         return on_sample
+
+    def _add_query(self, t: Topic) -> Callable[[zenoh.Query], None]:
+        if t.name not in self._queues:
+            self._add(t)
+
+        def on_query(query: zenoh.Query, name: str = t.name) -> None:
+            self._push(name, query.payload.to_bytes() if query.payload is not None else b"", query)
+
+        return on_query
+
+    def _push(self, name: str, data: bytes, query: zenoh.Query | None) -> None:
+        with self._cond:
+            self._queues[name].append((data, query))
+            self._cond.notify_all()
 
     def get(self, timeout: float | None = None) -> Received | None:
         """The next valid message, or None after `timeout` seconds. Malformed payloads are counted, logged and skipped."""
@@ -143,13 +155,16 @@ class Inbox:
                         return None
                     self._cond.wait(remaining)
                     name = next((n for n in self._order if self._queues[n]), None)
-                payload = self._queues[name].popleft()
+                payload, query = self._queues[name].popleft()
             self._counters.received[name] += 1
             try:
-                return Received(name, self._topics[name].message.decode(payload))
+                return Received(name, self._topics[name].message.decode(payload), query)
             except MessageError as exc:
                 self._counters.dropped[name] += 1
                 self._bad_log.warning(name, f"dropped malformed message on {name}: {exc}")
+                if query is not None:
+                    query.reply_err(f"malformed {self._topics[name].message.__name__}: {exc}".encode())
+                    query.drop()
 
     def drain(self, name: str) -> list[Message]:
         """Every valid message waiting on one topic, oldest first (for control loops that poll)."""
@@ -157,7 +172,7 @@ class Inbox:
         with self._cond:
             payloads = list(self._queues[name])
             self._queues[name].clear()
-        for payload in payloads:
+        for payload, _query in payloads:
             self._counters.received[name] += 1
             try:
                 out.append(self._topics[name].message.decode(payload))
@@ -238,9 +253,22 @@ class Bus:
             self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name))))
         return inbox
 
-    def queryable(self, name: str, handler: Callable[[zenoh.Query], None]) -> None:
-        """Serve queries on a topic's key; `handler` runs in a Zenoh thread and must only hand work off."""
-        self._keep.append(self.session.declare_queryable(self.key(name), handler))
+    def serve_queries(self, name: str, inbox: Inbox) -> None:
+        """Also take topic `name`'s messages as Zenoh queries on the same key; they reach `inbox`
+        with `.query` set, to be answered with `reply`."""
+        self._keep.append(self.session.declare_queryable(self.key(name), inbox._add_query(topic(name))))
+
+    def reply(self, query: zenoh.Query, message: Message) -> None:
+        query.reply(query.key_expr, message.encode(compress=self.settings.compress_images))
+        query.drop()
+
+    def request(self, name: str, message: Message, reply_type: type[Message], timeout: float = 5.0) -> Message:
+        """Send `message` as a query on topic `name` and decode the first reply as `reply_type`."""
+        for reply in self.session.get(self.key(name), payload=message.encode(), timeout=timeout):
+            if reply.ok is not None:
+                return reply_type.decode(reply.ok.payload.to_bytes())
+            raise MessageError(f"{name}: the service answered with an error: {reply.err.payload.to_string()}")
+        raise TimeoutError(f"no answer on {name} within {timeout:.1f} s: is the service running (`hairbot status`)?")
 
     def declare_alive(self) -> None:
         self._keep.append(self.session.liveliness().declare_token(keys.liveliness_key(self.service, self.settings.prefix)))

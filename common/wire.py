@@ -154,7 +154,8 @@ def _encode_value(value: Any, s: Spec, compress: bool) -> Any:
             return {"enc": s.compress, "data": image_codec.compress(value, s.compress)}
         arr = np.ascontiguousarray(value)
         # A memoryview is packed as bin without the extra copy tobytes() would make.
-        return {"dtype": arr.dtype.name, "shape": list(arr.shape), "data": memoryview(arr).cast("B")}
+        data = memoryview(arr).cast("B") if arr.size else b""
+        return {"dtype": arr.dtype.name, "shape": list(arr.shape), "data": data}
     if isinstance(value, (list, tuple)):
         return list(value)
     return value

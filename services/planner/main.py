@@ -1,16 +1,41 @@
-"""The planner service (its logic lands with its own issue; the bus wiring is real now)."""
+"""planner: turns a start point into a path along the hair's orientation field (path/candidate)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext, consume
+from common.runtime import ServiceContext
+from common.wire import spec
+from services.planner.planning_desk import DeskSettings, PlanningDesk
 
 
 @dataclass(kw_only=True)
 class Settings:
-    """[planner]: no settings yet."""
+    """[planner]: how long frames are kept and how often the orientation field is refreshed."""
+
+    history_s: float = spec(2.0, lo=0.1, hi=30, doc="a request may name a frame up to this old")
+    field_hz: float = spec(5.0, lo=0.1, hi=30, doc="the latest frame's orientation field is refreshed at most this often")
+    max_mask_lag_s: float = spec(0.5, lo=0, hi=5, doc="a mask this much older than the frame still describes it")
 
 
 def run(ctx: ServiceContext) -> None:
-    consume(ctx)
+    s: Settings = ctx.settings
+    desk = PlanningDesk(DeskSettings(s.history_s, s.field_hz, s.max_mask_lag_s))
+    inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request")
+    ctx.bus.serve_queries("path/request", inbox)
+    out = ctx.bus.publisher("path/candidate")
+    while ctx.running():
+        got = inbox.get(timeout=0.05)
+        if got is None:
+            desk.refresh()
+        elif got.topic == "camera/rgbd":
+            desk.add_frame(got.message)
+        elif got.topic == "hair/mask":
+            desk.add_mask(got.message)
+        else:
+            candidate = desk.answer(got.message)
+            out.put(candidate)
+            if got.query is not None:
+                ctx.bus.reply(got.query, candidate)
+            if not candidate.ok:
+                ctx.log.info("request %s: %s", got.message.request_id, candidate.reason)

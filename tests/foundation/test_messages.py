@@ -49,6 +49,11 @@ def test_compressed_frame_round_trip_is_lossless_for_depth_and_close_for_colour(
     assert np.array_equal(m.HairMask.decode(mask.encode(compress=True)).mask, mask.mask)
 
 
+def test_empty_arrays_round_trip():
+    c = dataclasses.replace(SAMPLES["path/candidate"], ok=False, points=np.zeros((0, 2), np.float32))
+    assert m.PathCandidate.decode(c.encode()).points.shape == (0, 2)
+
+
 def test_envelope_fields_are_required_on_the_wire():
     raw = msgpack.unpackb(SAMPLES["arm/stop"].encode())
     del raw["seq"]

@@ -1,0 +1,112 @@
+"""The planner service's logic, free of the bus: recent frames and masks in, path candidates out.
+
+Frames and masks arrive separately (the segmenter may skip frames); a request names the frame the
+user clicked on (or -1 for the latest), and is planned on that frame with the newest mask computed
+from it or from an earlier frame. The orientation field of the latest frame is kept ready (refreshed
+at most `field_hz` times a second) so most requests only integrate a path.
+"""
+
+from __future__ import annotations
+
+import collections
+import time
+import uuid
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from common.messages import HairMask, PathCandidate, PathRequest, RgbdFrame
+from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
+from services.planner.plan_result import PlanError
+from services.planner.row_strips import Scratch
+
+
+@dataclass(frozen=True)
+class DeskSettings:
+    history_s: float = 2.0  # frames older than this are stale
+    field_hz: float = 5.0  # eager refresh of the latest frame's orientation field
+    max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
+
+
+class PlanningDesk:
+    def __init__(self, settings: DeskSettings = DeskSettings()):
+        self.s = settings
+        self._frames: collections.OrderedDict[int, RgbdFrame] = collections.OrderedDict()
+        self._masks: collections.OrderedDict[int, HairMask] = collections.OrderedDict()
+        self._planner: tuple[int, int, FramePlanner] | None = None  # (frame seq, mask seq, planner)
+        self._scratch = Scratch()
+        self._last_refresh = 0.0
+
+    def add_frame(self, frame: RgbdFrame) -> None:
+        self._frames[frame.seq] = frame
+        self._trim(self._frames, frame.stamp_ns, lambda f: f.stamp_ns)
+
+    def add_mask(self, mask: HairMask) -> None:
+        self._masks[mask.frame_seq] = mask
+        self._trim(self._masks, mask.frame_stamp_ns, lambda m: m.frame_stamp_ns)
+
+    def _trim(self, store: collections.OrderedDict, newest_ns: int, stamp) -> None:
+        while store and newest_ns - stamp(next(iter(store.values()))) > self.s.history_s * 1e9:
+            store.popitem(last=False)
+
+    def _frame(self, frame_seq: int) -> RgbdFrame:
+        if not self._frames:
+            raise PlanError("no_frame", "no camera frame has arrived yet: is camera_kinect running?")
+        if frame_seq < 0:
+            frame_seq = next(reversed(self._frames))
+        frame = self._frames.get(frame_seq)
+        if frame is None:
+            raise PlanError("stale_frame", f"frame {frame_seq} is no longer held (only the last {self.s.history_s:g} s are): pick the point again")
+        return frame
+
+    def _mask_for(self, frame: RgbdFrame) -> HairMask:
+        frame_seq = frame.seq
+        masks = [m for m in self._masks.values() if m.frame_seq <= frame_seq
+                 and frame.stamp_ns - m.frame_stamp_ns <= self.s.max_mask_lag_s * 1e9]
+        if not masks:
+            raise PlanError("no_mask", f"no hair mask for frame {frame_seq} yet: is the segmenter running?")
+        return masks[-1]
+
+    def _planner_for(self, frame: RgbdFrame, mask: HairMask) -> FramePlanner:
+        if self._planner is None or self._planner[:2] != (frame.seq, mask.frame_seq):
+            depth = DepthView(frame.depth.astype(np.float32) * frame.depth_scale, frame.K, frame.T_base_cam)
+            rgb, m = frame.rgb, mask.mask
+            if m.shape != rgb.shape[:2]:
+                raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
+            self._planner = (frame.seq, mask.frame_seq, FramePlanner(rgb, m, depth, scratch=self._scratch))
+        return self._planner[2]
+
+    def refresh(self, now: float | None = None) -> bool:
+        """Compute the latest frame's orientation field if due; returns whether it did."""
+        now = time.monotonic() if now is None else now
+        if now - self._last_refresh < 1.0 / self.s.field_hz:
+            return False
+        self._last_refresh = now
+        try:
+            frame = self._frame(-1)
+            self._planner_for(frame, self._mask_for(frame))
+        except PlanError:
+            return False
+        return True
+
+    def answer(self, req: PathRequest) -> PathCandidate:
+        """A candidate for `req`: a path, or ok=False with the reason in plain words."""
+        began = time.perf_counter()
+        frame_ref = dict(frame_stamp_ns=0, frame_seq=0)
+        try:
+            frame = self._frame(req.frame_seq)
+            frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
+            planner = self._planner_for(frame, self._mask_for(frame))
+            params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
+            result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
+        except PlanError as exc:
+            return PathCandidate(**frame_ref, request_id=req.request_id, path_id="", ok=False, reason=str(exc),
+                                 method=req.method, params={"error": exc.reason}, points=np.zeros((0, 2), np.float32),
+                                 compute_ms=(time.perf_counter() - began) * 1e3)
+        return PathCandidate(**frame_ref, request_id=req.request_id, path_id=uuid.uuid4().hex[:12], ok=True,
+                             method=req.method, params=_scalars(result.params), points=result.points.astype(np.float32),
+                             stop_reason=result.stop_reason, compute_ms=(time.perf_counter() - began) * 1e3)
+
+
+def _scalars(params: dict) -> dict[str, float | str | bool]:
+    return {k: (v if isinstance(v, (bool, str)) else float(v)) for k, v in params.items() if v is not None}

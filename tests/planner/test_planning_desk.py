@@ -1,0 +1,114 @@
+"""The planner service's logic on arrays, and the service itself as a process on the bus."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from common.bus import open_bus
+from common.messages import HairMask, PathCandidate, PathRequest, RgbdFrame
+from services.planner.planning_desk import DeskSettings, PlanningDesk
+from tests.conftest import REPO, hairbot
+
+from .conftest import KINECT_K, sphere_depth
+from .synthetic_hair import draw_hair, wavy_field
+
+T0 = 1_800_000_000_000_000_000
+
+
+@pytest.fixture(scope="module")
+def scene():
+    hair = draw_hair(wavy_field(), seed=4)
+    mask = np.zeros((480, 640), np.uint8)
+    mask[40:440, 120:520] = 1
+    rgb = np.repeat(hair.grey[:, :, None], 3, axis=2)
+    depth = (sphere_depth(radius=0.5, distance=1.2) * 1000).astype(np.uint16)
+    return rgb, mask, depth
+
+
+def frame(scene, seq: int, stamp_ns: int) -> RgbdFrame:
+    rgb, _, depth = scene
+    return RgbdFrame(stamp_ns=stamp_ns, seq=seq, source="test", K=KINECT_K, T_base_cam=np.eye(4), depth_scale=0.001,
+                     rgb=rgb, depth=depth)
+
+
+def mask_of(scene, frame_seq: int, frame_stamp_ns: int) -> HairMask:
+    m = scene[1]
+    return HairMask(frame_stamp_ns=frame_stamp_ns, frame_seq=frame_seq, mask=m, probability=m * 255, plane_ok=False,
+                    plane_point=np.zeros(3), plane_normal=np.array([0, 0, -1.0]), infer_ms=0, refine_ms=0)
+
+
+def test_paths_for_each_method_and_the_frame_they_came_from(scene):
+    desk = PlanningDesk()
+    desk.add_frame(frame(scene, 7, T0))
+    desk.add_mask(mask_of(scene, 7, T0))
+    for method in ("image", "straight", "mesh"):
+        c = desk.answer(PathRequest(request_id=method, x=320.0, y=100.0, method=method))
+        assert c.ok, c.reason
+        assert (c.frame_seq, c.frame_stamp_ns, c.request_id, c.method) == (7, T0, method, method)
+        assert len(c.points) >= 5 and c.points[-1][1] > c.points[0][1], "down along the hair"
+        assert np.all(scene[1][c.points[:, 1].astype(int).clip(0, 479), c.points[:, 0].astype(int).clip(0, 639)] == 1)
+
+
+def test_reasons_instead_of_silence(scene):
+    desk = PlanningDesk(DeskSettings(history_s=1.0))
+    assert "no camera frame" in desk.answer(PathRequest(request_id="a", x=1, y=1)).reason
+    desk.add_frame(frame(scene, 1, T0))
+    c = desk.answer(PathRequest(request_id="b", x=320, y=100))
+    assert not c.ok and "no hair mask" in c.reason and c.frame_seq == 1
+    desk.add_mask(mask_of(scene, 1, T0))
+    c = desk.answer(PathRequest(request_id="c", x=10, y=10))
+    assert not c.ok and "not on the hair" in c.reason and c.params["error"] == "start_outside_hair"
+    for seq in range(2, 40):
+        desk.add_frame(frame(scene, seq, T0 + seq * 33_000_000))
+    c = desk.answer(PathRequest(request_id="d", x=320, y=100, frame_seq=1))
+    assert not c.ok and "no longer held" in c.reason
+    c = desk.answer(PathRequest(request_id="e", x=320, y=100, frame_seq=39))
+    assert not c.ok and "no hair mask for frame 39" in c.reason, "the only mask is too old for this frame"
+
+
+def test_the_clicked_frame_uses_the_newest_mask_before_it(scene):
+    desk = PlanningDesk()
+    desk.add_frame(frame(scene, 10, T0))
+    desk.add_mask(mask_of(scene, 10, T0))
+    desk.add_frame(frame(scene, 11, T0 + 33_000_000))
+    c = desk.answer(PathRequest(request_id="x", x=320, y=100))
+    assert c.ok and c.frame_seq == 11
+
+
+def test_the_service_answers_on_the_topic_and_as_a_query(router_env, bus_settings, scene):
+    proc = subprocess.Popen(hairbot("run", "planner"), cwd=REPO, env=router_env)
+    try:
+        with open_bus(bus_settings, "test", alive=False) as bus:
+            deadline = time.monotonic() + 60
+            while "planner" not in bus.alive_services():
+                assert time.monotonic() < deadline and proc.poll() is None
+                time.sleep(0.1)
+            candidates = bus.inbox("path/candidate")
+            frames, masks = bus.publisher("camera/rgbd"), bus.publisher("hair/mask")
+            for attempt in range(50):  # frames are best effort, as from a camera: send until one is held
+                f = frame(scene, 0, time.time_ns())
+                frames.put(f)
+                masks.put(mask_of(scene, f.seq, f.stamp_ns))
+                time.sleep(0.1)
+                reply = bus.request("path/request", PathRequest(request_id="q1", x=320, y=100), PathCandidate, timeout=10)
+                if reply.ok:
+                    break
+                assert "no camera frame" in reply.reason or "no hair mask" in reply.reason
+                candidates.get(timeout=1)  # the published copy of that refusal
+            assert reply.ok and reply.request_id == "q1" and reply.frame_seq == f.seq
+            bus.publisher("path/request").put(PathRequest(request_id="p1", x=5, y=5))
+            got, deadline = [], time.monotonic() + 20
+            while len(got) < 2 and time.monotonic() < deadline:
+                r = candidates.get(timeout=1)
+                if r:
+                    got.append(r.message)
+        assert [g.request_id for g in got] == ["q1", "p1"]
+        assert got[0].ok and not got[1].ok and "not on the hair" in got[1].reason
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(10)
