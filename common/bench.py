@@ -15,6 +15,7 @@ from typing import Callable
 BENCHES: dict[str, tuple[str, str]] = {
     "bus": ("common.bench", "bench_bus"),
     "planner": ("services.planner.bench", "bench_command"),
+    "segmenter": ("services.segmenter.benchmark", "bench_segmenter"),
 }
 
 

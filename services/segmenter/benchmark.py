@@ -1,50 +1,50 @@
-"""Speed of the segmenter on this machine: the network alone at several input sizes, the
-refinement alone, and a whole frame (640x480 colour + depth in, refined mask and plane out).
+"""`hairbot bench segmenter`: speed of the segmenter on this machine. The network alone at
+several input sizes, the refinement alone, and whole frames (640x480 colour + depth in, refined
+mask and hair plane out), each timed for `--seconds`.
 
-Pure functions returning rows; `hairbot bench segmenter` prints them. Torch runs on
-`threads` CPU threads (the running system shares 2 cores between all services). Speed does not
-depend on the weights' values, so without a weights file a randomly initialised network is
-timed; the refinement is then timed on a synthetic head scene's mask, since a random network's
-mask is not a realistic workload for it.
+Torch runs on 2 and on 1 CPU threads: the running system shares 2 cores between all services,
+and on a busy machine one thread has the steadier latency (two threads wait on each other at
+every operation when the other core is taken). Speed does not depend on the weights' values:
+without the shipped weights a randomly initialised network is timed, and the refinement alone is
+timed on a synthetic head scene's mask, a realistic workload that a random network's mask is not.
+To be wired as `BENCHES["segmenter"] = ("services.segmenter.benchmark", "bench_segmenter")`.
 """
 
 from __future__ import annotations
 
+import argparse
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from pathlib import Path
+from collections.abc import Callable
 
 import cv2
 import numpy as np
 import torch
 
-from services.segmenter.model import HairSegNet, ModelConfig, prepare_for_inference
+from services.segmenter.model import (
+    DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, HairSegNet, ModelConfig, prepare_for_inference,
+)
 from services.segmenter.refinement import refine_mask
 from services.segmenter.segment import Segmenter
 
 FRAME_SIZE = (640, 480)
+INPUT_SIZES = ((160, 120), (192, 144), (224, 168), (320, 240))
 KINECT_K = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
+WARMUP_S = 0.5
 
 
-@dataclass(frozen=True)
-class BenchRow:
-    what: str
-    frames_per_s: float
-    p50_ms: float
-    p95_ms: float
-
-
-def _time(name: str, work: Callable[[], object], frames: int, warmup: int = 10) -> BenchRow:
-    for _ in range(warmup):
-        work()
-    times = []
-    for _ in range(frames):
-        started = time.perf_counter()
-        work()
-        times.append(time.perf_counter() - started)
+def timed(what: str, threads: int, work: Callable[[], object], seconds: float) -> dict:
+    """Run `work` repeatedly for `seconds` after a warm-up (up to 0.5 s); one table row, in ms."""
+    torch.set_num_threads(threads)
+    for clock in (min(WARMUP_S, seconds), seconds):
+        times = []
+        end = time.perf_counter() + clock
+        while time.perf_counter() < end or not times:
+            started = time.perf_counter()
+            work()
+            times.append(time.perf_counter() - started)
     ms = 1e3 * np.array(times)
-    return BenchRow(name, 1e3 / float(ms.mean()), float(np.percentile(ms, 50)), float(np.percentile(ms, 95)))
+    return {"what": what, "threads": threads, "frames_per_s": 1e3 / float(ms.mean()),
+            "p50_ms": float(np.percentile(ms, 50)), "p95_ms": float(np.percentile(ms, 95)), "frames": len(ms)}
 
 
 def synthetic_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -69,42 +69,37 @@ def synthetic_scene(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return rgb, depth, probability
 
 
-def run_benchmark(
-    input_sizes: Sequence[tuple[int, int]] = ((160, 120), (224, 168), (320, 240)),
-    weights: Path | None = None,
-    threads: int = 2,
-    frames: int = 100,
-) -> list[BenchRow]:
-    """Network alone per input size, refinement alone, then whole frames at each input size."""
-    torch.set_num_threads(threads)
+def bench_segmenter(args: argparse.Namespace) -> dict:
+    """Rows and notes for `hairbot bench segmenter` (args.seconds: length of each timed run)."""
     device = torch.device("cpu")
     rgb, depth, probability = synthetic_scene()
+    trained = DEFAULT_WEIGHTS_PATH.is_file()
     rows = []
-    for width, height in input_sizes:
+    for width, height in INPUT_SIZES:
         network = prepare_for_inference(HairSegNet(ModelConfig(input_width=width, input_height=height)),
                                         (width, height), device)
         x = torch.rand(1, 3, height, width).contiguous(memory_format=torch.channels_last)
 
-        def infer(network: torch.jit.ScriptModule = network, x: torch.Tensor = x) -> None:
+        def infer(network: torch.nn.Module = network, x: torch.Tensor = x) -> None:
             with torch.inference_mode():
                 network(x)
 
-        rows.append(_time(f"network {width}x{height}", infer, frames))
-    rows.append(_time("refinement 640x480 (with depth)", lambda: refine_mask(probability, rgb, depth, 0.001), frames))
-    for width, height in input_sizes:
-        if weights is not None:
-            segmenter = Segmenter.from_weights(weights, device=device, input_size=(width, height))
-        else:
-            model = HairSegNet(ModelConfig(input_width=width, input_height=height))
-            segmenter = Segmenter(model, input_size=(width, height), device=device)
-        stamp = iter(range(0, 10**12, 33_000_000))
-        label = "trained" if weights is not None else "random weights"
-        rows.append(_time(f"frame 640x480, network {width}x{height} ({label})",
-                          lambda s=segmenter: s.segment_frame(rgb, next(stamp), depth, KINECT_K), frames))
-    return rows
-
-
-def format_table(rows: Sequence[BenchRow]) -> str:
-    lines = [f"{'what':<52} {'frames/s':>9} {'p50 ms':>8} {'p95 ms':>8}"]
-    lines += [f"{r.what:<52} {r.frames_per_s:>9.1f} {r.p50_ms:>8.2f} {r.p95_ms:>8.2f}" for r in rows]
-    return "\n".join(lines)
+        rows += [timed(f"network {width}x{height}", threads, infer, args.seconds) for threads in (2, 1)]
+    # The refinement is OpenCV and numpy: its row's thread count is OpenCV's.
+    rows.append(timed("refinement 640x480, with depth", cv2.getNumThreads(),
+                      lambda: refine_mask(probability, rgb, depth, 0.001), args.seconds))
+    if trained:
+        segmenter = Segmenter.from_weights(DEFAULT_WEIGHTS_PATH, device=device)
+    else:
+        segmenter = Segmenter(HairSegNet(), input_size=DEFAULT_INPUT_SIZE, device=device)
+    width, height = segmenter.input_size
+    stamps = iter(range(0, 2**62, 33_333_333))
+    for threads in (2, 1):
+        rows.append(timed(f"frame 640x480, network {width}x{height}", threads,
+                          lambda: segmenter.segment_frame(rgb, next(stamps), depth, KINECT_K), args.seconds))
+    notes = [
+        "frame: resize, network, smoothing, upsampling, refinement and hair plane, one thread of Python",
+        f"weights: {'shipped' if trained else 'random (no shipped weights yet): frame rows refine a random mask'}",
+        "the machine may be shared: rerun, and compare rows of one run only",
+    ]
+    return {"rows": rows, "notes": notes}

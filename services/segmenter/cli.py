@@ -17,13 +17,19 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import torch
+
+from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, read_rgb, sim_folder
+from services.segmenter.model import DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
+from services.segmenter.segment import Segmenter
+from services.segmenter.training import TrainConfig, checkpoint_config, train
 
 
 def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 224x168, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT such as 192x144, got {text!r}") from None
     return width, height
 
 
@@ -38,15 +44,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     segment.set_defaults(func=run_segment)
 
     train = subparsers.add_parser("train-segmenter", help="train the hair segmentation network")
-    data = train.add_argument_group("data (at least one; each source's train split trains, its test split scores)")
+    data = train.add_argument_group("data (at least one; the train split trains, the held-out split scores)")
     data.add_argument("--sim-dir", type=Path, action="append", default=[], help="folder of `hairbot sim dataset`")
     data.add_argument("--figaro", type=Path, help="Figaro1k folder (holds Original/ and GT/)")
     data.add_argument("--celebamask", type=Path, help="CelebAMask-HQ folder (holds CelebA-HQ-img/)")
+    data.add_argument("--held-out-split", default=TEST, help="split scored each epoch (default %(default)s)")
     train.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="checkpoints: last.pt, best.pt")
     train.add_argument("--resume", type=Path, metavar="RUN_DIR/last.pt", help="continue with its settings")
     train.add_argument("--imagenet-weights", type=Path, metavar="squeezenet1_1-b8a52dc0.pth",
                        help="torchvision SqueezeNet 1.1 ImageNet state_dict to start the encoder from")
-    train.add_argument("--input-size", type=_size, default=(224, 168), metavar="WxH")
+    train.add_argument("--input-size", type=_size, default=DEFAULT_INPUT_SIZE, metavar="WxH",
+                       help="network input, 4:3 like the camera (default %dx%d)" % DEFAULT_INPUT_SIZE)
     train.add_argument("--epochs", type=int, default=30)
     train.add_argument("--batch-size", type=int, default=16)
     train.add_argument("--lr", type=float, default=1e-3)
@@ -68,12 +76,6 @@ def _load_camera(path: Path) -> tuple[np.ndarray, float]:
 
 
 def run_segment(args: argparse.Namespace) -> int:
-    import torch
-
-    from services.segmenter.datasets import read_rgb
-    from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
-    from services.segmenter.segment import Segmenter
-
     rgb = read_rgb(args.rgb)
     depth = None
     if args.depth is not None:
@@ -109,11 +111,6 @@ def run_segment(args: argparse.Namespace) -> int:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    import torch
-
-    from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, sim_folder
-    from services.segmenter.training import TrainConfig, checkpoint_config, train
-
     sources = [sim_folder(d) for d in args.sim_dir]
     sources += [figaro1k(args.figaro)] if args.figaro else []
     sources += [celebamask_hq(args.celebamask)] if args.celebamask else []
@@ -121,19 +118,23 @@ def run_train(args: argparse.Namespace) -> int:
         print("error: give at least one data source: --sim-dir, --figaro or --celebamask", file=sys.stderr)
         return 2
     everything = sum(sources[1:], sources[0])
-    train_set, val_set = everything.split(TRAIN), everything.split(TEST)
+    train_set, val_set = everything.split(TRAIN), everything.split(args.held_out_split)
     print(f"{len(train_set)} training and {len(val_set)} held-out samples")
+    if len(train_set) == 0 or len(val_set) == 0:
+        print(f"error: need samples in split {TRAIN!r} and in the held-out split {args.held_out_split!r}",
+              file=sys.stderr)
+        return 2
     if args.resume:
         config = checkpoint_config(args.resume)
     else:
         config = TrainConfig(
             input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
-            dice_weight=args.dice_weight, seed=args.seed, workers=args.workers, augment=not args.no_augment,
+            dice_weight=args.dice_weight, seed=args.seed, augment=not args.no_augment,
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,
-                    imagenet_weights=args.imagenet_weights, device=device)
+                    imagenet_weights=args.imagenet_weights, device=device, workers=args.workers)
     best = max(history, key=lambda r: r.val_iou)
     print(f"best held-out IoU {best.val_iou:.4f} (F1 {best.val_f1:.4f}) at epoch {best.epoch}: {args.out / 'best.pt'}")
     return 0

@@ -2,13 +2,14 @@
 
 A data set is a sequence of `Sample`s: colour uint8 RGB (H, W, 3), hair mask bool (H, W) of the
 same size, and string metadata (`source`, `split`, and where known `style`, `color`, `view`).
-`split` is "train" or "test" (held out). Files are read lazily, one sample at a time.
+`split` is "train", "test" (held out) or, for the simulated world, any other name it writes
+(e.g. "val"). Files are read lazily, one sample at a time.
 
 Sources and their layouts (the user downloads Figaro1k and CelebAMask-HQ; nothing is fetched):
 - simulated world, written by `hairbot sim dataset DIR`: `DIR/index.json` is
   {"samples": [{"rgb": "rel/path.png", "mask": "rel/path.png", "style": ..., "color": ...,
-  "view": ..., "split": "train" | "test"}, ...]}; mask pixels > 0 are hair; every other string
-  field is kept as metadata.
+  "view": ..., "split": "train" | "val" | "test" | ...}, ...]}; mask pixels > 0 are hair; every
+  other field is kept as metadata (as a string).
 - Figaro1k: `ROOT/Original/{Training,Testing}/FrameNNNNN-org.jpg` with
   `ROOT/GT/{Training,Testing}/FrameNNNNN-gt.pbm` (white = hair), paired by frame number; the
   archive's duplicates (`*(1).pbm`), `.DS_Store` and `__MACOSX` do not match and are skipped.
@@ -119,8 +120,8 @@ def sim_folder(root: Path) -> FileDataset:
         raise ValueError(f"{index_path}: expected an object with a 'samples' list")
     files = []
     for number, sample in enumerate(index["samples"]):
-        if "rgb" not in sample or "mask" not in sample or sample.get("split") not in (TRAIN, TEST):
-            raise ValueError(f"{index_path}: sample {number} needs 'rgb', 'mask' and split train|test")
+        if not isinstance(sample, dict) or not all(sample.get(k) for k in ("rgb", "mask", "split")):
+            raise ValueError(f"{index_path}: sample {number} needs 'rgb', 'mask' and 'split'")
         meta = {k: str(v) for k, v in sample.items() if k not in ("rgb", "mask")}
         files.append(SampleFiles(rgb=root / sample["rgb"], mask=root / sample["mask"], meta={"source": "sim", **meta}))
     return FileDataset(files)

@@ -26,6 +26,11 @@ CHECKPOINT_FORMAT = "hairbot-segmenter-checkpoint/1"
 # Where the shipped default weights live (package data, written by `hairbot train-segmenter`).
 DEFAULT_WEIGHTS_PATH = Path(__file__).resolve().parent / "weights" / "hair_segmenter.pt"
 
+WARMUP_CALLS = 2
+# The network's default input (width, height): 3.3x below the Kinect's 640x480. Hair is a large
+# region; at this size the network took 13-17 ms (p50) on one core of the shared 2-core machine
+# (`hairbot bench segmenter`), leaving room for the refinement within a 30 Hz frame.
+DEFAULT_INPUT_SIZE = (192, 144)
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
 
@@ -34,8 +39,8 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 class ModelConfig:
     """Settings saved with the weights. Input size in pixels (width, height) of the network."""
 
-    input_width: int = 224
-    input_height: int = 168
+    input_width: int = DEFAULT_INPUT_SIZE[0]
+    input_height: int = DEFAULT_INPUT_SIZE[1]
     decoder_channels: tuple[int, int, int, int] = (128, 64, 32, 16)  # at 1/16, 1/8, 1/4, 1/2
 
     def __post_init__(self) -> None:
@@ -129,14 +134,17 @@ def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
     return model.to(device or default_device()).eval()
 
 
-def prepare_for_inference(model: nn.Module, input_size: tuple[int, int], device: torch.device) -> torch.jit.ScriptModule:
-    """Trace and freeze `model` for one input size (width, height) in channels-last layout.
+def prepare_for_inference(model: nn.Module, input_size: tuple[int, int], device: torch.device) -> nn.Module:
+    """`model` in eval mode on `device`, channels-last (oneDNN's preferred layout on CPU), warmed
+    up at `input_size` (width, height) so that the first real frame is not the slow one.
 
-    Measured on 2 CPU cores at 224x168: 27 ms eager, 15 ms channels-last, 11.5 ms traced, frozen
-    (BatchNorm folded into the convolutions) and channels-last (services/segmenter/benchmark.py).
+    In a one-off test on 2 cores, TorchScript freezing (deprecated in torch 2.13) and torch.compile
+    (a 54 s compile) were each ~20% faster; neither is worth it here.
     """
     model = model.to(device).eval().to(memory_format=torch.channels_last)
     width, height = input_size
     example = torch.zeros(1, 3, height, width, device=device).contiguous(memory_format=torch.channels_last)
     with torch.inference_mode():
-        return torch.jit.freeze(torch.jit.trace(model, example))
+        for _ in range(WARMUP_CALLS):
+            model(example)
+    return model

@@ -29,7 +29,7 @@ from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_
 from services.segmenter.datasets import SampleSource
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.model import (
-    CHECKPOINT_FORMAT, HairSegNet, ModelConfig, default_device, save_weights, weights_payload,
+    CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, save_weights, weights_payload,
 )
 from services.segmenter.progress import ProgressBar
 from services.segmenter.squeezenet import load_imagenet_weights
@@ -37,17 +37,18 @@ from services.segmenter.squeezenet import load_imagenet_weights
 
 @dataclass(frozen=True, kw_only=True)
 class TrainConfig:
-    """Input size in pixels; learning rate per step; dice_weight 0 = BCE alone."""
+    """Everything that shapes the result (saved in checkpoints; a resumed run must match).
+    Input size in pixels; learning_rate: AdamW's, decayed to 0 by a cosine over all steps;
+    dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone."""
 
-    input_width: int = 224
-    input_height: int = 168
+    input_width: int = DEFAULT_INPUT_SIZE[0]
+    input_height: int = DEFAULT_INPUT_SIZE[1]
     epochs: int = 30
     batch_size: int = 16
     learning_rate: float = 1e-3
     weight_decay: float = 1e-4
     dice_weight: float = 0.0
     seed: int = 0
-    workers: int = 0
     augment: bool = True
 
     def __post_init__(self) -> None:
@@ -58,7 +59,8 @@ class TrainConfig:
 class NetworkSamples(torch.utils.data.Dataset):
     """Samples as network tensors: image float32 (3, h, w) in [0, 1], mask float32 (1, h, w)."""
 
-    def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None, seed: int) -> None:
+    def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None,
+                 seed: int) -> None:
         self.samples, self.size, self.augmentation, self.seed = samples, size, augmentation, seed
         self.epoch = 0
 
@@ -98,7 +100,8 @@ class EpochReport:
 
 
 @torch.no_grad()
-def evaluate(model: HairSegNet, samples: NetworkSamples, metas: Sequence[Mapping[str, str]], device: torch.device, batch_size: int) -> tuple[float, float, dict]:
+def evaluate(model: HairSegNet, samples: NetworkSamples, metas: Sequence[Mapping[str, str]], device: torch.device,
+             batch_size: int) -> tuple[float, float, dict[str, tuple[float, float, int]]]:
     """Mean held-out IoU and F1 at the network's resolution (threshold 0.5), and per style."""
     model.eval()
     scores = []
@@ -120,10 +123,12 @@ def train(
     resume: Path | None = None,
     imagenet_weights: Path | None = None,
     device: torch.device | None = None,
+    workers: int = 0,
     log: Callable[[str], None] = print,
     progress_stream: TextIO | None = sys.stderr,
 ) -> list[EpochReport]:
-    """Train (or resume) and return the history of every epoch so far."""
+    """Train (or resume from a last.pt) and return the history of every epoch so far.
+    workers: data-loading processes (the result does not depend on them)."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
     device = device or default_device()
@@ -156,28 +161,36 @@ def train(
         train_samples.epoch = epoch
         shuffle = torch.Generator().manual_seed(config.seed * 100_003 + epoch)
         loader = DataLoader(train_samples, batch_size=config.batch_size, shuffle=True, generator=shuffle,
-                            num_workers=config.workers, drop_last=False)
-        model.train()
+                            num_workers=workers, drop_last=False)
         bar = ProgressBar(f"epoch {epoch}/{config.epochs}", steps_per_epoch, progress_stream)
-        total, seen = 0.0, 0
-        for images, masks in loader:
-            loss = segmentation_loss(model(images.to(device)), masks.to(device), config.dice_weight)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            optimizer.step()
-            schedule.step()
-            total += float(loss) * len(images)
-            seen += len(images)
-            bar.step(f"loss {total / seen:.4f}", images=len(images))
-        bar.close()
+        loss = _train_epoch(model, loader, optimizer, schedule, config.dice_weight, device, bar)
         iou, f1, by_style = evaluate(model, val_samples, val_metas, device, config.batch_size)
-        report = EpochReport(epoch, total / seen, iou, f1, by_style, time.perf_counter() - started)
+        report = EpochReport(epoch, loss, iou, f1, by_style, time.perf_counter() - started)
         is_best = not history or iou > max(r.val_iou for r in history)
         history.append(report)
         _save(model, optimizer, schedule, config, history, out_dir, is_best)
         log(f"epoch {epoch}/{config.epochs}: loss {report.train_loss:.4f}, held-out IoU {iou:.4f}, "
             f"F1 {f1:.4f}{' (best)' if is_best else ''}, {report.seconds:.1f} s")
     return history
+
+
+def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.Optimizer,
+                 schedule: torch.optim.lr_scheduler.LRScheduler, dice_weight: float, device: torch.device,
+                 bar: ProgressBar) -> float:
+    """One pass over the training data; returns the mean loss per image."""
+    model.train()
+    total, seen = 0.0, 0
+    for images, masks in loader:
+        loss = segmentation_loss(model(images.to(device)), masks.to(device), dice_weight)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        schedule.step()
+        total += loss.item() * len(images)
+        seen += len(images)
+        bar.step(f"loss {total / seen:.4f}", images=len(images))
+    bar.close()
+    return total / seen
 
 
 def _load_checkpoint(path: Path) -> dict:

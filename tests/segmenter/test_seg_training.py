@@ -1,0 +1,86 @@
+"""Training on synthetic blobs: the loss falls, checkpoints are written, resume is exact."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from services.segmenter.datasets import TEST, TRAIN, FileDataset, sim_folder
+from services.segmenter.model import load_weights
+from services.segmenter.training import EpochReport, TrainConfig, checkpoint_config, segmentation_loss, train
+
+CONFIG = TrainConfig(input_width=64, input_height=48, epochs=3, batch_size=8, learning_rate=3e-3, dice_weight=0.5)
+CPU = torch.device("cpu")
+
+
+@pytest.fixture(scope="module")
+def blobs(write_sim, tmp_path_factory: pytest.TempPathFactory) -> FileDataset:
+    return sim_folder(write_sim(tmp_path_factory.mktemp("sim"), n_train=24, n_test=8))
+
+
+@pytest.fixture(scope="module")
+def full_run(blobs: FileDataset, tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[EpochReport]]:
+    out = tmp_path_factory.mktemp("run")
+    return out, train(blobs.split(TRAIN), blobs.split(TEST), CONFIG, out, device=CPU, progress_stream=None)
+
+
+def test_loss_falls_and_held_out_scores_are_reported(full_run: tuple[Path, list[EpochReport]]) -> None:
+    _, history = full_run
+    assert [r.epoch for r in history] == [1, 2, 3]
+    assert history[-1].train_loss < 0.85 * history[0].train_loss
+    assert max(r.val_iou for r in history) > 0.5
+    assert all(0.0 <= r.val_iou <= r.val_f1 <= 1.0 for r in history)  # F1 >= IoU for any mask pair
+    assert set(history[-1].val_by_style) == {"straight", "curly"}
+
+
+def test_checkpoints_are_written(full_run: tuple[Path, list[EpochReport]]) -> None:
+    out, history = full_run
+    model = load_weights(out / "best.pt", CPU)
+    assert (model.config.input_width, model.config.input_height) == (64, 48)
+    assert len(json.loads((out / "history.json").read_text())) == 3
+    assert checkpoint_config(out / "last.pt") == CONFIG
+
+
+def test_interrupted_then_resumed_run_matches_the_uninterrupted_one(
+    blobs: FileDataset, full_run: tuple[Path, list[EpochReport]], tmp_path: Path
+) -> None:
+    def stop_after_epoch_2(line: str) -> None:
+        if line.startswith("epoch 2/"):
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        train(blobs.split(TRAIN), blobs.split(TEST), CONFIG, tmp_path, device=CPU, log=stop_after_epoch_2,
+              progress_stream=None)
+    resumed = train(blobs.split(TRAIN), blobs.split(TEST), CONFIG, tmp_path, resume=tmp_path / "last.pt",
+                    device=CPU, progress_stream=None)
+    _, reference = full_run
+    assert [r.epoch for r in resumed] == [1, 2, 3]
+    assert [r.train_loss for r in resumed] == pytest.approx([r.train_loss for r in reference], rel=1e-5)
+    assert resumed[-1].val_iou == pytest.approx(reference[-1].val_iou, abs=1e-6)
+
+
+def test_resume_refuses_another_configuration(full_run: tuple[Path, list[EpochReport]], blobs: FileDataset,
+                                              tmp_path: Path) -> None:
+    out, _ = full_run
+    other = TrainConfig(input_width=96, input_height=72, epochs=3)
+    with pytest.raises(ValueError, match="was trained with"):
+        train(blobs.split(TRAIN), blobs.split(TEST), other, tmp_path, resume=out / "last.pt", device=CPU)
+
+
+def test_bce_and_dice_terms_by_hand() -> None:
+    logits = torch.zeros(1, 1, 2, 2)  # probability 0.5 everywhere
+    target = torch.tensor([[[[1.0, 1.0], [0.0, 0.0]]]])
+    assert segmentation_loss(logits, target, 0.0).item() == pytest.approx(math.log(2))
+    dice = (2 * 0.5 * 2 + 1) / (0.5 * 4 + 2 + 1)  # (2 p.t + 1) / (sum p + sum t + 1)
+    assert segmentation_loss(logits, target, 0.5).item() == pytest.approx(math.log(2) + 0.5 * (1 - dice))
+    confident = torch.where(target > 0, 20.0, -20.0)
+    assert segmentation_loss(confident, target, 1.0).item() < 1e-6
+
+
+def test_empty_held_out_split_is_refused(blobs: FileDataset, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="held-out"):
+        train(blobs.split(TRAIN), blobs.split("nothing"), CONFIG, tmp_path, device=CPU)
