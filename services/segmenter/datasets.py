@@ -6,10 +6,10 @@ same size, and string metadata (`source`, `split`, and where known `style`, `col
 (e.g. "val"). Files are read lazily, one sample at a time.
 
 Sources and their layouts (the user downloads Figaro1k and CelebAMask-HQ; nothing is fetched):
-- simulated world, written by `hairbot sim dataset DIR`: `DIR/index.json` is
-  {"samples": [{"rgb": "rel/path.png", "mask": "rel/path.png", "style": ..., "color": ...,
-  "view": ..., "split": "train" | "val" | "test" | ...}, ...]}; mask pixels > 0 are hair; every
-  other field is kept as metadata (as a string).
+- simulated world, written by `hairbot sim dataset --out DIR`: `DIR/index.jsonl` holds one JSON
+  object per line with at least "dir" (the sample's folder, relative: rgb.png and mask.png in it)
+  and "split" ("train" | "val" | "test" | ...); mask pixels > 0 are hair; every other field
+  (style, color, view, ...) is kept as metadata (as a string).
 - Figaro1k: `ROOT/Original/{Training,Testing}/FrameNNNNN-org.jpg` with
   `ROOT/GT/{Training,Testing}/FrameNNNNN-gt.pbm` (white = hair), paired by frame number; the
   archive's duplicates (`*(1).pbm`), `.DS_Store` and `__MACOSX` do not match and are skipped.
@@ -112,18 +112,19 @@ class FileDataset(Sequence[Sample]):
 
 def sim_folder(root: Path) -> FileDataset:
     """A folder written by `hairbot sim dataset` (layout in the module docstring)."""
-    index_path = root / "index.json"
+    index_path = root / "index.jsonl"
     if not index_path.is_file():
-        raise FileNotFoundError(f"{index_path} not found: write one with `hairbot sim dataset {root}`")
-    index = json.loads(index_path.read_text())
-    if not isinstance(index, dict) or not isinstance(index.get("samples"), list):
-        raise ValueError(f"{index_path}: expected an object with a 'samples' list")
+        raise FileNotFoundError(f"{index_path} not found: write one with `hairbot sim dataset --out {root}`")
     files = []
-    for number, sample in enumerate(index["samples"]):
-        if not isinstance(sample, dict) or not all(sample.get(k) for k in ("rgb", "mask", "split")):
-            raise ValueError(f"{index_path}: sample {number} needs 'rgb', 'mask' and 'split'")
-        meta = {k: str(v) for k, v in sample.items() if k not in ("rgb", "mask")}
-        files.append(SampleFiles(rgb=root / sample["rgb"], mask=root / sample["mask"], meta={"source": "sim", **meta}))
+    for number, line in enumerate(index_path.read_text().splitlines()):
+        if not line.strip():
+            continue
+        sample = json.loads(line)
+        if not isinstance(sample, dict) or not all(sample.get(k) for k in ("dir", "split")):
+            raise ValueError(f"{index_path}: line {number + 1} needs 'dir' and 'split'")
+        folder = root / sample["dir"]
+        meta = {k: str(v) for k, v in sample.items() if k != "dir"}
+        files.append(SampleFiles(rgb=folder / "rgb.png", mask=folder / "mask.png", meta={"source": "sim", **meta}))
     return FileDataset(files)
 
 

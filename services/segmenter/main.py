@@ -1,16 +1,60 @@
-"""The segmenter service (its logic lands with its own issue; the bus wiring is real now)."""
+"""segmenter: finds the hair in each camera frame and publishes hair/mask with the hair plane."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext, consume
+import numpy as np
+
+from common.errors import ConfigError
+from common.messages import HairMask
+from common.runtime import ServiceContext
+from common.wire import spec
 
 
 @dataclass(kw_only=True)
 class Settings:
-    """[segmenter]: no settings yet."""
+    """[segmenter]: the network and how the service runs it."""
+
+    weights: str = spec("", doc="weights file (default: the shipped services/segmenter/weights/hair_segmenter.pt)")
+    device: str = spec("auto", choices=("auto", "cpu", "cuda"), doc="auto: CUDA when present")
+    threads: int = spec(1, lo=1, hi=64, doc="torch CPU threads; 1 is fastest beside the other services on 2 cores")
+    max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
 
 
 def run(ctx: ServiceContext) -> None:
-    consume(ctx)
+    import torch
+
+    from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
+    from services.segmenter.segment import Segmenter
+
+    s: Settings = ctx.settings
+    torch.set_num_threads(s.threads)
+    if s.device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("[segmenter] device = cuda, but torch sees no CUDA device: use auto or cpu")
+    device = None if s.device == "auto" else torch.device(s.device)
+    try:
+        segmenter = Segmenter.from_weights(s.weights or DEFAULT_WEIGHTS_PATH, device=device)
+    except WeightsNotFoundError as exc:
+        raise ConfigError(str(exc)) from None
+    inbox = ctx.bus.inbox("camera/rgbd")
+    out = ctx.bus.publisher("hair/mask")
+    min_gap = 1.0 / s.max_hz
+    last = 0.0
+    while ctx.running():
+        got = inbox.get(timeout=0.1)
+        if got is None or time.monotonic() - last < min_gap:
+            continue
+        last = time.monotonic()
+        frame = got.message
+        result = segmenter.segment_frame(frame.rgb, frame.stamp_ns, frame.depth, frame.K, frame.depth_scale)
+        plane = result.plane
+        out.put(HairMask(
+            frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, mask=result.mask.astype(np.uint8),
+            probability=np.clip(result.probability * 255 + 0.5, 0, 255).astype(np.uint8),
+            plane_ok=plane is not None,
+            plane_point=plane.point if plane is not None else np.zeros(3),
+            plane_normal=plane.normal if plane is not None else np.array([0.0, 0.0, -1.0]),
+            infer_ms=result.timing.network_ms, refine_ms=result.timing.refine_ms + result.timing.plane_ms,
+        ))

@@ -36,19 +36,19 @@ def blob_image(rng: np.random.Generator, size: tuple[int, int]) -> tuple[np.ndar
 
 
 def write_sim_folder(root: Path, n_train: int, n_test: int, size: tuple[int, int] = (96, 72), seed: int = 0) -> Path:
+    """The layout `hairbot sim dataset` writes: index.jsonl, one folder per sample."""
     rng = np.random.default_rng(seed)
-    (root / "rgb").mkdir(parents=True)
-    (root / "mask").mkdir()
-    samples = []
+    lines = []
     for i in range(n_train + n_test):
         rgb, mask = blob_image(rng, size)
-        cv2.imwrite(str(root / "rgb" / f"{i:04d}.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-        cv2.imwrite(str(root / "mask" / f"{i:04d}.png"), mask.astype(np.uint8) * 255)
-        samples.append({
-            "rgb": f"rgb/{i:04d}.png", "mask": f"mask/{i:04d}.png", "style": STYLES[i % 2],
-            "color": "brown", "view": "left", "split": "train" if i < n_train else "test",
-        })
-    (root / "index.json").write_text(json.dumps({"samples": samples}))
+        split = "train" if i < n_train else "test"
+        folder = root / split / f"{i:06d}"
+        folder.mkdir(parents=True)
+        cv2.imwrite(str(folder / "rgb.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        cv2.imwrite(str(folder / "mask.png"), mask.astype(np.uint8) * 255)
+        lines.append(json.dumps({"dir": f"{split}/{i:06d}", "style": STYLES[i % 2], "color": "brown",
+                                 "view": "left", "split": split}))
+    (root / "index.jsonl").write_text("\n".join(lines) + "\n")
     return root
 
 

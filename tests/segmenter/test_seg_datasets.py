@@ -36,17 +36,17 @@ def test_sim_folder_reads_images_masks_and_metadata(sim_dir: Path) -> None:
 def test_sim_folder_errors_name_the_fix(tmp_path: Path) -> None:
     with pytest.raises(FileNotFoundError, match="hairbot sim dataset"):
         sim_folder(tmp_path)
-    (tmp_path / "index.json").write_text(json.dumps({"samples": [{"rgb": "a.png", "mask": "b.png"}]}))
+    (tmp_path / "index.jsonl").write_text(json.dumps({"dir": "a"}) + "\n")
     with pytest.raises(ValueError, match="split"):
         sim_folder(tmp_path)
 
 
 def test_sim_folder_keeps_other_split_names(tmp_path: Path) -> None:
-    sample = {"rgb": "a.png", "mask": "b.png", "split": "val", "style": "curly", "world_seed": 7}
-    (tmp_path / "index.json").write_text(json.dumps({"samples": [sample]}))
+    sample = {"dir": "val/000001", "split": "val", "style": "curly", "world_seed": 7}
+    (tmp_path / "index.jsonl").write_text(json.dumps(sample) + "\n")
     data = sim_folder(tmp_path)
     assert len(data.split("val")) == 1 and len(data.split(TRAIN)) == 0
-    assert data.meta(0)["world_seed"] == "7" and data.files[0].rgb == tmp_path / "a.png"
+    assert data.meta(0)["world_seed"] == "7" and data.files[0].rgb == tmp_path / "val/000001/rgb.png"
 
 
 def fake_figaro(root: Path) -> None:
