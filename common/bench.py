@@ -16,6 +16,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "bus": ("common.bench", "bench_bus"),
     "planner": ("services.planner.bench", "bench_command"),
     "segmenter": ("services.segmenter.benchmark", "bench_segmenter"),
+    "trajectory": ("services.trajectory.bench", "bench_command"),
 }
 
 

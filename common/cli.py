@@ -21,6 +21,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("bench", "common.bench", "benchmarks that print a table (or --json)"),
     ("sim", "services.sim_world.cli", "the simulated head, hair and Kinect"),
     ("plan", "services.planner.cli", "plan a combing path on one image (offline)"),
+    ("kinematics", "services.trajectory.kinematics_cli", "JACO 2 forward kinematics"),
     ("segment", "services.segmenter.cli", "segment the hair in one image (offline)"),
     ("train-segmenter", "services.segmenter.cli", "train the hair segmentation network"),
 ]

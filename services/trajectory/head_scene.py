@@ -64,7 +64,9 @@ def project(points_base: np.ndarray, T_base_cam: np.ndarray, K: np.ndarray = KIN
     return np.c_[K[0, 0] * cam[:, 0] / cam[:, 2] + K[0, 2], K[1, 1] * cam[:, 1] / cam[:, 2] + K[1, 2]]
 
 
-def arc_on_sphere(start_dir: np.ndarray, end_dir: np.ndarray, n: int, centre: np.ndarray = HEAD_CENTRE_M, radius_m: float = HEAD_RADIUS_M) -> np.ndarray:
+def arc_on_sphere(
+    start_dir: np.ndarray, end_dir: np.ndarray, n: int, centre: np.ndarray = HEAD_CENTRE_M, radius_m: float = HEAD_RADIUS_M
+) -> np.ndarray:
     """n points (n, 3) on the great circle from centre + r*start_dir to centre + r*end_dir."""
     a = np.asarray(start_dir, float) / np.linalg.norm(start_dir)
     b = np.asarray(end_dir, float) / np.linalg.norm(end_dir)

@@ -5,14 +5,15 @@ joint solution per pose plus a reachability report, never a silently shortened p
 
 1. The first pose is solved from the given seed (the arm's current state), which picks the arm's
    configuration branch for the whole stroke.
-2. All other poses are solved together, as one batch, starting from that first solution: numpy
-   costs about the same per iteration for 1 pose as for 100, so this is ~20x faster than a
-   pose-by-pose loop, and bounded steps from a common seed keep every solution on the same branch.
+2. All other poses are solved together, as one batch, starting from that first solution: numpy's
+   per-call overhead dominates at this size (the Jacobian of 1 pose took ~0.1 ms, of 100 poses
+   ~0.3 ms, on the project's 2-core machine), and bounded steps from a common seed keep every
+   solution on the same branch.
 3. Walking the path in order, any pose whose batch solution did not converge or jumps too far from
    its predecessor's is solved again, warm-started from the predecessor's solution when that one
    was reached.
 4. Continuous joints are unwrapped to lie within pi of their predecessor; a remaining joint step
-   larger than `max_joint_jump_rad` between neighbours is reported as a flip.
+   larger than `max_joint_jump_rad` from a reached neighbour is reported as a flip.
 
 Errors: position in metres (tool origin), orientation as the angle (rad) of R_target R^T.
 """
@@ -31,10 +32,19 @@ from services.trajectory import jaco_model as jm
 class IKSettings:
     """Tolerances and step control of the damped-least-squares solver."""
 
-    position_tolerance_m: float = 1e-3
+    position_tolerance_m: float = 1e-3  # a pose counts as reached within these
     orientation_tolerance_rad: float = float(np.radians(1.0))
+    # ...but the solver iterates on to these: residuals of up to the acceptance tolerance differ
+    # from pose to pose and would make the joint path jitter (near the wrist singularity joints 4
+    # and 6 amplify them), while converging further costs only an iteration or two.
+    converged_position_m: float = 1e-5
+    converged_orientation_rad: float = 1e-4
     max_iterations: int = 80
-    damping: float = 1e-2  # lambda^2 of DLS, in the weighted error's units (m^2)
+    # Levenberg-Marquardt style damping lambda^2 = min_damping + error_damping * |e|^2 (m^2):
+    # heavy while far from the target (stable steps past singularities), ~none close to it (fast,
+    # exact convergence even near the wrist singularity, where joint 5 is near 0).
+    min_damping: float = 1e-6
+    error_damping: float = 1.0
     orientation_weight_m_per_rad: float = 0.1  # 1 deg of orientation error weighs like 1.7 mm
     max_step_rad: float = 0.15  # largest change of any joint in one iteration
     max_joint_jump_rad: float = 0.35  # largest change of any joint between neighbouring poses
@@ -103,7 +113,7 @@ def solve_batch(
         dp, dr = _pose_errors(targets[active], poses)
         pos_err[active] = np.linalg.norm(dp, axis=1)
         rot_err[active] = np.linalg.norm(dr, axis=1)
-        done = (pos_err[active] < settings.position_tolerance_m) & (rot_err[active] < settings.orientation_tolerance_rad)
+        done = (pos_err[active] < settings.converged_position_m) & (rot_err[active] < settings.converged_orientation_rad)
         active = active[~done]
         if active.size == 0:
             break
@@ -111,7 +121,8 @@ def solve_batch(
         Jw = J[keep] * weight[None, :, None]
         error = (np.concatenate([dp[keep], dr[keep]], axis=1) * weight)[..., None]
         # dq = J^T (J J^T + lambda^2 I)^-1 e: well behaved near singularities (the wrist aligned).
-        gram = Jw @ np.swapaxes(Jw, 1, 2) + settings.damping * np.eye(6)
+        damping = settings.min_damping + settings.error_damping * np.sum(error**2, axis=(1, 2))
+        gram = Jw @ np.swapaxes(Jw, 1, 2) + damping[:, None, None] * np.eye(6)
         dq = (np.swapaxes(Jw, 1, 2) @ np.linalg.solve(gram, error))[..., 0]
         biggest = np.max(np.abs(dq), axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step_rad / np.maximum(biggest, 1e-12))
@@ -156,14 +167,17 @@ def solve_path(
     for i in range(1, n):
         q[i] = _unwrap_to(q[i], q[i - 1], continuous)
         failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
+        previous_reached = reports[-1].failure is None
+        jumps = np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
         # Re-solve from the predecessor only where that is a good warm start (it was reached);
         # inside an unreachable stretch a retry per pose would cost ~10 ms each and fail anyway.
-        retry = failure is not None or np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
-        if retry and reports[-1].failure is None:
+        if previous_reached and (failure is not None or jumps):
             one = solve_batch(targets[i : i + 1], q[i - 1 : i], tool, limits, settings)
             q[i], pos_err[i], rot_err[i], at_limit[i] = _unwrap_to(one[0][0], q[i - 1], continuous), one[1][0], one[2][0], one[3][0]
             failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
-        if failure is None and np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad:
+            jumps = np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
+        # After an unreachable stretch there is no reached neighbour to flip away from.
+        if failure is None and previous_reached and jumps:
             failure = IKFailure.JOINT_JUMP
         reports.append(PoseReport(i, float(pos_err[i]), float(rot_err[i]), failure))
     return PathIK(q, tuple(reports))

@@ -10,7 +10,7 @@ Frames (all 4x4 float64 homogeneous matrices mapping a local frame into the base
 - end effector ("flange" on the CLI): DH frame 6, on the hand's axis 0.16 m (D6) beyond the wrist,
   at the 3-finger hand's grasp point; z points out of the hand, away from the wrist.
 - tool: a fixed transform from the end effector, `Tool.T_ee_tool`; the comb tool's origin is at its
-  teeth tips, its z axis along the teeth (see `comb_tool`).
+  teeth tips, z along the teeth, y the direction it sweeps, x along its spine (see `comb_tool`).
 
 The numpy functions here are the fast path (IK, timing, validation); `jaco_urdf.py` turns the same
 parameters into a URDF for pytorch-kinematics, and the tests check that both agree.
@@ -95,17 +95,22 @@ class Tool:
         object.__setattr__(self, "T_ee_tool", matrix)
 
 
-def comb_tool(offset_m: float = 0.12, yaw_rad: float = 0.0) -> Tool:
-    """The comb held in the hand: origin at the teeth tips, `offset_m` along end-effector z.
+def comb_tool(handle_m: float = 0.10, teeth_m: float = 0.03) -> Tool:
+    """A comb held by its handle along the hand's axis, as a person holds one; origin at the teeth tips.
 
-    Tool z is along the teeth (pointing out of the hand, into the hair when combing), tool y is
-    the direction the comb sweeps, x = y cross z runs along the comb's spine. `yaw_rad` turns the
-    comb about z in the hand, for grips that do not line the spine up with the hand's x axis.
+    The spine runs along the hand's axis (tool x = end-effector z) and the teeth stick out sideways
+    (tool z = end-effector -y); tool y = z cross x = end-effector -x is the direction the comb
+    sweeps. The teeth tips' centre lies `handle_m` along the hand's axis and `teeth_m` along the
+    teeth. Which side of the hand the teeth face only shifts joint 6 (it turns about the hand's
+    axis), so this choice costs no reach. A comb pointing straight out of the hand (teeth along
+    end-effector z) is a `Tool` too, but puts the wrist ~0.3 m farther from the head and reaches
+    far less of it (KINEMATICS.md).
     """
-    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
     matrix = np.eye(4)
-    matrix[:2, :2] = [[c, -s], [s, c]]
-    matrix[2, 3] = offset_m
+    matrix[:3, 0] = [0.0, 0.0, 1.0]
+    matrix[:3, 1] = [-1.0, 0.0, 0.0]
+    matrix[:3, 2] = [0.0, -1.0, 0.0]
+    matrix[:3, 3] = [0.0, -teeth_m, handle_m]
     return Tool("comb", matrix)
 
 

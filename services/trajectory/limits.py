@@ -1,0 +1,181 @@
+"""The trajectory validator: one pure check used by the planner and again by the arm driver.
+
+It judges a sampled joint trajectory only by what the driver receives (sample times and joint
+angles, SDK convention), never by the planner's own velocity or acceleration arrays:
+
+- sampling: times start at 0 and step exactly 1/control_rate; angles are finite, shape (M, 6);
+- joint ranges of the bounded joints (2 and 3);
+- velocity, acceleration and jerk per joint by finite differences of the samples. The arm rests
+  before and after a trajectory, so the samples are padded with their first and last state:
+  a trajectory that starts or ends moving shows up as a jump;
+- comb speed (finite differences of the tool origin's positions), a workspace box for the tool
+  origin, and optionally a keep-out sphere around the head;
+- maximum duration; first sample close to the arm's current joint angles.
+
+Finite differences are weighted averages of the true derivative over the window, so a
+trajectory within its limits passes; `relative_tolerance` absorbs floating-point error only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+from services.trajectory import jaco_model as jm
+
+
+class ViolationKind(str, Enum):
+    SAMPLING = "sampling"
+    JOINT_RANGE = "joint_range"
+    VELOCITY = "velocity"
+    ACCELERATION = "acceleration"
+    JERK = "jerk"
+    COMB_SPEED = "comb_speed"
+    WORKSPACE = "workspace"
+    HEAD_KEEP_OUT = "head_keep_out"
+    DURATION = "duration"
+    START_STATE = "start_state"
+
+
+@dataclass(frozen=True)
+class Violation:
+    """The worst offence of one kind (per joint, for joint checks): at which sample, how bad."""
+
+    kind: ViolationKind
+    sample: int
+    joint: int | None  # 0-based joint index; None for Cartesian and whole-trajectory checks
+    value: float
+    limit: float
+
+    def __str__(self) -> str:
+        where = f"joint {self.joint + 1}, " if self.joint is not None else ""
+        return f"{self.kind.value}: {where}sample {self.sample}: {self.value:.6g} exceeds {self.limit:.6g}"
+
+
+@dataclass(frozen=True)
+class HeadKeepOut:
+    """A sphere (base frame, m) the arm's links must stay out of; the comb may enter it by `comb_depth_m`.
+
+    The links are the polyline through the DH frame origins 0..6, which stays within a few cm of
+    the real links: a guard against a forearm or hand sweeping through the head, not a collision
+    checker.
+    """
+
+    centre: np.ndarray
+    radius_m: float
+    comb_depth_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", np.asarray(self.centre, dtype=np.float64).reshape(3))
+        if self.radius_m <= 0 or not 0 <= self.comb_depth_m < self.radius_m:
+            raise ValueError("HeadKeepOut: radius must be > 0 and comb depth in [0, radius)")
+
+
+@dataclass(frozen=True, kw_only=True)
+class SafetyLimits:
+    workspace_min: np.ndarray  # (3,) m, base frame, bounds on the tool origin
+    workspace_max: np.ndarray
+    joints: jm.JointLimits = field(default_factory=jm.JointLimits)
+    comb_speed_m_s: float = 0.05
+    max_duration_s: float = 60.0
+    start_tolerance_rad: float = 0.01
+    control_rate_hz: float = 100.0
+    head: HeadKeepOut | None = None
+    relative_tolerance: float = 1e-6
+
+    def __post_init__(self) -> None:
+        for name in ("workspace_min", "workspace_max"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=np.float64).reshape(3))
+        if np.any(self.workspace_min >= self.workspace_max):
+            raise ValueError("SafetyLimits: workspace_min must be below workspace_max on every axis")
+        if self.comb_speed_m_s <= 0 or self.max_duration_s <= 0 or self.control_rate_hz <= 0:
+            raise ValueError("SafetyLimits: comb speed, maximum duration and control rate must be positive")
+
+
+def workspace_around(centre: np.ndarray, half_extent_m: float = 0.35) -> tuple[np.ndarray, np.ndarray]:
+    """(workspace_min, workspace_max) of a cube of half side `half_extent_m` around `centre`."""
+    centre = np.asarray(centre, dtype=np.float64)
+    return centre - half_extent_m, centre + half_extent_m
+
+
+def _worst(
+    kind: ViolationKind,
+    excess: np.ndarray,
+    values: np.ndarray,
+    limit: np.ndarray | float,
+    per_joint: bool,
+    offset: int = 0,
+    last: int | None = None,
+) -> list[Violation]:
+    """One violation per column of `excess` (R, C) that is positive anywhere, at its worst row.
+
+    Row r is reported as sample r - offset, clipped to [0, last] (rows of padded finite
+    differences map onto the samples they straddle).
+    """
+    found = []
+    limit = np.broadcast_to(np.asarray(limit, dtype=np.float64), excess.shape[1:])
+    for column in np.flatnonzero(np.any(excess > 0, axis=0)):
+        row = int(np.argmax(excess[:, column]))
+        sample = int(np.clip(row - offset, 0, len(excess) - 1 if last is None else last))
+        found.append(Violation(kind, sample, int(column) if per_joint else None, float(values[row, column]), float(limit[column])))
+    return found
+
+
+def _link_points(frames: np.ndarray, per_segment: int = 5) -> np.ndarray:
+    """(M, P, 3) points along the polyline through the DH frame origins, frames (M, 7, 4, 4)."""
+    origins = frames[..., :3, 3]
+    t = np.linspace(0.0, 1.0, per_segment, endpoint=False)[:, None]
+    segments = [origins[:, i, None] + (origins[:, i + 1, None] - origins[:, i, None]) * t for i in range(jm.N_JOINTS)]
+    return np.concatenate(segments + [origins[:, -1:]], axis=1)
+
+
+def validate(
+    times: np.ndarray, q: np.ndarray, tool: jm.Tool | None, limits: SafetyLimits, q_current: np.ndarray | None = None
+) -> list[Violation]:
+    """Every violation of `limits` by the trajectory (times (M,), q (M, 6)); empty when it is safe."""
+    times, q = np.asarray(times, dtype=np.float64), np.asarray(q, dtype=np.float64)
+    dt = 1.0 / limits.control_rate_hz
+    if q.ndim != 2 or q.shape[1] != jm.N_JOINTS or len(q) == 0 or times.shape != (len(q),):
+        return [Violation(ViolationKind.SAMPLING, 0, None, float(q.size), float(jm.N_JOINTS))]
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(times))):
+        return [Violation(ViolationKind.SAMPLING, int(np.argmin(np.all(np.isfinite(q), axis=1))), None, float("nan"), 0.0)]
+    drift = np.abs(times - np.arange(len(times)) * dt)  # the driver plays sample k at k * dt
+    if np.max(drift) > 1e-6:
+        return [Violation(ViolationKind.SAMPLING, int(np.argmax(drift)), None, float(np.max(drift)), 1e-6)]
+    grow = 1.0 + limits.relative_tolerance
+    j = limits.joints
+    violations: list[Violation] = []
+    bounded = np.where(j.bounded)[0]
+    below, above = j.lower[bounded] - q[:, bounded], q[:, bounded] - j.upper[bounded]
+    for column, joint in enumerate(bounded):
+        for excess, limit in ((below[:, column], j.lower[joint]), (above[:, column], j.upper[joint])):
+            if np.any(excess > 1e-9):
+                sample = int(np.argmax(excess))
+                violations.append(Violation(ViolationKind.JOINT_RANGE, sample, int(joint), float(q[sample, joint]), float(limit)))
+    padded = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
+    derivatives = ((1, ViolationKind.VELOCITY, j.velocity), (2, ViolationKind.ACCELERATION, j.acceleration), (3, ViolationKind.JERK, j.jerk))
+    for order, kind, limit in derivatives:
+        rate = np.abs(np.diff(padded, n=order, axis=0)) / dt**order
+        violations += _worst(kind, rate - limit * grow, rate, limit, per_joint=True, offset=3 - order // 2, last=len(q) - 1)
+    frames = jm.forward_kinematics_frames(q)
+    tips = (frames[:, -1] if tool is None else frames[:, -1] @ tool.T_ee_tool)[:, :3, 3]
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1)[:, None] / dt
+    violations += _worst(ViolationKind.COMB_SPEED, speed - limits.comb_speed_m_s * grow, speed, limits.comb_speed_m_s, per_joint=False)
+    # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
+    outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
+    violations += _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)
+    if limits.head is not None:
+        head = limits.head
+        link_gap = np.min(np.linalg.norm(_link_points(frames) - head.centre, axis=2), axis=1) - head.radius_m
+        tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
+        intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
+        violations += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
+    if times[-1] > limits.max_duration_s:
+        violations.append(Violation(ViolationKind.DURATION, len(times) - 1, None, float(times[-1]), limits.max_duration_s))
+    if q_current is not None:
+        offset = np.abs(q[0] - np.asarray(q_current, dtype=np.float64))[None]
+        tolerance = limits.start_tolerance_rad
+        violations += _worst(ViolationKind.START_STATE, offset - tolerance, offset, tolerance, per_joint=True)
+    return violations

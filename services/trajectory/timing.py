@@ -1,0 +1,158 @@
+"""Time-parameterisation of joint waypoints with Ruckig: jerk-limited, sampled at the control rate.
+
+A trajectory is a list of pieces, each a run of joint waypoints that starts and ends at rest
+(the transit to the approach; approach line + stroke + retreat line). Each piece is timed as one
+path, not as a chain of joint-space segments:
+
+1. The waypoints (densified to <= 0.02 rad steps) get a path length s: the comb's arc length,
+   plus a small weight on joint motion so that a piece where only joints turn still has length.
+2. A uniform cubic B-spline q(u) through control points resampled every `spline_step_m` of s
+   (`bspline.py`) makes the joint path C2, with exact bounds on |q'|, |q''|, |q'''| per joint.
+3. The chain rule turns joint limits into bounds on the path parameter u: joint velocity is
+   q' u', acceleration q'' u'^2 + q' u'', jerk q''' u'^3 + 3 q'' u' u'' + q' u''' (primes on u
+   are time derivatives here). We take the largest bounds on u', u'', u''' that keep every joint
+   within its limits and the comb (|dp/du| u') within the comb speed limit.
+4. Ruckig times u from rest to rest under those bounds (1 DOF, offline `calculate`); sampling it
+   every 1/control_rate s gives q, dq, ddq.
+
+Why not chain 6-DOF Ruckig segments through via points with chosen via velocities (tried first):
+each jerk-limited segment must meet its via state exactly and cannot change velocity much in the
+30-200 ms a segment lasts, so the comb went stop-and-go (0.001 to 0.047 m/s within one stroke
+under a 0.05 m/s limit). Timing one smooth path keeps the comb at a steady speed along it.
+Ruckig's waypoint feature (`intermediate_positions`) is never used: the free version sends the
+problem to a cloud API.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import ruckig
+
+from services.trajectory import jaco_model as jm
+from services.trajectory.bspline import CubicBSpline
+
+COMB_SPEED_HARD_CAP_M_S = 0.15  # linear speed cap of the assistive feeding arm in the field notes
+
+
+@dataclass(frozen=True, kw_only=True)
+class TimingSettings:
+    comb_speed_m_s: float = 0.05  # user setting
+    control_rate_hz: float = 100.0
+    spline_step_m: float = 0.005  # control-point spacing along the path
+    joint_length_weight_m_per_rad: float = 0.01  # path length per rad of joint motion, beside the comb's metres
+    bound_margin: float = 0.98  # use this fraction of each derived path-parameter bound
+
+    def __post_init__(self) -> None:
+        if not 0 < self.comb_speed_m_s <= COMB_SPEED_HARD_CAP_M_S:
+            raise ValueError(f"comb speed must be in (0, {COMB_SPEED_HARD_CAP_M_S}] m/s, got {self.comb_speed_m_s}")
+        if self.control_rate_hz <= 0 or self.spline_step_m <= 0 or not 0 < self.bound_margin <= 1:
+            raise ValueError("TimingSettings: control_rate_hz and spline_step_m must be > 0, bound_margin in (0, 1]")
+
+
+@dataclass(frozen=True)
+class TimedTrajectory:
+    """Samples every 1/control_rate s from t = 0 (rest) to `duration` (rest); SDK joint convention."""
+
+    times: np.ndarray  # (M,) s
+    q: np.ndarray  # (M, 6) rad
+    dq: np.ndarray  # (M, 6) rad/s
+    ddq: np.ndarray  # (M, 6) rad/s^2
+    comb_poses: np.ndarray  # (M, 4, 4) tool poses in the base frame
+    duration: float  # s
+    peak_joint_speed: np.ndarray  # (6,) rad/s, max |dq| over the samples
+    peak_comb_speed: float  # m/s, finite differences of the sampled comb positions
+
+
+def _densify(q: np.ndarray, max_step_rad: float = 0.02) -> np.ndarray:
+    """Waypoints (K, 6) with joint-space points inserted so that no joint steps over max_step_rad."""
+    counts = np.maximum(1, np.ceil(np.max(np.abs(np.diff(q, axis=0)), axis=1) / max_step_rad).astype(int))
+    parts = [q[k] + (q[k + 1] - q[k]) * (np.arange(n) / n)[:, None] for k, n in enumerate(counts)]
+    return np.vstack(parts + [q[-1:]])
+
+
+def _min_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
+    """min over joints of numerator / denominator, ignoring joints whose denominator is ~0."""
+    out = np.full(len(numerator), np.inf)
+    return float(np.min(np.divide(numerator, denominator, out=out, where=denominator > 1e-12)))
+
+
+def path_bounds(
+    spline: CubicBSpline, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings
+) -> tuple[float, float, float]:
+    """Largest (u', u'', u''') bounds that keep every joint and the comb within their limits."""
+    d1, d2, d3 = spline.derivative_bounds()
+    grid = np.linspace(0.0, spline.length, spline.segments * 16 + 1)
+    comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
+    comb_rate = np.max(np.linalg.norm(np.diff(comb, axis=0), axis=1)) / (grid[1] - grid[0])
+    v, a, j = limits.velocity, limits.acceleration, limits.jerk
+    # Budgets are split so every term keeps a share: q'' u'^2 takes at most half the acceleration,
+    # q''' u'^3 and 3 q'' u' u'' at most a third of the jerk each.
+    speed = min(
+        settings.comb_speed_m_s / max(comb_rate, 1e-12),
+        _min_ratio(v, d1),
+        _min_ratio(0.5 * a, d2) ** 0.5,
+        _min_ratio(j / 3, d3) ** (1 / 3),
+    ) * settings.bound_margin
+    accel = min(_min_ratio(a - d2 * speed**2, d1), _min_ratio(j / 3, 3 * d2 * speed)) * settings.bound_margin
+    jerk = _min_ratio(j - d3 * speed**3 - 3 * d2 * speed * accel, d1) * settings.bound_margin
+    return speed, accel, jerk
+
+
+def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings) -> tuple[np.ndarray, ...]:
+    """Rest-to-rest samples (q, dq, ddq, comb poses) along waypoints q (K, 6), K >= 1."""
+    dt = 1.0 / settings.control_rate_hz
+    dense = _densify(q) if len(q) > 1 else q
+    comb = jm.forward_kinematics(dense, tool)[:, :3, 3]
+    steps = np.hypot(
+        np.linalg.norm(np.diff(comb, axis=0), axis=1),
+        settings.joint_length_weight_m_per_rad * np.linalg.norm(np.diff(dense, axis=0), axis=1),
+    )
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    if s[-1] < 1e-9:  # nothing moves: a single sample at rest
+        rest = np.zeros((1, jm.N_JOINTS))
+        return dense[:1], rest, rest.copy(), jm.forward_kinematics(dense[:1], tool)
+    count = max(2, int(np.ceil(s[-1] / settings.spline_step_m)) + 1)
+    s_control = np.linspace(0.0, s[-1], count)
+    control = np.column_stack([np.interp(s_control, s, dense[:, i]) for i in range(jm.N_JOINTS)])
+    spline = CubicBSpline(control, s_control[1])
+    speed, accel, jerk = path_bounds(spline, tool, limits, settings)
+    params = ruckig.InputParameter(1)
+    params.current_position, params.target_position = [0.0], [spline.length]
+    params.max_velocity, params.max_acceleration, params.max_jerk = [speed], [accel], [jerk]
+    profile = ruckig.Trajectory(1)
+    result = ruckig.Ruckig(1).calculate(params, profile)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise RuntimeError(f"Ruckig could not time the path: {result}")
+    # Sample up to the next multiple of dt; past its end the profile holds at rest.
+    times = np.arange(int(np.ceil(profile.duration / dt - 1e-9)) + 1) * dt
+    states = np.array([[value[0] for value in profile.at_time(min(t, profile.duration))] for t in times])
+    u, u_dot, u_ddot = states.T
+    q_t, q1, q2 = spline(u), spline(u, 1), spline(u, 2)
+    dq = q1 * u_dot[:, None]
+    ddq = q2 * (u_dot**2)[:, None] + q1 * u_ddot[:, None]
+    return q_t, dq, ddq, jm.forward_kinematics(q_t, tool)
+
+
+def time_trajectory(
+    pieces: list[np.ndarray],
+    tool: jm.Tool | None = None,
+    limits: jm.JointLimits | None = None,
+    settings: TimingSettings | None = None,
+) -> TimedTrajectory:
+    """Chain rest-to-rest pieces (each (K_i, 6) joint waypoints) into one sampled trajectory.
+
+    Each piece must start where the previous one ended.
+    """
+    limits = limits or jm.JointLimits()
+    settings = settings or TimingSettings()
+    parts = [time_piece(np.asarray(p, dtype=np.float64), tool, limits, settings) for p in pieces]
+    # Pieces meet at rest, so each one's first sample repeats the previous one's last: drop it.
+    q, dq, ddq, poses = (np.concatenate([part[i] if k == 0 else part[i][1:] for k, part in enumerate(parts)]) for i in range(4))
+    dt = 1.0 / settings.control_rate_hz
+    times = np.arange(len(q)) * dt
+    comb_speed = np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1) / dt
+    return TimedTrajectory(
+        times, q, dq, ddq, poses, float(times[-1]), np.max(np.abs(dq), axis=0), float(np.max(comb_speed, initial=0.0))
+    )

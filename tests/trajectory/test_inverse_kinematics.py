@@ -1,0 +1,79 @@
+"""IK along a path: round trips through FK, continuity, and honest failure reports."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.trajectory import jaco_model as jm
+from services.trajectory.inverse_kinematics import IKFailure, IKSettings, solve_batch, solve_path
+
+TOOL = jm.comb_tool()
+LIMITS = jm.JointLimits()
+
+
+def _smooth_joint_path(n: int = 60) -> np.ndarray:
+    """A joint path around HOME, far from joint limits and the wrist singularity (q5 = 0, pi)."""
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    return jm.HOME_Q + np.array([0.25, 0.15, -0.2, 0.3, 0.2, -0.4]) * np.sin(np.pi * t)
+
+
+def test_round_trip_single_poses_from_perturbed_seeds():
+    rng = np.random.default_rng(3)
+    q_true = jm.HOME_Q + rng.uniform(-0.4, 0.4, (40, 6))
+    targets = jm.forward_kinematics(q_true, TOOL)
+    q, pos_err, rot_err, _ = solve_batch(targets, q_true + rng.uniform(-0.15, 0.15, (40, 6)), TOOL, LIMITS, IKSettings())
+    reached = jm.forward_kinematics(q, TOOL)
+    np.testing.assert_allclose(reached[:, :3, 3], targets[:, :3, 3], atol=1e-4)
+    assert np.all(np.linalg.norm(jm.rotation_error(targets[:, :3, :3], reached[:, :3, :3]), axis=1) < 1e-3)
+    assert np.all(pos_err < 1e-4) and np.all(rot_err < 1e-3)
+
+
+def test_path_round_trip_is_continuous_and_complete():
+    q_true = _smooth_joint_path()
+    targets = jm.forward_kinematics(q_true, TOOL)
+    result = solve_path(targets, q_true[0] + 0.05, TOOL)
+    assert result.reachable and len(result.q) == len(targets)
+    reached = jm.forward_kinematics(result.q, TOOL)
+    np.testing.assert_allclose(reached[:, :3, 3], targets[:, :3, 3], atol=1e-4)
+    # Same branch as the generating path: no flips, joints follow it closely.
+    assert np.max(np.abs(np.diff(result.q, axis=0))) < 0.05
+    np.testing.assert_allclose(result.q, q_true, atol=1e-2)
+
+
+def test_continuous_joints_stay_near_their_predecessor_across_a_full_turn():
+    q_true = _smooth_joint_path()
+    q_true[:, 5] = np.linspace(0.0, 2.5 * np.pi, len(q_true))  # joint 6 turns past 2 pi
+    targets = jm.forward_kinematics(q_true, TOOL)
+    result = solve_path(targets, q_true[0], TOOL)
+    assert result.reachable
+    np.testing.assert_allclose(result.q[:, 5], q_true[:, 5], atol=1e-2)  # not wrapped back into [0, 2 pi)
+
+
+def test_unreachable_poses_are_reported_not_dropped():
+    targets = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
+    targets[10:13, :3, 3] += [1.5, 0.0, 0.0]  # 1.5 m farther out: beyond the arm's reach
+    result = solve_path(targets, _smooth_joint_path(30)[0], TOOL)
+    assert not result.reachable and len(result.q) == len(targets)
+    assert [r.index for r in result.failures] == [10, 11, 12]
+    assert all(r.failure is IKFailure.POSITION and r.position_error_m > 0.1 for r in result.failures)
+    assert all(r.failure is None for r in result.reports[13:])  # the rest of the path is still solved
+
+
+def test_joint_limit_is_named_when_it_blocks_the_target():
+    q_true = jm.HOME_Q.copy()
+    tight = jm.JointLimits(lower=np.r_[-np.inf, q_true[1] - 0.01, 0.33, -np.inf, -np.inf, -np.inf],
+                           upper=np.r_[np.inf, q_true[1] + 0.01, 5.95, np.inf, np.inf, np.inf])
+    q_target = q_true.copy()
+    q_target[1] += 0.4  # joint 2 well past its (tightened) upper limit
+    result = solve_path(jm.forward_kinematics(q_target, TOOL)[None], q_true, TOOL, tight)
+    assert result.failures[0].failure is IKFailure.JOINT_LIMIT
+    assert tight.lower[1] - 1e-12 <= result.q[0, 1] <= tight.upper[1] + 1e-12
+
+
+def test_a_jump_between_neighbours_is_reported_as_a_flip():
+    q_path = _smooth_joint_path(20)
+    q_path[10:] += np.array([0.0, 0.0, 0.0, 0.0, 0.0, 1.2])  # joint 6 jumps by 1.2 rad mid-path
+    targets = jm.forward_kinematics(q_path, TOOL)
+    result = solve_path(targets, q_path[0], TOOL)
+    assert [r.index for r in result.failures] == [10]
+    assert result.failures[0].failure is IKFailure.JOINT_JUMP

@@ -1,0 +1,115 @@
+"""The validator: each kind of violation caught on a crafted trajectory, nothing on a good one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.trajectory import jaco_model as jm
+from services.trajectory.limits import HeadKeepOut, SafetyLimits, ViolationKind, validate
+
+DT = 0.01
+TOOL = jm.comb_tool()
+
+
+def _loose(**overrides) -> SafetyLimits:
+    """Joint limits as shipped; Cartesian limits out of the way unless a test sets them."""
+    values = dict(workspace_min=np.full(3, -5.0), workspace_max=np.full(3, 5.0), comb_speed_m_s=10.0, max_duration_s=600.0)
+    values.update(overrides)
+    return SafetyLimits(**values)
+
+
+def _cycloid(joint: int, amplitude: float, duration: float) -> tuple[np.ndarray, np.ndarray]:
+    """Rest-to-rest move of one joint from HOME: peak velocity 2A/T, acceleration 2 pi A/T^2,
+    jerk 4 pi^2 A/T^3, and zero acceleration at both ends."""
+    times = np.arange(int(round(duration / DT)) + 1) * DT
+    phase = times / duration
+    q = np.tile(jm.HOME_Q, (len(times), 1))
+    q[:, joint] += amplitude * (phase - np.sin(2 * np.pi * phase) / (2 * np.pi))
+    return times, q
+
+
+def _kinds(violations) -> set[ViolationKind]:
+    return {v.kind for v in violations}
+
+
+def test_a_gentle_trajectory_passes():
+    times, q = _cycloid(0, 0.2, 2.0)
+    assert validate(times, q, TOOL, _loose(), q_current=jm.HOME_Q) == []
+
+
+def test_joint_range_of_joint_2():
+    times, q = _cycloid(1, 0.1, 2.0)
+    q[:, 1] += np.radians(313.0) - jm.HOME_Q[1] - 0.05  # ends 0.05 rad past the upper limit
+    found = validate(times, q, TOOL, _loose())
+    assert _kinds(found) == {ViolationKind.JOINT_RANGE} and found[0].joint == 1
+    assert found[0].value == pytest.approx(np.radians(313.0) + 0.05)
+
+
+def test_velocity():
+    times, q = _cycloid(0, 3.5, 10.0)  # peak 0.70 rad/s > 0.628; acceleration 0.22, jerk 0.14
+    found = validate(times, q, TOOL, _loose())
+    assert _kinds(found) == {ViolationKind.VELOCITY} and found[0].joint == 0
+    assert found[0].value == pytest.approx(0.70, abs=0.005)
+
+
+def test_acceleration():
+    times, q = _cycloid(0, 0.23, 1.5)  # acceleration 0.64 > 0.6; velocity 0.31, jerk 2.7
+    assert _kinds(validate(times, q, TOOL, _loose())) == {ViolationKind.ACCELERATION}
+
+
+def test_jerk():
+    # +0.3 rad/s^2 for 1 s, then -0.3 for 1 s: speed and acceleration fine, acceleration steps.
+    t = np.arange(201) * DT
+    accel = np.where(t < 1.0, 0.3, -0.3)
+    velocity = np.concatenate([[0.0], np.cumsum(accel[:-1]) * DT])
+    q = np.tile(jm.HOME_Q, (len(t), 1))
+    q[:, 3] += np.concatenate([[0.0], np.cumsum(velocity[:-1]) * DT])
+    found = validate(t, q, TOOL, _loose())
+    assert _kinds(found) == {ViolationKind.JERK} and found[0].joint == 3
+
+
+def test_a_trajectory_that_starts_moving_is_caught_by_the_rest_padding():
+    times = np.arange(101) * DT
+    q = np.tile(jm.HOME_Q, (101, 1))
+    q[:, 0] += 0.3 * times  # 0.3 rad/s from the first sample on, and still moving at the end
+    found = validate(times, q, TOOL, _loose())
+    assert {ViolationKind.ACCELERATION, ViolationKind.JERK} <= _kinds(found)
+    assert ViolationKind.VELOCITY not in _kinds(found)
+
+
+def test_comb_speed_workspace_duration_and_start_state():
+    times, q = _cycloid(0, 0.2, 2.0)  # the comb moves ~0.1 m at up to ~0.1 m/s
+    tips = jm.forward_kinematics(q, TOOL)[:, :3, 3]
+    assert _kinds(validate(times, q, TOOL, _loose(comb_speed_m_s=0.02))) == {ViolationKind.COMB_SPEED}
+    box = _loose(workspace_min=tips.min(0) - 0.01, workspace_max=tips.max(0) - [0.0, 0.0, 0.005] + 0.0)
+    found = validate(times, q, TOOL, box)
+    assert _kinds(found) == {ViolationKind.WORKSPACE} and found[0].value == pytest.approx(0.005, abs=1e-6)
+    assert _kinds(validate(times, q, TOOL, _loose(max_duration_s=1.5))) == {ViolationKind.DURATION}
+    off = jm.HOME_Q + np.r_[0, 0, 0.05, 0, 0, 0]
+    found = validate(times, q, TOOL, _loose(), q_current=off)
+    assert _kinds(found) == {ViolationKind.START_STATE} and found[0].joint == 2
+
+
+def test_head_keep_out_for_links_and_for_the_comb():
+    times, q = _cycloid(0, 0.2, 2.0)
+    frames = jm.forward_kinematics_frames(q[100])
+    elbow = frames[2, :3, 3]
+    found = validate(times, q, TOOL, _loose(head=HeadKeepOut(elbow + [0.0, 0.0, 0.05], 0.08, 0.01)))
+    assert _kinds(found) == {ViolationKind.HEAD_KEEP_OUT}
+    tip = jm.forward_kinematics(q[100], TOOL)[:3, 3]
+    away = tip - 0.095 * frames[6, :3, 2]  # head centre beside the tip, clear of the hand's links
+    assert _kinds(validate(times, q, TOOL, _loose(head=HeadKeepOut(away, 0.09, 0.01)))) >= {ViolationKind.HEAD_KEEP_OUT}
+    assert validate(times, q, TOOL, _loose(head=HeadKeepOut(tip + [0.0, 0.0, 0.5], 0.09, 0.01))) == []
+
+
+def test_bad_sampling_and_non_finite_angles():
+    times, q = _cycloid(0, 0.2, 2.0)
+    skewed = times.copy()
+    skewed[50:] += 0.003
+    assert _kinds(validate(skewed, q, TOOL, _loose())) == {ViolationKind.SAMPLING}
+    broken = q.copy()
+    broken[7, 2] = np.nan
+    found = validate(times, broken, TOOL, _loose())
+    assert _kinds(found) == {ViolationKind.SAMPLING} and found[0].sample == 7
+    assert _kinds(validate(times, q[:, :5], TOOL, _loose())) == {ViolationKind.SAMPLING}

@@ -1,0 +1,64 @@
+"""The whole pipeline on the default scene: pixel path -> validated trajectory, or an honest refusal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.trajectory import head_scene as hs
+from services.trajectory import jaco_model as jm
+from services.trajectory.bench import RIGHT_SIDE_STROKE
+from services.trajectory.hair_plane import fit_hair_plane
+from services.trajectory.inverse_kinematics import IKFailure
+from services.trajectory.limits import HeadKeepOut, SafetyLimits, workspace_around
+from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
+
+
+def _request(centre: np.ndarray = hs.HEAD_CENTRE_M):
+    T_base_cam = hs.camera_pose("right", centre)
+    depth = hs.render_sphere_depth(T_base_cam, centre=centre)
+    pixels = hs.project(hs.arc_on_sphere(*RIGHT_SIDE_STROKE, 100, centre=centre), T_base_cam)
+    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(depth, depth > 0, hs.KINECT_K)
+
+
+SAFETY = SafetyLimits(
+    workspace_min=workspace_around(hs.HEAD_CENTRE_M, 0.4)[0],
+    workspace_max=workspace_around(hs.HEAD_CENTRE_M, 0.4)[1],
+    head=HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, 0.015),
+)
+
+
+@pytest.fixture(scope="module")
+def from_home():
+    return plan_stroke(*_request(), jm.HOME_Q, SAFETY)
+
+
+def test_a_side_stroke_from_home_is_planned_validated_and_follows_the_hair(from_home):
+    plan = from_home
+    assert plan.ok, [str(v) for v in plan.violations]
+    trajectory = plan.trajectory
+    np.testing.assert_allclose(trajectory.q[0], jm.HOME_Q, atol=1e-12)
+    # No flips: between two 10 ms samples no joint moves farther than its speed limit allows.
+    assert np.all(np.abs(np.diff(trajectory.q, axis=0)) <= jm.JointLimits().velocity * 0.01 + 1e-12)
+    # Every stroke target is met by the sampled comb within 1 mm.
+    tips = trajectory.comb_poses[:, :3, 3]
+    targets = plan.comb.poses[plan.comb.stroke, :3, 3]
+    nearest = np.min(np.linalg.norm(targets[:, None] - tips[None], axis=2), axis=1)
+    assert nearest.max() < 1e-3
+    assert trajectory.peak_comb_speed <= PlannerSettings().timing.comb_speed_m_s * (1 + 1e-9)
+
+
+def test_planning_again_from_the_approach_needs_no_transit(from_home):
+    q_start = from_home.ik.q[0]
+    plan = plan_stroke(*_request(), q_start, SAFETY)
+    assert plan.ok
+    np.testing.assert_allclose(plan.ik.q, from_home.ik.q, atol=1e-3)  # same branch, same solutions
+    assert plan.trajectory.duration < from_home.trajectory.duration
+
+
+def test_a_head_out_of_reach_is_refused_with_a_report():
+    far = np.array([1.6, 0.0, 0.35])
+    plan = plan_stroke(*_request(far), jm.HOME_Q, SAFETY)
+    assert not plan.ok and plan.trajectory is None
+    assert len(plan.ik.failures) == len(plan.comb.poses)
+    assert all(r.failure in (IKFailure.POSITION, IKFailure.JOINT_LIMIT) for r in plan.ik.failures)

@@ -1,0 +1,97 @@
+"""Timing: every sample within the joint and comb limits, on the path, at rest at both ends."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.trajectory import jaco_model as jm
+from services.trajectory.bspline import CubicBSpline
+from services.trajectory.inverse_kinematics import solve_path
+from services.trajectory.limits import SafetyLimits, validate
+from services.trajectory.timing import TimingSettings, time_trajectory
+
+TOOL = jm.comb_tool()
+LIMITS = jm.JointLimits()
+
+
+def _line_poses(length_m: float = 0.15, n: int = 100) -> np.ndarray:
+    """Comb poses along a straight line from the HOME comb pose, teeth fixed."""
+    start = jm.forward_kinematics(jm.HOME_Q, TOOL)
+    poses = np.repeat(start[None], n, axis=0)
+    poses[:, :3, 3] += np.linspace(0.0, length_m, n)[:, None] * start[:3, 1]  # along tool y, the sweep
+    return poses
+
+
+@pytest.fixture(scope="module")
+def stroke():
+    targets = _line_poses()
+    ik = solve_path(targets, jm.HOME_Q, TOOL)
+    assert ik.reachable
+    settings = TimingSettings(comb_speed_m_s=0.06)
+    lift = np.array([jm.HOME_Q + [0.3, -0.1, 0.1, 0.2, 0.0, -0.3], ik.q[0]])  # a joint-space transit first
+    return targets, ik.q, lift, settings, time_trajectory([lift, ik.q], TOOL, LIMITS, settings)
+
+
+def test_every_sample_is_within_the_joint_limits(stroke):
+    *_, trajectory = stroke
+    dt = trajectory.times[1]
+    assert np.all(np.abs(trajectory.dq) <= LIMITS.velocity * (1 + 1e-9))
+    assert np.all(np.abs(trajectory.ddq) <= LIMITS.acceleration * (1 + 1e-9))
+    jerk = np.abs(np.diff(trajectory.q, 3, axis=0)) / dt**3
+    assert np.all(jerk <= LIMITS.jerk * (1 + 1e-6))
+    np.testing.assert_allclose(trajectory.times, np.arange(len(trajectory.q)) * 0.01, atol=1e-12)
+
+
+def test_the_comb_keeps_its_speed_limit_and_the_validator_agrees(stroke):
+    _, _, lift, settings, trajectory = stroke
+    tips = trajectory.comb_poses[:, :3, 3]
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / 0.01
+    assert speed.max() <= settings.comb_speed_m_s * (1 + 1e-9)
+    assert trajectory.peak_comb_speed == pytest.approx(speed.max())
+    safety = SafetyLimits(workspace_min=tips.min(0) - 0.01, workspace_max=tips.max(0) + 0.01, comb_speed_m_s=0.06)
+    assert validate(trajectory.times, trajectory.q, TOOL, safety, q_current=lift[0]) == []
+
+
+def test_starts_and_ends_at_rest_on_the_waypoints_and_follows_the_line(stroke):
+    targets, q_path, lift, _, trajectory = stroke
+    np.testing.assert_allclose(trajectory.q[0], lift[0], atol=1e-12)
+    np.testing.assert_allclose(trajectory.q[-1], q_path[-1], atol=1e-9)
+    np.testing.assert_allclose(trajectory.dq[[0, -1]], 0.0, atol=1e-12)
+    # Once at the start of the line, the comb stays on it (the spline smooths the IK path by < 0.5 mm).
+    tips = trajectory.comb_poses[:, :3, 3]
+    on_line = np.flatnonzero(np.linalg.norm(tips - targets[0, :3, 3], axis=1) < 1e-9)[0]
+    direction = targets[-1, :3, 3] - targets[0, :3, 3]
+    direction /= np.linalg.norm(direction)
+    offsets = tips[on_line:] - targets[0, :3, 3]
+    off_line = np.linalg.norm(offsets - (offsets @ direction)[:, None] * direction, axis=1)
+    assert off_line.max() < 5e-4
+
+
+def test_the_comb_cruises_rather_than_stopping_and_going(stroke):
+    targets, *_, trajectory = stroke
+    tips = trajectory.comb_poses[:, :3, 3]
+    tips = tips[np.flatnonzero(np.linalg.norm(tips - targets[0, :3, 3], axis=1) < 1e-9)[0] :]  # the line only
+    along = (tips - targets[0, :3, 3]) @ (targets[-1, :3, 3] - targets[0, :3, 3]) / 0.15
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / 0.01
+    middle = (along[1:] > 0.04) & (along[1:] < 0.11)  # the middle 7 cm of the 15 cm line
+    assert speed[middle].min() > 0.8 * speed[middle].max()
+    assert speed[middle].mean() > 0.5 * 0.06
+
+
+def test_bspline_derivative_bounds_hold_on_a_fine_grid():
+    rng = np.random.default_rng(5)
+    control = np.cumsum(rng.normal(0, 0.01, (30, 6)), axis=0)
+    spline = CubicBSpline(control, 0.005)
+    d1, d2, d3 = spline.derivative_bounds()
+    u = np.linspace(0, spline.length, 20001)
+    for order, bound in ((1, d1), (2, d2), (3, d3)):
+        assert np.all(np.abs(spline(u, order)) <= bound * (1 + 1e-9))
+    np.testing.assert_allclose(spline(np.array([0.0, spline.length])), control[[0, -1]], atol=1e-12)
+    numeric = np.gradient(spline(u), u, axis=0)
+    np.testing.assert_allclose(numeric[1:-1], spline(u, 1)[1:-1], atol=1e-3 * np.abs(d1).max())
+
+
+def test_settings_refuse_a_comb_speed_over_the_hard_cap():
+    with pytest.raises(ValueError):
+        TimingSettings(comb_speed_m_s=0.2)
