@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.config import Config
 from common.errors import ConfigError
 from common.messages import RgbdFrame
 from common.runtime import ServiceContext
@@ -19,26 +20,22 @@ from services.camera_kinect.sources import FrameSource
 class Settings:
     """[camera_kinect]: where frames come from."""
 
-    source: str = spec("sim", choices=("sim", "replay", "kinect"))
+    source: str = spec("sim", choices=("sim", "replay", "kinect"), doc="sim: the simulated person of [sim]")
     rate_hz: float = spec(30.0, lo=1, hi=60, doc="frames per second published")
     calibration: str = spec("", doc="JSON with K and T_base_cam (see services/camera_kinect/README.md); sim: overrides the sim's")
-    sim_style: str = spec("medium-wavy", doc="sim: LENGTH-CURL, e.g. long-wavy")
-    sim_color: str = spec("brown", choices=("black", "brown", "auburn", "blond", "grey"))
-    sim_view: str = spec("left", choices=("left", "front", "right"))
-    sim_seed: int = spec(0, lo=0, hi=2**31)
-    sim_motion: float = spec(1.0, lo=0, hi=5, doc="sim: how much the person sways (0: still)")
     replay_file: str = spec("", doc="replay: an MCAP file holding camera/rgbd")
     replay_loop: bool = spec(True)
     kinect_index: int = spec(0, lo=0, hi=16, doc="kinect: device index")
     kinect_depth: str = spec("registered", choices=("registered", "raw11"), doc="kinect: libfreenect's registered mm, or raw 11-bit codes converted here (fakenect)")
 
 
-def open_source(s: Settings) -> FrameSource:
+def open_source(s: Settings, config: Config) -> FrameSource:
     calibration = load_calibration(s.calibration) if s.calibration else None
     if s.source == "sim":
         from services.camera_kinect.source_sim import SimSource
+        from services.sim_world.settings import SimSettings
 
-        return SimSource(s.sim_style, s.sim_color, s.sim_view, s.sim_seed, s.sim_motion, s.rate_hz)
+        return SimSource(config.section("sim", SimSettings), s.rate_hz)
     if s.source == "replay":
         from services.camera_kinect.source_replay import ReplaySource
 
@@ -52,7 +49,7 @@ def open_source(s: Settings) -> FrameSource:
 
 def run(ctx: ServiceContext) -> None:
     s: Settings = ctx.settings
-    source = open_source(s)
+    source = open_source(s, ctx.config)
     override = load_calibration(s.calibration) if s.calibration and s.source == "sim" else None
     pub = ctx.bus.publisher("camera/rgbd")
     strokes = ctx.bus.inbox("sim/stroke") if s.source == "sim" else None

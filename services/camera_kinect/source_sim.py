@@ -5,23 +5,16 @@ from __future__ import annotations
 import numpy as np
 
 from services.camera_kinect.sources import Capture
-from services.sim_world.style import HairStyle
-from services.sim_world.world import World
+from services.sim_world.settings import SimSettings, build_world
 
 
 class SimSource:
     name = "sim"
 
-    def __init__(self, style: str, color: str, view: str, seed: int, motion: float, rate_hz: float):
-        try:
-            hair = HairStyle.parse(style, color=color)
-        except ValueError as exc:
-            from common.errors import ConfigError
-
-            raise ConfigError(f"[camera_kinect] style/color: {exc}") from None
-        self.world = World(hair, seed=seed, motion=motion)
-        self.view, self.rate_hz = view, rate_hz
-        self.world.layers(view)  # the slow part (rasterising strands), once, before the stream starts
+    def __init__(self, sim: SimSettings, rate_hz: float):
+        self.world = build_world(sim)
+        self.view, self.rate_hz = sim.view, rate_hz
+        self.world.layers(self.view)  # the slow part (rasterising strands), once, before the stream starts
 
     def read(self, t: float) -> Capture:
         f = self.world.render(self.view, t)
