@@ -172,6 +172,16 @@ class Heartbeat(Message):
 
 
 @dataclass(kw_only=True)
+class UserSettings(Message):
+    """What the user chose for their strokes; takes effect on the next stroke."""
+
+    force_limit_n: float = spec(5.0, lo=0.5, hi=15.0, doc="the arm stops and retracts above this force (hard cap 15 N)")
+    comb_speed_m_s: float = spec(0.05, lo=0.01, hi=0.15, doc="comb speed along the hair")
+    method: str = spec("image", choices=METHODS, doc="path method for new start points")
+    straightness: float = spec(0.8, lo=0.0, hi=1.0, doc="method straight: 0 follows the flow, 1 is straightest")
+
+
+@dataclass(kw_only=True)
 class SimStroke(Message):
     """A stroke the simulated arm executed, handed to the simulated world so the hair moves."""
 

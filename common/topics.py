@@ -58,6 +58,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           "Trajectory started / done / stopped (with the reason) / rejected / fault."),
     Topic("ui/heartbeat", m.Heartbeat, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco",),
           "Liveness of whoever accepted the running stroke; 0.5 s of silence stops the arm."),
+    Topic("ui/settings", m.UserSettings, QoS.COMMAND, ("ui_bridge",), ("trajectory", "arm_jaco"),
+          "The user's force limit, comb speed and path method; sent on change and once a second."),
     Topic("sim/stroke", m.SimStroke, QoS.COMMAND, ("arm_jaco",), ("camera_kinect",),
           "Strokes the simulated arm executed, so the simulated hair moves (sim backends only)."),
     Topic("service/stats", m.ServiceStats, QoS.COMMAND, ("every service",), ("hairbot up",),

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-DEFAULT_CENTRE_M = (0.50, 0.0, 0.35)  # the system's default scene
+DEFAULT_CENTRE_M = (0.50, 0.10, 0.30)  # the system's default scene: every typical stroke reachable (services/trajectory/KINEMATICS.md)
 SKIN, CLOTH = 0, 1  # material ids returned by Head.material
 
 
@@ -97,8 +97,8 @@ class Head:
         self._s = s
         self._w = np.array([1.0, params.width, 1.0])
 
-    def _parts(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(head-and-neck distance, torso distance) of (N, 3) points."""
+    def _parts(self, p: np.ndarray, torso: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """(head-and-neck distance, torso distance or None) of (N, 3) points."""
         s, w = self._s, self._w
         # Model the unit head, then scale distances back (approximate for width != 1).
         x, y, z = p[:, 0] / s, p[:, 1] / (s * w[1]), p[:, 2] / s
@@ -109,10 +109,12 @@ class Head:
         head = _smin(head, _ellipsoid(x, y, z, (0.090, 0.0, -0.032), (0.022, 0.011, 0.024)), 0.012)
         head = _smin(head, _ellipsoid(x, ya, z, (-0.008, 0.076, -0.012), (0.016, 0.010, 0.030)), 0.006)
         head = _smin(head, _capsule(x, y, z, (-0.018, 0.0, -0.06), (-0.022, 0.0, -0.26), 0.056), 0.025)
-        torso = _smin(_capsule(x, ya, z, (-0.03, 0.0, -0.255), (-0.03, 0.16, -0.29), 0.065),
-                      _ellipsoid(x, y, z, (-0.03, 0.0, -0.40), (0.115, 0.20, 0.16)), 0.04)
         k = s * min(1.0, w[1])
-        return head * k, torso * k
+        if not torso:
+            return head * k, None
+        body = _smin(_capsule(x, ya, z, (-0.03, 0.0, -0.255), (-0.03, 0.16, -0.29), 0.065),
+                     _ellipsoid(x, y, z, (-0.03, 0.0, -0.40), (0.115, 0.20, 0.16)), 0.04)
+        return head * k, body * k
 
     def sdf(self, p: np.ndarray) -> np.ndarray:
         """Signed distance in metres (positive outside) of (N, 3) head-frame points."""
@@ -121,20 +123,20 @@ class Head:
 
     def scalp_sdf(self, p: np.ndarray) -> np.ndarray:
         """Signed distance to the head and neck only (no torso): what a comb on the hair meets."""
-        return self._parts(p)[0]
+        return self._parts(p, torso=False)[0]
 
     def material(self, p: np.ndarray) -> np.ndarray:
         """Material id (SKIN or CLOTH) of surface points."""
         head, torso = self._parts(p)
         return np.where(torso < head - 0.01, CLOTH, SKIN)
 
-    def normal(self, p: np.ndarray, eps: float = 5e-4) -> np.ndarray:
-        """Outward unit normals (N, 3), by central differences of the distance field."""
-        g = np.empty_like(p)
-        for axis in range(3):
-            d = np.zeros(3)
-            d[axis] = eps
-            g[:, axis] = self.sdf(p + d) - self.sdf(p - d)
+    def normal(self, p: np.ndarray, eps: float = 5e-4, scalp_only: bool = False) -> np.ndarray:
+        """Outward unit normals (N, 3), by central differences of the distance field (of the head
+        and neck alone if scalp_only), all six probes in one evaluation."""
+        offsets = np.concatenate([np.eye(3), -np.eye(3)]) * eps
+        probes = (p[None, :, :] + offsets[:, None, :]).reshape(-1, 3)
+        d = (self.scalp_sdf(probes) if scalp_only else self.sdf(probes)).reshape(6, len(p))
+        g = (d[:3] - d[3:]).T
         return g / np.maximum(np.linalg.norm(g, axis=-1, keepdims=True), 1e-12)
 
     def project_to_surface(self, p: np.ndarray, iterations: int = 4) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-HEAD_CENTRE_M = np.array([0.50, 0.00, 0.35])
+HEAD_CENTRE_M = np.array([0.50, 0.10, 0.30])  # the shared default scene (services/sim_world/head.py)
 HEAD_RADIUS_M = 0.09
 IMAGE_SIZE = (640, 480)  # (W, H)
 # Kinect v1 colour intrinsics as commonly calibrated (pixels).

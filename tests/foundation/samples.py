@@ -43,6 +43,7 @@ def samples() -> dict[str, m.Message]:
                                 trajectory_id="t1", progress=0.5),
         "arm/event": m.ArmEvent(trajectory_id="t1", event="stopped", reason="force 6.1 N over the 5 N limit"),
         "ui/heartbeat": m.Heartbeat(source="ui", trajectory_id="t1"),
+        "ui/settings": m.UserSettings(force_limit_n=4.0, comb_speed_m_s=0.08, method="straight", straightness=0.5),
         "sim/stroke": m.SimStroke(trajectory_id="t1", poses=poses, times_s=np.linspace(0, 1, 5), width_m=0.06, depth_m=0.01),
         "service/stats": m.ServiceStats(service="planner", received={"camera/rgbd": 10.0}, dropped={}, published={"path/candidate": 2.0}),
     }
