@@ -1,20 +1,19 @@
 """The planner service's logic, free of the bus: recent frames and masks in, path candidates out.
 
-Frames and masks arrive separately (the segmenter may skip frames); a request names the frame the
-user clicked on (or -1 for the latest), and is planned on that frame with the newest mask computed
-from it or from an earlier frame. The orientation field of the latest frame is kept ready (refreshed
-at most `field_hz` times a second) so most requests only integrate a path.
+A request names the frame the user clicked on (or -1 for the latest) and is planned on that frame
+with its mask (common.frame_history). The orientation field of the latest frame is kept ready
+(refreshed at most `field_hz` times a second) so most requests only integrate a path.
 """
 
 from __future__ import annotations
 
-import collections
 import time
 import uuid
 from dataclasses import dataclass, replace
 
 import numpy as np
 
+from common.frame_history import FrameHistory, FrameUnavailable
 from common.messages import HairMask, PathCandidate, PathRequest, RgbdFrame
 from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
@@ -31,41 +30,16 @@ class DeskSettings:
 class PlanningDesk:
     def __init__(self, settings: DeskSettings = DeskSettings()):
         self.s = settings
-        self._frames: collections.OrderedDict[int, RgbdFrame] = collections.OrderedDict()
-        self._masks: collections.OrderedDict[int, HairMask] = collections.OrderedDict()
+        self.history = FrameHistory(settings.history_s, settings.max_mask_lag_s)
         self._planner: tuple[int, int, FramePlanner] | None = None  # (frame seq, mask seq, planner)
         self._scratch = Scratch()
         self._last_refresh = 0.0
 
     def add_frame(self, frame: RgbdFrame) -> None:
-        self._frames[frame.seq] = frame
-        self._trim(self._frames, frame.stamp_ns, lambda f: f.stamp_ns)
+        self.history.add_frame(frame)
 
     def add_mask(self, mask: HairMask) -> None:
-        self._masks[mask.frame_seq] = mask
-        self._trim(self._masks, mask.frame_stamp_ns, lambda m: m.frame_stamp_ns)
-
-    def _trim(self, store: collections.OrderedDict, newest_ns: int, stamp) -> None:
-        while store and newest_ns - stamp(next(iter(store.values()))) > self.s.history_s * 1e9:
-            store.popitem(last=False)
-
-    def _frame(self, frame_seq: int) -> RgbdFrame:
-        if not self._frames:
-            raise PlanError("no_frame", "no camera frame has arrived yet: is camera_kinect running?")
-        if frame_seq < 0:
-            frame_seq = next(reversed(self._frames))
-        frame = self._frames.get(frame_seq)
-        if frame is None:
-            raise PlanError("stale_frame", f"frame {frame_seq} is no longer held (only the last {self.s.history_s:g} s are): pick the point again")
-        return frame
-
-    def _mask_for(self, frame: RgbdFrame) -> HairMask:
-        frame_seq = frame.seq
-        masks = [m for m in self._masks.values() if m.frame_seq <= frame_seq
-                 and frame.stamp_ns - m.frame_stamp_ns <= self.s.max_mask_lag_s * 1e9]
-        if not masks:
-            raise PlanError("no_mask", f"no hair mask for frame {frame_seq} yet: is the segmenter running?")
-        return masks[-1]
+        self.history.add_mask(mask)
 
     def _planner_for(self, frame: RgbdFrame, mask: HairMask) -> FramePlanner:
         if self._planner is None or self._planner[:2] != (frame.seq, mask.frame_seq):
@@ -83,9 +57,9 @@ class PlanningDesk:
             return False
         self._last_refresh = now
         try:
-            frame = self._frame(-1)
-            self._planner_for(frame, self._mask_for(frame))
-        except PlanError:
+            frame = self.history.frame(-1)
+            self._planner_for(frame, self.history.mask_for(frame))
+        except (FrameUnavailable, PlanError):
             return False
         return True
 
@@ -94,12 +68,12 @@ class PlanningDesk:
         began = time.perf_counter()
         frame_ref = dict(frame_stamp_ns=0, frame_seq=0)
         try:
-            frame = self._frame(req.frame_seq)
+            frame = self.history.frame(req.frame_seq)
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
-            planner = self._planner_for(frame, self._mask_for(frame))
+            planner = self._planner_for(frame, self.history.mask_for(frame))
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
             result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
-        except PlanError as exc:
+        except (FrameUnavailable, PlanError) as exc:
             return PathCandidate(**frame_ref, request_id=req.request_id, path_id="", ok=False, reason=str(exc),
                                  method=req.method, params={"error": exc.reason}, points=np.zeros((0, 2), np.float32),
                                  compute_ms=(time.perf_counter() - began) * 1e3)

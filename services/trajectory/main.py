@@ -1,16 +1,45 @@
-"""The trajectory service (its logic lands with its own issue; the bus wiring is real now)."""
+"""trajectory: turns a path candidate into comb poses and a timed joint trajectory, the preview
+the user accepts or rejects (arm/trajectory)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext, consume
+from common.runtime import ServiceContext
+from common.wire import spec
+from services.trajectory.preview_desk import PreviewDesk
+from services.trajectory.safety_settings import SafetySettings
 
 
 @dataclass(kw_only=True)
 class Settings:
-    """[trajectory]: no settings yet."""
+    """[trajectory]: previews (the limits themselves are in [safety], shared with the arm driver)."""
+
+    history_s: float = spec(5.0, lo=0.5, hi=60, doc="a candidate may name a frame up to this old")
 
 
 def run(ctx: ServiceContext) -> None:
-    consume(ctx)
+    desk = PreviewDesk(ctx.config.section("safety", SafetySettings), history_s=ctx.settings.history_s)
+    inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "arm/state", "ui/settings", "arm/decision")
+    out = ctx.bus.publisher("arm/trajectory")
+    while ctx.running():
+        got = inbox.get(timeout=0.1)
+        if got is None:
+            continue
+        msg = got.message
+        if got.topic == "camera/rgbd":
+            desk.add_frame(msg)
+        elif got.topic == "hair/mask":
+            desk.add_mask(msg)
+        elif got.topic == "arm/state":
+            desk.arm = msg
+        elif got.topic == "ui/settings":
+            desk.user = msg
+        elif got.topic == "arm/decision":
+            if not msg.accept:
+                ctx.log.info("preview %s rejected by %s", msg.trajectory_id, msg.source or "the user")
+        elif msg.ok:
+            preview = desk.preview(msg)
+            out.put(preview)
+            if not preview.ok:
+                ctx.log.info("path %s: %s", msg.path_id, preview.reason)

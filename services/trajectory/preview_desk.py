@@ -1,0 +1,82 @@
+"""The trajectory service's logic, free of the bus: a path candidate in, a trajectory preview out.
+
+The candidate names the frame it was planned on; that frame's depth and its mask's hair plane turn
+the pixel path into comb poses, IK from the arm's latest reported joints, timing at the user's comb
+speed, and the same validation the arm driver repeats. The preview carries a content hash: the arm
+moves only for a Decision naming that exact id and hash.
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import replace
+
+import numpy as np
+
+from common.frame_history import FrameHistory, FrameUnavailable
+from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, TrajectoryPreview, UserSettings, trajectory_hash
+from services.trajectory.comb_poses import StrokeGeometry
+from services.trajectory.depth_lookup import MissingDepthError
+from services.trajectory.hair_plane import HairPlane
+from services.trajectory.safety_settings import SafetySettings
+from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
+
+
+class PreviewDesk:
+    def __init__(self, safety: SafetySettings, planner: PlannerSettings | None = None, history_s: float = 5.0):
+        self.safety = safety
+        self.planner = planner or PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+        self.history = FrameHistory(history_s)
+        self.arm: ArmState | None = None
+        self.user = UserSettings()
+
+    def add_frame(self, frame: RgbdFrame) -> None:
+        self.history.add_frame(frame)
+
+    def add_mask(self, mask: HairMask) -> None:
+        self.history.add_mask(mask)
+
+    def preview(self, c: PathCandidate) -> TrajectoryPreview:
+        """The preview of what the arm would do along candidate `c`, or ok=False with the reason."""
+        base = dict(frame_stamp_ns=c.frame_stamp_ns, frame_seq=c.frame_seq, trajectory_id=uuid.uuid4().hex[:12],
+                    path_id=c.path_id, request_id=c.request_id)
+        try:
+            plan = self._plan(c)
+        except (FrameUnavailable, MissingDepthError, ValueError) as exc:
+            return _refusal(base, str(exc))
+        if not plan.ok:
+            why = [f"{r.index}: {r.failure.value}" for r in plan.ik.failures] or [str(v) for v in plan.violations]
+            return _refusal(base, "the arm cannot comb this path: " + "; ".join(why[:3]), unreachable=why)
+        t = plan.trajectory
+        dt = 1.0 / self.planner.timing.control_rate_hz
+        poses = np.ascontiguousarray(plan.comb.poses, dtype=np.float64)
+        q = np.ascontiguousarray(t.q, dtype=np.float64)
+        return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q,
+                                 comb_poses=poses, duration_s=float(t.duration),
+                                 peak_joint_speed=np.asarray(t.peak_joint_speed, float),
+                                 peak_comb_speed=float(t.peak_comb_speed))
+
+    def _plan(self, c: PathCandidate) -> StrokePlan:
+        if not c.ok or len(c.points) < 2:
+            raise ValueError(f"no path to follow: {c.reason or 'the path has fewer than 2 points'}")
+        if self.arm is None:
+            raise ValueError("the arm has not reported its joints yet: is arm_jaco running?")
+        if self.arm.status in ("moving", "stopping"):
+            raise ValueError("the arm is still moving: wait for the current stroke to end")
+        frame = self.history.frame(c.frame_seq)
+        mask = self.history.mask_for(frame)
+        if not mask.plane_ok:
+            raise ValueError("too few hair pixels had depth to fit the hair plane: move the camera or the head")
+        T_cam = np.asarray(frame.T_base_cam)
+        plane = HairPlane(mask.plane_point, mask.plane_normal)
+        settings = replace(self.planner, timing=replace(self.planner.timing, comb_speed_m_s=self.user.comb_speed_m_s))
+        depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
+        return plan_stroke(np.asarray(c.points, np.float64), depth_mm, frame.K, T_cam, plane, self.arm.q,
+                           self.safety.limits(self.user.comb_speed_m_s), settings)
+
+
+def _refusal(base: dict, reason: str, unreachable: list[str] | None = None) -> TrajectoryPreview:
+    return TrajectoryPreview(**base, ok=False, reason=reason, content_hash="", dt=0.01, q=np.zeros((0, 6)),
+                             comb_poses=np.zeros((0, 4, 4)), duration_s=0.0, peak_joint_speed=np.zeros(6),
+                             peak_comb_speed=0.0, unreachable=(unreachable or [])[:200])
+
