@@ -40,7 +40,7 @@ class Appearance:
     texture_seed: int
 
     @classmethod
-    def sample(cls, rng: np.random.Generator, level: str = "full") -> "Appearance":
+    def sample(cls, rng: np.random.Generator, level: str = "full") -> Appearance:
         """A random appearance at the given randomisation level."""
         if level not in LEVELS:
             raise ValueError(f"unknown randomisation level {level!r}; allowed: {', '.join(LEVELS)}")
@@ -65,12 +65,12 @@ class Appearance:
                 ambient_rgb=np.full(3, 0.25) * np.exp(rng.normal(0.0, 0.5 * a)) * (1.0 + rng.normal(0, 0.1 * a, 3)),
             ),
             skin_rgb=np.clip(skin * (1.0 + rng.normal(0.0, 0.05 * a, 3)), 0.01, 1.0),
-            cloth_rgb=rng.uniform(0.02, 0.8, 3) if a else np.array([0.15, 0.2, 0.35]),
-            cloth_rgb2=rng.uniform(0.02, 0.8, 3),
+            cloth_rgb=_muted(rng.uniform(0.02, 0.8, 3), a) if a else np.array([0.15, 0.2, 0.35]),
+            cloth_rgb2=_muted(rng.uniform(0.02, 0.8, 3), a),
             cloth_stripe_m=float(rng.choice([0.0, 0.0, 0.012, 0.03])) if a else 0.0,
             background=str(rng.choice(kinds if a == 1.0 else kinds[:2])) if a else "studio",
-            background_rgb=rng.uniform(0.05, 0.9, 3) if a else np.full(3, 0.85),
-            background_rgb2=rng.uniform(0.02, 0.9, 3),
+            background_rgb=_muted(rng.uniform(0.05, 0.9, 3), a) if a else np.full(3, 0.85),
+            background_rgb2=_muted(rng.uniform(0.02, 0.9, 3), a),
             background_depth_m=float(rng.uniform(1.2, 3.5)) if a else 1.6,
             exposure=float(np.exp(rng.normal(0.0, 0.3 * a))),
             white_balance=1.0 + rng.normal(0.0, 0.06 * a, 3),
@@ -79,6 +79,11 @@ class Appearance:
             noise_dn=float(rng.uniform(1.5, 1.5 + 4.0 * a)),
             texture_seed=int(rng.integers(2**31)),
         )
+
+
+def _muted(rgb: np.ndarray, amount: float) -> np.ndarray:
+    """Random colours are desaturated towards grey except at full randomisation (rooms are dull)."""
+    return rgb.mean() + (rgb - rgb.mean()) * (0.25 + 0.75 * amount**2)
 
 
 def background_image(app: Appearance, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:

@@ -22,6 +22,7 @@ VIEW_ELEVATION_M = 0.12
 # Azimuth of each view's camera around the head, in the head frame (0 = in front of the face).
 VIEW_AZIMUTH_RAD = {"front": 0.0, "left": np.pi / 2, "right": -np.pi / 2, "back": np.pi}
 VIEWS = ("left", "front", "right")  # the paper's three viewpoints; "back" is extra
+_UP = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -63,7 +64,7 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
     return inv
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = np.array([0.0, 0.0, 1.0])) -> np.ndarray:
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray = _UP) -> np.ndarray:
     """T_base_cam of an OpenCV camera at `eye` looking at `target`, image "up" towards `up`."""
     z = target - eye
     z = z / np.linalg.norm(z)

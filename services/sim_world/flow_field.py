@@ -40,9 +40,16 @@ def groomed_flow(head: Head, style: HairStyle, p: np.ndarray, normals: np.ndarra
         along_part = side * np.array([0.0, 1.0, 0.0]) + np.array([-0.25, 0.0, 0.0])
         behind = np.clip((crown[0] + 0.01 * s - p[:, 0]) / (0.03 * s), 0.0, 1.0)[:, None]
         part = _unit((1.0 - behind) * _unit(along_part) + behind * _unit(radial))
-    front = np.clip((p[:, 0] - 0.02 * s) / (0.05 * s), 0.0, 1.0)[:, None]
-    face = front * np.stack([-0.7 * np.ones(len(p)), np.sign(p[:, 1] + 1e-9), np.zeros(len(p))], -1)
-    v = _GRAVITY + 1.6 * top * part + np.asarray(_BIAS[style.flow]) * top + 1.2 * face
+    # Parting and sweep steer hair lying on the head, along its surface only; hair hanging clear
+    # of it falls, except that hair is kept out of the face (it frames it, passing to the sides).
+    contact = np.clip((0.03 * s - head.sdf(p)) / (0.015 * s), 0.0, 1.0)[:, None]
+    steer = 1.6 * top * part + np.asarray(_BIAS[style.flow]) * np.maximum(top, 0.4)
+    steer = contact * (steer - (steer * n).sum(-1, keepdims=True) * n)
+    front = np.clip((p[:, 0] - 0.02 * s) / (0.04 * s), 0.0, 1.0)
+    beside = np.clip(1.0 - np.abs(p[:, 1]) / (0.085 * s * head.params.width), 0.0, 1.0)
+    face = (front * beside)[:, None] * np.stack(
+        [-0.8 * np.ones(len(p)), 2.0 * np.sign(p[:, 1] + 1e-9), np.zeros(len(p))], -1
+    )
+    v = _GRAVITY + steer + face
     inward = np.minimum((v * n).sum(-1), 0.0)[:, None]
-    v = v - inward * n
-    return _unit(v)
+    return _unit(v - inward * n)

@@ -58,8 +58,9 @@ def shade_hair(
     return out
 
 
-def shade_lambert(normal: np.ndarray, view: np.ndarray, albedo: np.ndarray, light: Lighting,
-                  gloss: float = 0.04) -> np.ndarray:
+def shade_lambert(
+    normal: np.ndarray, view: np.ndarray, albedo: np.ndarray, light: Lighting, gloss: float = 0.04
+) -> np.ndarray:
     """Linear RGB (N, 3) of skin or cloth: wrapped Lambert (soft, skin-like) plus a faint sheen."""
     out = light.ambient_rgb * albedo
     for direction, power in ((light.key_dir, light.key_rgb), (light.fill_dir, light.fill_rgb)):

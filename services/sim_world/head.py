@@ -12,7 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-DEFAULT_CENTRE_M = (0.50, 0.10, 0.30)  # the system's default scene: every typical stroke reachable (services/trajectory/KINEMATICS.md)
+DEFAULT_CENTRE_M = (
+    0.50,
+    0.10,
+    0.30,
+)  # the system's default scene: every typical stroke reachable (services/trajectory/KINEMATICS.md)
 SKIN, CLOTH = 0, 1  # material ids returned by Head.material
 
 
@@ -28,7 +32,7 @@ class HeadParams:
     width: float = 1.0
 
     @classmethod
-    def sample(cls, rng: np.random.Generator) -> "HeadParams":
+    def sample(cls, rng: np.random.Generator) -> HeadParams:
         """A random adult head near the default pose (size +-8 %, turned up to ~10 degrees)."""
         c = np.array(DEFAULT_CENTRE_M) + rng.normal(0.0, [0.02, 0.02, 0.015])
         return cls(
@@ -57,8 +61,9 @@ def rigid(yaw: float, pitch: float, roll: float, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def _ellipsoid(x: np.ndarray, y: np.ndarray, z: np.ndarray, c: tuple[float, float, float],
-               r: tuple[float, float, float]) -> np.ndarray:
+def _ellipsoid(
+    x: np.ndarray, y: np.ndarray, z: np.ndarray, c: tuple[float, float, float], r: tuple[float, float, float]
+) -> np.ndarray:
     """Approximate signed distance to an axis-aligned ellipsoid (exact on the surface).
 
     Works on coordinate arrays rather than (N, 3) rows: this runs ~10x per pixel per frame."""
@@ -68,8 +73,14 @@ def _ellipsoid(x: np.ndarray, y: np.ndarray, z: np.ndarray, c: tuple[float, floa
     return k0 * (k0 - 1.0) / np.maximum(k1, 1e-9)
 
 
-def _capsule(x: np.ndarray, y: np.ndarray, z: np.ndarray, a: tuple[float, float, float],
-             b: tuple[float, float, float], radius: float) -> np.ndarray:
+def _capsule(
+    x: np.ndarray,
+    y: np.ndarray,
+    z: np.ndarray,
+    a: tuple[float, float, float],
+    b: tuple[float, float, float],
+    radius: float,
+) -> np.ndarray:
     bx, by, bz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
     px, py, pz = x - a[0], y - a[1], z - a[2]
     h = np.clip((px * bx + py * by + pz * bz) / (bx * bx + by * by + bz * bz), 0.0, 1.0)
@@ -103,8 +114,11 @@ class Head:
         # Model the unit head, then scale distances back (approximate for width != 1).
         x, y, z = p[:, 0] / s, p[:, 1] / (s * w[1]), p[:, 2] / s
         ya = np.abs(y)  # both ears, both shoulders from one
-        head = _smin(_ellipsoid(x, y, z, (-0.012, 0.0, 0.018), (0.098, 0.077, 0.100)),
-                     _ellipsoid(x, y, z, (0.030, 0.0, -0.045), (0.072, 0.060, 0.088)), 0.03)
+        head = _smin(
+            _ellipsoid(x, y, z, (-0.012, 0.0, 0.018), (0.098, 0.077, 0.100)),
+            _ellipsoid(x, y, z, (0.030, 0.0, -0.045), (0.072, 0.060, 0.088)),
+            0.03,
+        )
         head = _smin(head, _ellipsoid(x, y, z, (0.045, 0.0, -0.095), (0.050, 0.045, 0.040)), 0.02)
         head = _smin(head, _ellipsoid(x, y, z, (0.090, 0.0, -0.032), (0.022, 0.011, 0.024)), 0.012)
         head = _smin(head, _ellipsoid(x, ya, z, (-0.008, 0.076, -0.012), (0.016, 0.010, 0.030)), 0.006)
@@ -112,8 +126,11 @@ class Head:
         k = s * min(1.0, w[1])
         if not torso:
             return head * k, None
-        body = _smin(_capsule(x, ya, z, (-0.03, 0.0, -0.255), (-0.03, 0.16, -0.29), 0.065),
-                     _ellipsoid(x, y, z, (-0.03, 0.0, -0.40), (0.115, 0.20, 0.16)), 0.04)
+        body = _smin(
+            _capsule(x, ya, z, (-0.03, 0.0, -0.255), (-0.03, 0.16, -0.29), 0.065),
+            _ellipsoid(x, y, z, (-0.03, 0.0, -0.40), (0.115, 0.20, 0.16)),
+            0.04,
+        )
         return head * k, body * k
 
     def sdf(self, p: np.ndarray) -> np.ndarray:

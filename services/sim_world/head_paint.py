@@ -41,10 +41,13 @@ def head_albedo(head: Head, p: np.ndarray, app: Appearance, hair_rgb: np.ndarray
     skin = skin * (1.0 + cheek[:, None] * np.array([0.08, -0.05, -0.05]))
     lip = face * _smoothstep(1.0, 0.6, ((y / 0.021) ** 2 + ((z + 0.086) / 0.0065) ** 2))
     skin = skin * (1.0 - lip[:, None] * np.array([0.15, 0.45, 0.4]))
-    eye = face * (((ay - 0.031) / 0.012) ** 2 + ((z + 0.006) / 0.0062) ** 2 < 1.0)
-    iris = eye & (((ay - 0.031) / 0.0055) ** 2 + ((z + 0.006) / 0.0055) ** 2 < 1.0)
-    skin[eye] = np.array([0.55, 0.52, 0.48])
-    skin[iris] = np.array([0.05, 0.035, 0.02])
+    eye_r = ((ay - 0.031) / 0.0115) ** 2 + ((z + 0.006) / 0.0052) ** 2
+    socket = face * np.exp(-eye_r / 3.0)  # eye sockets are shadowed
+    skin = skin * (1.0 - 0.35 * socket[:, None])
+    eye = face * (eye_r < 1.0)
+    iris = eye & (((ay - 0.031) / 0.0048) ** 2 + ((z + 0.006) / 0.0048) ** 2 < 1.0)
+    skin[eye] = np.array([0.42, 0.38, 0.35])
+    skin[iris] = np.array([0.06, 0.04, 0.025])
     brow_z = 0.021 - 0.006 * ((ay - 0.032) / 0.022) ** 2
     brow = face * (np.abs(z - brow_z) < 0.0035) * (ay > 0.011) * (ay < 0.054)
     skin[brow > 0] = hair_rgb * 0.8

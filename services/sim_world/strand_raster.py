@@ -37,9 +37,10 @@ def rasterise(
     """
     hs, ws = occluder_depth_m.shape
     S, P = depth_m.shape
-    p = (pixels + 0.5) * scale - 0.5
+    p = ((pixels + 0.5) * scale - 0.5).astype(np.float32)  # float32 halves the memory traffic
     a, b = p[:, :-1].reshape(-1, 2), p[:, 1:].reshape(-1, 2)
-    za, zb = depth_m[:, :-1].reshape(-1), depth_m[:, 1:].reshape(-1)
+    z32 = depth_m.astype(np.float32)
+    za, zb = z32[:, :-1].reshape(-1), z32[:, 1:].reshape(-1)
     # Drop segments behind the camera or entirely off-screen before sampling them.
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     ok = (np.minimum(za, zb) > 0.1) & (hi[:, 0] >= 0) & (hi[:, 1] >= 0) & (lo[:, 0] < ws) & (lo[:, 1] < hs)
@@ -71,4 +72,6 @@ def rasterise(
     depth[w_pix] = z[win]
     s_idx, j = w_seg // (P - 1), w_seg % (P - 1)
     colour[w_pix] = (1.0 - w_t) * vertex_rgb[s_idx, j] + w_t * vertex_rgb[s_idx, j + 1]
-    return StrandRaster(segment=segment.reshape(hs, ws), depth_m=depth.reshape(hs, ws), colour=colour.reshape(hs, ws, 3))
+    return StrandRaster(
+        segment=segment.reshape(hs, ws), depth_m=depth.reshape(hs, ws), colour=colour.reshape(hs, ws, 3)
+    )

@@ -79,8 +79,15 @@ def sample_roots(head: Head, count: int, rng: np.random.Generator) -> np.ndarray
     return roots[:count]
 
 
-def _grow(head: Head, style: HairStyle, roots: np.ndarray, length: np.ndarray, layer: np.ndarray,
-          n_vertices: int, rng: np.random.Generator) -> np.ndarray:
+def _grow(
+    head: Head,
+    style: HairStyle,
+    roots: np.ndarray,
+    length: np.ndarray,
+    layer: np.ndarray,
+    n_vertices: int,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """Integrate centrelines (S, P, 3) from roots through the flow, teased off it, against the head."""
     S = len(roots)
     seg = (length / (n_vertices - 1))[:, None]
@@ -128,9 +135,9 @@ def grow_strands(head: Head, style: HairStyle, rng: np.random.Generator) -> Stra
     # Strands: own root near the guide root, converging to the guide towards the tip.
     clump = np.repeat(np.arange(n_clumps), STRANDS_PER_CLUMP)
     _, gn, gb = _frames(head, guides)
-    spread = rng.normal(0.0, 0.0035 * s, (len(clump), 2))
+    spread = rng.normal(0.0, 0.005 * s, (len(clump), 2))
     u = np.linspace(0.0, 1.0, n_vertices)[None, :, None]
-    converge = 1.0 - 0.75 * u ** 0.7
+    converge = 1.0 - 0.45 * u
     pts = guides[clump] + converge * (spread[:, 0, None, None] * gb[clump] + 0.3 * spread[:, 1, None, None] * gn[clump])
     frizz = rng.normal(0.0, 1.0, pts.shape) * (0.0004 + 0.002 * style.teased) * s * u
     pts += frizz
@@ -139,13 +146,15 @@ def grow_strands(head: Head, style: HairStyle, rng: np.random.Generator) -> Stra
     pts[:, 0] = guides[clump, 0] + spread[:, 0, None] * gb[clump, 0]
     pts[:, 0] = head.project_to_surface(pts[:, 0], 2)
     pts[:, 1:] = push_out(head, pts[:, 1:].reshape(-1, 3), np.repeat(layer * 0.6, n_vertices - 1)).reshape(
-        len(clump), n_vertices - 1, 3)
+        len(clump), n_vertices - 1, 3
+    )
     rest = np.linalg.norm(np.diff(pts, axis=1), axis=-1)
     return Strands(points=pts, rest_len=rest, layer_m=layer, colour=strand_colours(style, clump, rng), clump=clump)
 
 
-def _add_curl(style: HairStyle, pts: np.ndarray, n: np.ndarray, b: np.ndarray, clump: np.ndarray,
-              rng: np.random.Generator) -> np.ndarray:
+def _add_curl(
+    style: HairStyle, pts: np.ndarray, n: np.ndarray, b: np.ndarray, clump: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Wave (in the hair surface) or helix (around the centreline), phase and period per clump.
 
     n, b (S, P, 3): the clump guide's normal and binormal frames along each strand."""

@@ -22,7 +22,7 @@ LENGTH_M = {"short": 0.06, "medium": 0.17, "long": 0.36}
 # Thickness of the hair layer above the scalp when groomed, metres.
 LAYER_M = {"short": 0.010, "medium": 0.016, "long": 0.020}
 # Curl: (wavelength m, amplitude m); straight hair has none.
-CURL_SHAPE = {"straight": (1.0, 0.0), "wavy": (0.065, 0.008), "curly": (0.022, 0.006)}
+CURL_SHAPE = {"straight": (1.0, 0.0), "wavy": (0.08, 0.006), "curly": (0.024, 0.006)}
 STYLE_NAMES = tuple(f"{length}-{curl}" for length in LENGTHS for curl in CURLS)
 _ALIASES = {"blonde": "blond", "gray": "grey", "center": "centre"}
 
@@ -64,7 +64,7 @@ class HairStyle:
         return f"{self.length}-{self.curl}"
 
     @classmethod
-    def parse(cls, text: str, color: str = "brown", **fields: object) -> "HairStyle":
+    def parse(cls, text: str, color: str = "brown", **fields: object) -> HairStyle:
         """Parse "LENGTH-CURL" (e.g. "long-wavy"); other fields as keywords."""
         parts = text.strip().lower().split("-")
         if len(parts) != 2:
@@ -74,7 +74,7 @@ class HairStyle:
         return cls(length=parts[0], curl=parts[1], color=color, **fields)  # type: ignore[arg-type]
 
     @classmethod
-    def sample(cls, rng: np.random.Generator, density: float = 1.0) -> "HairStyle":
+    def sample(cls, rng: np.random.Generator, density: float = 1.0) -> HairStyle:
         """A random style for datasets: every length, curl, colour, parting and flow, teased 0..1."""
         return cls(
             length=str(rng.choice(LENGTHS)),
@@ -86,6 +86,6 @@ class HairStyle:
             density=density,
         )
 
-    def groomed(self) -> "HairStyle":
+    def groomed(self) -> HairStyle:
         """The same style, freshly combed (teased = 0)."""
         return replace(self, teased=0.0)

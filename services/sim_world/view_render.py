@@ -15,6 +15,7 @@ import numpy as np
 
 from .appearance import Appearance, background_image, camera_response
 from .camera import Camera, invert_pose
+from .hair_layer import HairLayer
 from .hair_shading import shade_hair, shade_lambert
 from .head import Head
 from .head_paint import head_albedo
@@ -50,8 +51,9 @@ def _spine_normals(p: np.ndarray, scale: float) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-9)
 
 
-def _hair_vertex_rgb(strands: Strands, height_m: np.ndarray, T_cam_head: np.ndarray, app: Appearance,
-                     scale: float) -> np.ndarray:
+def _hair_vertex_rgb(
+    strands: Strands, height_m: np.ndarray, layer: HairLayer, T_cam_head: np.ndarray, app: Appearance, scale: float
+) -> np.ndarray:
     """Linear RGB (S, P, 3) of every strand vertex as seen from the camera."""
     pts = strands.points
     R = T_cam_head[:3, :3]
@@ -62,10 +64,17 @@ def _hair_vertex_rgb(strands: Strands, height_m: np.ndarray, T_cam_head: np.ndar
     view = -cam / np.linalg.norm(cam, axis=-1, keepdims=True)
     along = np.linspace(0.0, 1.0, pts.shape[1])[None, :, None]
     albedo = strands.colour[:, None, :] * (0.9 + 0.25 * along)  # tips lighter
-    top = max(float(np.percentile(height_m, 95)), 1e-3)
+    # Hair deep in the local hair mass is shadowed by the hair above it.
+    top = np.maximum(layer.thickness(pts.reshape(-1, 3)).reshape(height_m.shape), 0.002)
     occlusion = np.clip(height_m / top, 0.1, 1.0) ** 0.7
-    rgb = shade_hair((tangent @ R.T).reshape(-1, 3), (normal @ R.T).reshape(-1, 3), view.reshape(-1, 3),
-                     np.broadcast_to(albedo, pts.shape).reshape(-1, 3), occlusion.reshape(-1), app.light)
+    rgb = shade_hair(
+        (tangent @ R.T).reshape(-1, 3),
+        (normal @ R.T).reshape(-1, 3),
+        view.reshape(-1, 3),
+        np.broadcast_to(albedo, pts.shape).reshape(-1, 3),
+        occlusion.reshape(-1),
+        app.light,
+    )
     return rgb.reshape(pts.shape).astype(np.float32)
 
 
@@ -73,8 +82,18 @@ def _down(img: np.ndarray, f: int) -> np.ndarray:
     return cv2.resize(img, (img.shape[1] // f, img.shape[0] // f), interpolation=cv2.INTER_AREA)
 
 
-def render_view(head: Head, hits: HeadHits, strands: Strands, height_m: np.ndarray, hair_rgb: np.ndarray,
-                camera: Camera, app: Appearance, T_base_head: np.ndarray, dropout_base: float) -> ViewLayers:
+def render_view(
+    head: Head,
+    hits: HeadHits,
+    strands: Strands,
+    height_m: np.ndarray,
+    layer: HairLayer,
+    hair_rgb: np.ndarray,
+    camera: Camera,
+    app: Appearance,
+    T_base_head: np.ndarray,
+    dropout_base: float,
+) -> ViewLayers:
     """Render the still layers of one view (see ViewLayers). `height_m` (S, P): strand vertex
     heights above the head; `dropout_base`: the hair's chance of missing Kinect depth."""
     f = SUPERSAMPLE
@@ -89,9 +108,10 @@ def render_view(head: Head, hits: HeadHits, strands: Strands, height_m: np.ndarr
     head_depth = np.where(hit, hits.depth_m, np.inf).astype(np.float32)
     # Hair: supersampled z-buffer against the head.
     cam = strands.points.reshape(-1, 3) @ R.T + T_cam_head[:3, 3]
-    px, z = camera.project(cam @ camera.T_base_cam[:3, :3].T + camera.T_base_cam[:3, 3])
+    z = cam[:, 2]
+    px = (cam[:, :2] / np.maximum(z, 1e-6)[:, None]) * np.diag(camera.K)[:2] + camera.K[:2, 2]
     S, P = strands.points.shape[:2]
-    vertex_rgb = _hair_vertex_rgb(strands, height_m, T_cam_head, app, head.params.scale)
+    vertex_rgb = _hair_vertex_rgb(strands, height_m, layer, T_cam_head, app, head.params.scale)
     occluder = cv2.resize(head_depth, (w * f, h * f), interpolation=cv2.INTER_NEAREST)
     raster = rasterise(px.reshape(S, P, 2), z.reshape(S, P), vertex_rgb, occluder, f)
     is_hair = raster.segment >= 0
@@ -134,8 +154,9 @@ def render_view(head: Head, hits: HeadHits, strands: Strands, height_m: np.ndarr
     )
 
 
-def _dense_orientation(c2: np.ndarray, s2: np.ndarray, coverage: np.ndarray,
-                       mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _dense_orientation(
+    c2: np.ndarray, s2: np.ndarray, coverage: np.ndarray, mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Orientation (radians [0, pi), NaN off mask) and confidence from doubled-angle sums.
 
     Confidence is the agreement of the strand directions around a pixel (1 = all parallel) times
@@ -149,5 +170,5 @@ def _dense_orientation(c2: np.ndarray, s2: np.ndarray, coverage: np.ndarray,
     theta = (0.5 * np.arctan2(s, c)) % np.pi
     agreement = np.sqrt(c * c + s * s) / np.maximum(wgt, 1e-6)
     confidence = np.clip(agreement, 0.0, 1.0) * np.clip(wgt / 0.6, 0.0, 1.0)
-    orientation = np.where(mask & (wgt > 1e-3), theta, np.nan).astype(np.float32)
+    orientation = np.where(mask, theta, np.nan).astype(np.float32)
     return orientation, np.where(mask, confidence, 0.0).astype(np.float32)

@@ -1,0 +1,91 @@
+"""The Kinect v1 depth sensor model: what a structured-light sensor does to a perfect depth image.
+
+- Lateral resolution: the correlation window smooths depth (5x5 median).
+- Axial noise grows with distance: sigma(z) = 1.2 mm + 1.9 mm * (z - 0.4 m)^2 / m^2
+  (Nguyen, Izadi, Lovell 2012, for surfaces facing the sensor).
+- Quantisation: depth comes from disparity in 1/8 pixel steps, z = f b 8 / d, so steps grow as
+  z^2 (about 1.8 mm at 0.8 m).
+- Holes: the projector, 7.5 cm to the right of the IR camera, casts shadows on the left of
+  foreground edges; grazing surfaces, depth edges and dark hair (low IR return) drop out, the last
+  at random from frame to frame; no depth nearer than 0.4 m or beyond 4 m.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+IR_FOCAL_PX = 580.0
+BASELINE_M = 0.075
+DISPARITY_STEPS_PER_PX = 8
+_FB = IR_FOCAL_PX * BASELINE_M * DISPARITY_STEPS_PER_PX
+MIN_M, MAX_M = 0.4, 4.0
+
+
+def axial_sigma_m(z_m: np.ndarray) -> np.ndarray:
+    """Standard deviation of depth noise (m) at depth z (m)."""
+    d = z_m - np.float32(0.4)
+    return np.float32(0.0012) + np.float32(0.0019) * d * d
+
+
+def quantise_m(z_m: np.ndarray) -> np.ndarray:
+    """Depth after rounding to the sensor's disparity steps."""
+    d = np.maximum(np.rint(np.float32(_FB) / np.maximum(z_m, np.float32(1e-3))), np.float32(1.0))
+    return (np.float32(_FB) / d).astype(np.float32)
+
+
+def projector_shadow(z_m: np.ndarray, fx: float) -> np.ndarray:
+    """Pixels (bool) the projector cannot light because something nearer is in the way.
+
+    A point at column x, depth z lands at projector column x - fx b / z. Scanning each row from
+    the right, a pixel is shadowed when a pixel to its right lands at or left of it there."""
+    x = np.arange(z_m.shape[1], dtype=np.float32)[None, :]
+    xp = (x - np.float32(fx * BASELINE_M) / np.maximum(z_m, np.float32(1e-3))).astype(np.float32)
+    # Running minimum from the right; done down the rows of the flipped transpose, which numpy
+    # vectorises across the whole image (along rows it would loop pixel by pixel).
+    right_min = cv2.flip(cv2.transpose(np.minimum.accumulate(cv2.transpose(cv2.flip(xp, 1)), axis=0)), 1)
+    blocked = np.zeros(xp.shape, dtype=bool)
+    blocked[:, :-1] = xp[:, :-1] >= right_min[:, 1:] + np.float32(0.5)
+    return blocked
+
+
+def kinect_depth_mm(
+    clean_m: np.ndarray, dropout: np.ndarray, fx: float, normal: np.ndarray, uniform: np.ndarray
+) -> np.ndarray:
+    """One noisy Kinect v1 depth frame (uint16 mm, 0 = no depth) from clean depth (float32 m, inf or
+    0 where nothing). dropout (H, W): each pixel's chance of returning nothing this frame; normal,
+    uniform (H, W) float32: this frame's standard-normal and uniform [0, 1) random fields."""
+    valid = np.isfinite(clean_m) & (clean_m > 0)
+    z = np.where(valid, clean_m, np.float32(10.0)).astype(np.float32)
+    sensed = cv2.medianBlur(np.minimum(z * 1000.0, 65535).astype(np.uint16), 5)
+    sensed = sensed.astype(np.float32) * np.float32(1e-3)
+    sensed += axial_sigma_m(sensed) * normal
+    sensed = quantise_m(sensed)
+    kernel = np.ones((3, 3), np.uint8)
+    edges = (cv2.dilate(z, kernel) - cv2.erode(z, kernel)) > 0.04
+    holes = projector_shadow(z, fx) | (uniform < np.maximum(dropout, 0.5 * edges))
+    holes |= ~valid | (sensed < MIN_M) | (sensed > MAX_M)
+    out = (sensed * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+    out[holes] = 0
+    return out
+
+
+# The Kinect v1's raw 11-bit disparity and depth: 1 / z = RAW_A * raw + RAW_B (z in metres), a
+# widely used calibration of the stock sensor (N. Burrus); raw 2047 means "no depth".
+RAW_A, RAW_B = -0.0030711016, 3.3309495161
+RAW_NONE = 2047
+
+
+def raw_from_mm(depth_mm: np.ndarray) -> np.ndarray:
+    """11-bit raw disparity (uint16, RAW_NONE where depth is 0) for depth in mm, e.g. for a
+    fakenect dump; inverse of mm_from_raw up to rounding."""
+    z = np.maximum(depth_mm.astype(np.float64), 1.0) / 1000.0
+    raw = np.clip(np.rint((1.0 / z - RAW_B) / RAW_A), 0, RAW_NONE - 1)
+    return np.where(depth_mm > 0, raw, RAW_NONE).astype(np.uint16)
+
+
+def mm_from_raw(raw: np.ndarray) -> np.ndarray:
+    """Depth in mm (uint16, 0 where none) from 11-bit raw disparity."""
+    inv = RAW_A * raw.astype(np.float64) + RAW_B
+    ok = (raw < RAW_NONE) & (inv > 0)
+    return np.where(ok, np.rint(1000.0 / np.where(ok, inv, 1.0)), 0).astype(np.uint16)

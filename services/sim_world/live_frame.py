@@ -1,0 +1,159 @@
+"""The live frame: still view layers moved with the person's small motion, plus fresh sensor noise.
+
+A seated person sways by a few millimetres and about a degree. For motion that small the image of
+the head moves by an affine map, fitted each frame to the exact projection of anchor points on the
+person, and its depth by a fitted plane, so a frame costs a few image warps instead of a re-render
+(exact at zero motion; sub-pixel error at these amplitudes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .appearance import Appearance
+from .camera import invert_pose
+from .head import rigid
+from .kinect_noise import kinect_depth_mm
+from .sim_frame import SimFrame
+from .view_render import ViewLayers
+
+_PIVOT_HEAD = np.array([-0.02, 0.0, -0.12])  # the neck, head frame (m)
+
+
+@dataclass(frozen=True)
+class HeadMotion:
+    """Sway as sums of sines: amplitudes (rad, m), frequencies (Hz); zero at t = 0."""
+
+    rot_amp_rad: np.ndarray  # (3, 2) yaw, pitch, roll
+    trans_amp_m: np.ndarray  # (3, 2)
+    freq_hz: np.ndarray  # (6, 2)
+
+    @classmethod
+    def sample(cls, rng: np.random.Generator, scale: float = 1.0) -> HeadMotion:
+        """Random sway; scale 0 holds the head still."""
+        return cls(
+            rot_amp_rad=np.radians(0.6) * scale * rng.uniform(0.3, 1.0, (3, 2)),
+            trans_amp_m=0.003 * scale * rng.uniform(0.3, 1.0, (3, 2)),
+            freq_hz=rng.uniform(0.05, 0.4, (6, 2)),
+        )
+
+    def delta(self, t: float) -> np.ndarray:
+        """4x4 head-frame motion at time t (s), about the neck."""
+        wave = np.sin(2 * np.pi * self.freq_hz * t)
+        r = (self.rot_amp_rad * wave[:3]).sum(1)
+        d = (self.trans_amp_m * wave[3:]).sum(1)
+        back = np.eye(4)
+        back[:3, 3] = -_PIVOT_HEAD
+        return rigid(r[0], r[1], r[2], _PIVOT_HEAD + d) @ back
+
+
+def anchor_points(layers: ViewLayers, rng: np.random.Generator, count: int = 300) -> np.ndarray:
+    """(N, 3) camera-frame points on the person, back-projected from the view's depth."""
+    ys, xs = np.nonzero(np.isfinite(layers.fg_depth_m))
+    pick = rng.choice(len(xs), size=min(count, len(xs)), replace=False)
+    x, y = xs[pick].astype(np.float64), ys[pick].astype(np.float64)
+    z = layers.fg_depth_m[ys[pick], xs[pick]].astype(np.float64)
+    K = layers.camera.K
+    return np.stack([(x - K[0, 2]) * z / K[0, 0], (y - K[1, 2]) * z / K[1, 1], z], -1)
+
+
+def _project(K: np.ndarray, p: np.ndarray) -> np.ndarray:
+    return np.stack([K[0, 0] * p[:, 0] / p[:, 2] + K[0, 2], K[1, 1] * p[:, 1] / p[:, 2] + K[1, 2]], -1)
+
+
+def image_motion(
+    layers: ViewLayers, anchors_cam: np.ndarray, T_base_head_rest: np.ndarray, delta: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(2x3 affine from rest to moved pixels, (3,) depth change plane dz = a x + b y + c in m)."""
+    T_cam_head = invert_pose(layers.camera.T_base_cam) @ T_base_head_rest
+    M = T_cam_head @ delta @ invert_pose(T_cam_head)
+    moved = anchors_cam @ M[:3, :3].T + M[:3, 3]
+    src, dst = _project(layers.camera.K, anchors_cam), _project(layers.camera.K, moved)
+    ones = np.ones((len(src), 1))
+    A = np.linalg.lstsq(np.hstack([src, ones]), dst, rcond=None)[0].T
+    plane = np.linalg.lstsq(np.hstack([dst, ones]), moved[:, 2] - anchors_cam[:, 2], rcond=None)[0]
+    return A, plane
+
+
+_MARGIN = 32  # noise banks are this much larger than a frame; each frame reads a random window
+
+
+class LiveView:
+    """One view's layers packed for fast per-frame warping, with banks of sensor noise."""
+
+    def __init__(self, layers: ViewLayers, app: Appearance, rng: np.random.Generator) -> None:
+        self.layers, self.app = layers, app
+        h, w = layers.fg_alpha.shape
+        self.anchors = anchor_points(layers, rng)
+        depth_fg = np.where(np.isfinite(layers.fg_depth_m), layers.fg_depth_m, 0.0)
+        # Optical blur is linear, so it is applied to the still layers once, not to every frame.
+        blur = (lambda a: cv2.GaussianBlur(a, (0, 0), app.blur_px)) if app.blur_px > 0.35 else (lambda a: a)
+        # Two 4-channel images (cv2 warps up to 4 channels fast): interpolated colour and coverage;
+        # exact values (nearest pixel): depth, orientation (-1 off hair), confidence, dropout.
+        # Colour is stored un-premultiplied (the room's colour where the person is absent), so that
+        # one cv2.blendLinear composites a frame.
+        fg, alpha = blur(layers.fg_rgb.astype(np.float32)), blur(layers.fg_alpha.astype(np.float32))
+        bg = blur(layers.bg_rgb)
+        straight = np.where(alpha[..., None] > 1e-3, fg / np.maximum(alpha, 1e-3)[..., None], bg)
+        self.colour = np.dstack([np.clip(straight, 0.0, 1.0), alpha]).astype(np.float32)
+        self.bg_rgb = bg
+        self.exact = np.dstack(
+            [
+                depth_fg,
+                np.where(layers.hair_mask, np.nan_to_num(layers.orientation), -1.0),
+                layers.confidence,
+                layers.dropout,
+            ]
+        ).astype(np.float32)
+        self.xs, self.ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+        size = (h + _MARGIN, w + _MARGIN)
+        self.rgb_noise = rng.standard_normal((*size, 3), dtype=np.float32) * np.float32(app.noise_dn / 255.0)
+        self.depth_normal = rng.standard_normal(size, dtype=np.float32)
+        self.depth_uniform = rng.random(size, dtype=np.float32)
+
+    def frame(
+        self, A: np.ndarray, plane: np.ndarray, t: float, view: str, T_base_head: np.ndarray, rng: np.random.Generator
+    ) -> SimFrame:
+        """Warp the person by A, put them in front of the room, add this frame's sensor noise."""
+        layers = self.layers
+        h, w = layers.fg_alpha.shape
+        colour = cv2.warpAffine(self.colour, A, (w, h), flags=cv2.INTER_LINEAR)
+        exact = cv2.warpAffine(self.exact, A, (w, h), flags=cv2.INTER_NEAREST)
+        alpha = np.ascontiguousarray(colour[..., 3])
+        rgb = cv2.blendLinear(np.ascontiguousarray(colour[..., :3]), self.bg_rgb, alpha, 1.0 - alpha)
+        oy, ox = (int(v) for v in rng.integers(0, _MARGIN, 2))
+        # Auto-exposure hunts a little from frame to frame; sensor noise is fresh each frame.
+        gain = 255.0 * (1.0 + rng.normal(0.0, 0.01))
+        rgb_u8 = cv2.convertScaleAbs(cv2.add(rgb, self.rgb_noise[oy : oy + h, ox : ox + w]), alpha=gain, beta=0.5)
+        person = exact[..., 0] > 0
+        dz = cv2.add(cv2.add(self.xs * np.float32(plane[0]), self.ys * np.float32(plane[1])), float(plane[2]))
+        clean = np.where(person, exact[..., 0] + dz, layers.bg_depth_m)
+        mask = exact[..., 1] >= 0
+        orientation = exact[..., 1] + np.float32(np.arctan2(A[1, 0], A[0, 0]))  # rotation is < 0.1 rad
+        np.subtract(orientation, np.float32(np.pi), out=orientation, where=orientation >= np.pi)
+        np.add(orientation, np.float32(np.pi), out=orientation, where=orientation < 0)
+        np.copyto(orientation, np.float32(np.nan), where=~mask)
+        oy, ox = (int(v) for v in rng.integers(0, _MARGIN, 2))
+        depth_mm = kinect_depth_mm(
+            clean,
+            exact[..., 3],
+            float(layers.camera.K[0, 0]),
+            self.depth_normal[oy : oy + h, ox : ox + w],
+            self.depth_uniform[oy : oy + h, ox : ox + w],
+        )
+        return SimFrame(
+            rgb=rgb_u8,
+            depth_mm=depth_mm,
+            depth_clean_mm=np.minimum(clean * 1000.0 + 0.5, 65535).astype(np.uint16),
+            hair_mask=mask,
+            orientation=orientation,
+            orientation_confidence=exact[..., 2],
+            K=layers.camera.K.copy(),
+            T_base_cam=layers.camera.T_base_cam.copy(),
+            T_base_head=T_base_head,
+            t=t,
+            view=view,
+        )
