@@ -1,0 +1,19 @@
+"""Another program using hair/mask: only zenoh, msgpack, numpy and the schema in docs/bus.md."""
+import msgpack
+import numpy as np
+import zenoh
+
+conf = zenoh.Config()
+conf.insert_json5("mode", '"client"')
+conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
+
+
+def on_mask(sample):
+    m = msgpack.unpackb(sample.payload.to_bytes())
+    mask = np.frombuffer(m["mask"]["data"], np.uint8).reshape(m["mask"]["shape"])
+    print(f"frame {m['frame_seq']}: {mask.mean():.1%} hair, plane normal {np.frombuffer(m['plane_normal']['data']).round(2)}")
+
+
+with zenoh.open(conf) as session:
+    session.declare_subscriber("hair/mask", on_mask)
+    input("watching hair/mask; Enter stops\n")
