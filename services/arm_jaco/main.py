@@ -1,16 +1,83 @@
-"""The arm_jaco service (its logic lands with its own issue; the bus wiring is real now)."""
+"""arm_jaco: the arm driver. Executes exactly-accepted trajectories on a simulated or a real JACO 2,
+publishes arm/state at the control rate, and stops on arm/stop, force over the limit or heartbeat silence."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext, consume
+from common.config import Config
+from common.runtime import ServiceContext
+from common.wire import spec
+from services.arm_jaco.arm_driver import CONTROL_RATE_HZ, FORCE_HARD_CAP_N, ArmDriver, DriverSettings
+from services.arm_jaco.backend import ArmBackend
+from services.trajectory.safety_settings import SafetySettings
 
 
 @dataclass(kw_only=True)
 class Settings:
-    """[arm_jaco]: no settings yet."""
+    """[arm_jaco]: which arm, and the driver's own limits (the head and workspace are in [safety])."""
+
+    backend: str = spec("sim", choices=("sim", "jaco"), doc="sim: the simulated arm in the world of [sim]; jaco: a JACO 2 over USB")
+    force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc="stop and retract above this force until the user sets theirs (ui/settings); 15 N at most")
+    heartbeat_timeout_s: float = spec(0.5, lo=0.1, hi=0.5, doc="stop when whoever accepted the stroke is silent this long")
+    max_preview_age_s: float = spec(60.0, lo=1, hi=600, doc="an accept for an older preview is refused")
+    retract_m: float = spec(0.05, lo=0.0, hi=0.15, doc="how far the comb backs out of the hair after a force stop")
+    retract_speed_m_s: float = spec(0.02, lo=0.005, hi=0.05, doc="comb speed of that retract")
+    jaco_sdk_path: str = spec("", doc="jaco: path of Kinova.API.USBCommandLayerUbuntu.so (Kinova SDK 5.x)")
+    jaco_serial: str = spec("", max_len=20, doc="jaco: serial number of the arm to use; empty: the first one found")
+    jaco_position_gain: float = spec(2.0, lo=0.0, hi=10.0, doc="jaco: velocity correction per rad of tracking error, 1/s")
+
+
+def open_backend(s: Settings, config: Config) -> ArmBackend:
+    """The chosen backend; each one's module (and the hardware SDK) is imported only when chosen."""
+    dt = 1.0 / CONTROL_RATE_HZ
+    if s.backend == "sim":
+        from services.arm_jaco.sim_arm import SimArm, WorldContact
+        from services.sim_world.settings import SimSettings, build_world
+
+        contact = WorldContact(build_world(config.section("sim", SimSettings)))
+        return SimArm(contact, dt=dt, on_stroke=contact.comb)
+    from services.arm_jaco.jaco_arm import JacoArm
+
+    return JacoArm(s.jaco_sdk_path, serial=s.jaco_serial, position_gain=s.jaco_position_gain, dt=dt)
 
 
 def run(ctx: ServiceContext) -> None:
-    consume(ctx)
+    s: Settings = ctx.settings
+    driver_settings = DriverSettings(
+        safety=ctx.config.section("safety", SafetySettings), force_limit_n=s.force_limit_n,
+        heartbeat_timeout_s=s.heartbeat_timeout_s, max_preview_age_s=s.max_preview_age_s,
+        retract_m=s.retract_m, retract_speed_m_s=s.retract_speed_m_s)
+    inbox = ctx.bus.inbox("arm/stop", "arm/trajectory", "arm/decision", "ui/heartbeat", "ui/settings")
+    state_out, events_out = ctx.bus.publisher("arm/state"), ctx.bus.publisher("arm/event")
+    strokes_out = ctx.bus.publisher("sim/stroke")
+    with open_backend(s, ctx.config) as backend:
+        driver = ArmDriver(backend, driver_settings, ctx.log)
+        period, start, n = 1.0 / CONTROL_RATE_HZ, time.monotonic(), 0
+        while ctx.running():
+            now = time.monotonic()
+            for m in inbox.drain("ui/settings"):
+                driver.user_settings(m)
+            for m in inbox.drain("arm/trajectory"):
+                driver.preview(m, now)
+            for m in inbox.drain("ui/heartbeat"):
+                driver.heartbeat(m, now)
+            for m in inbox.drain("arm/decision"):
+                driver.decide(m, now)
+            # Stops last: a stop that arrives with an accept in the same cycle wins.
+            for m in inbox.drain("arm/stop"):
+                driver.stop(m, now)
+            cycle = driver.step(now)
+            state_out.put(cycle.state)
+            for event in cycle.events:
+                events_out.put(event)
+            if cycle.stroke is not None:
+                strokes_out.put(cycle.stroke)
+            # Deadline scheduling: a late cycle is followed by a shorter wait, never by a burst.
+            n += 1
+            next_due = start + n * period
+            if not ctx.sleep(max(0.0, next_due - time.monotonic())):
+                break
+            if time.monotonic() - next_due > period:
+                start, n = time.monotonic(), 0

@@ -29,20 +29,12 @@ class Strands:
     """Hair as polylines in the head frame.
 
     points (S, P, 3) metres, vertex 0 is the root; rest_len (S, P-1) segment rest lengths (m);
-    layer_m (S,) the groomed height of the strand above the scalp; colour (S, 3) linear RGB 0..1;
-    clump (S,) clump index.
+    colour (S, 3) linear RGB 0..1.
     """
 
     points: np.ndarray
     rest_len: np.ndarray
-    layer_m: np.ndarray
     colour: np.ndarray
-    clump: np.ndarray
-
-    def tangents(self) -> np.ndarray:
-        """(S, P-1, 3) unit segment directions, root to tip."""
-        d = np.diff(self.points, axis=1)
-        return d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
 
 
 def _frames(head: Head, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -149,7 +141,7 @@ def grow_strands(head: Head, style: HairStyle, rng: np.random.Generator) -> Stra
         len(clump), n_vertices - 1, 3
     )
     rest = np.linalg.norm(np.diff(pts, axis=1), axis=-1)
-    return Strands(points=pts, rest_len=rest, layer_m=layer, colour=strand_colours(style, clump, rng), clump=clump)
+    return Strands(points=pts, rest_len=rest, colour=strand_colours(style, clump, rng))
 
 
 def _add_curl(

@@ -5,7 +5,7 @@ A style plus a seed fully determines the hair the world grows (see strands.py).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -85,7 +85,3 @@ class HairStyle:
             teased=float(rng.uniform(0.0, 1.0)),
             density=density,
         )
-
-    def groomed(self) -> HairStyle:
-        """The same style, freshly combed (teased = 0)."""
-        return replace(self, teased=0.0)

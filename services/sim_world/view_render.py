@@ -166,9 +166,9 @@ def _dense_orientation(
     c, s, wgt = blur(c2, ORIENTATION_SMOOTH_PX), blur(s2, ORIENTATION_SMOOTH_PX), blur(coverage, ORIENTATION_SMOOTH_PX)
     cw, sw, ww = blur(c2, 6.0), blur(s2, 6.0), blur(coverage, 6.0)
     near = wgt > 0.2
-    c, s, wgt = np.where(near, c, cw), np.where(near, s, sw), np.where(near, wgt, ww)
+    c, s, total = np.where(near, c, cw), np.where(near, s, sw), np.where(near, wgt, ww)
     theta = (0.5 * np.arctan2(s, c)) % np.pi
-    agreement = np.sqrt(c * c + s * s) / np.maximum(wgt, 1e-6)
+    agreement = np.sqrt(c * c + s * s) / np.maximum(total, 1e-6)
     confidence = np.clip(agreement, 0.0, 1.0) * np.clip(wgt / 0.6, 0.0, 1.0)
     orientation = np.where(mask, theta, np.nan).astype(np.float32)
     return orientation, np.where(mask, confidence, 0.0).astype(np.float32)

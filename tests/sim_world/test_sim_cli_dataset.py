@@ -46,9 +46,10 @@ def test_bad_style_on_the_command_line_names_the_choices(tmp_path):
 
 def test_dataset_layout_and_determinism(tmp_path):
     a = generate_dataset(tmp_path / "a", 2, seed=4, density=0.15)
-    b = generate_dataset(tmp_path / "b", 2, seed=4, density=0.15)
+    b = generate_dataset(tmp_path / "b", 1, seed=4, density=0.15)  # a smaller set starts the same
     rows = [json.loads(line) for line in a.read_text().splitlines()]
-    assert len(rows) == 2 and rows == [json.loads(line) for line in b.read_text().splitlines()]
+    assert len(rows) == 2 and rows[:1] == [json.loads(line) for line in b.read_text().splitlines()]
+    assert rows[0] != rows[1]
     for row in rows:
         folder = tmp_path / "a" / row["dir"]
         assert {"rgb.png", "depth.png", "mask.png", "orientation.npy", "camera.json"} <= {

@@ -38,8 +38,3 @@ def test_sampler_is_seeded_and_covers_every_value():
     assert {s.length for s in a} == set(LENGTHS) and {s.curl for s in a} == set(CURLS)
     assert {s.color for s in a} == set(COLORS)
     assert len(STYLE_NAMES) == 9 and "medium-curly" in STYLE_NAMES
-
-
-def test_groomed_removes_teasing_only():
-    style = HairStyle.parse("short-curly", color="grey", teased=0.9)
-    assert style.groomed().teased == 0.0 and style.groomed().name == style.name

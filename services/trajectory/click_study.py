@@ -1,0 +1,180 @@
+"""Benchmark: how often a click on the hair becomes a trajectory the JACO may run, per camera view.
+
+For every (style, seed) the simulated world (services/sim_world, person still) is rendered from the
+"left", "front" and "right" views. Clicks are drawn uniformly on the ground-truth hair mask, eroded
+by `EDGE_MARGIN_PX` (a user aims at hair, not at its outline, where the Kinect has no depth). Each
+click is planned as the system would: `FramePlanner` traces the path ("image" and "straight",
+default direction), the hair plane is the segmenter's robust fit to the masked depth, and
+`plan_stroke` plans from Kinova's HOME position under `SafetySettings().limits(0.05)`.
+
+Printed per view: clicks that gave a path, the share of those that gave an ok trajectory, the
+failure reasons (the most frequent IK failure of the plan, or the violated checks), and the
+wall time of `plan_stroke` (ms). Not a test: it renders ~6 s per view and takes minutes.
+
+    python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
+        [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import Counter
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from services.planner.frame_planner import FramePlanner
+from services.planner.plan_result import PlanError
+from services.segmenter.hair_plane import backproject, fit_hair_plane
+from services.sim_world.camera import VIEWS
+from services.sim_world.sim_frame import SimFrame
+from services.trajectory import jaco_model as jm
+from services.trajectory.comb_poses import StrokeGeometry
+from services.trajectory.depth_lookup import MissingDepthError
+from services.trajectory.hair_plane import HairPlane
+from services.trajectory.safety_settings import SafetySettings
+from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
+
+METHODS = ("image", "straight")
+EDGE_MARGIN_PX = 4
+COMB_SPEED_M_S = 0.05
+
+
+@dataclass(frozen=True)
+class ClickOutcome:
+    view: str
+    method: str
+    click: tuple[float, float]
+    outcome: str  # "ok", "path:<reason>", "depth", "ik:<failure>" or "check:<kinds>"
+    plan_ms: float  # plan_stroke wall time; 0 when no path reached it
+    path_points: int
+    stroke_m: float  # 3D length of the stroke's comb path, 0 when none
+
+
+def render_views(style: str, seed: int, centre: tuple[float, float, float], views: tuple[str, ...]) -> dict[str, SimFrame]:
+    """One still frame per view of the simulated person with this hair."""
+    from services.sim_world.settings import SimSettings, build_world
+
+    world = build_world(SimSettings(style=style, seed=seed, motion=0.0, head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2]))
+    return {view: world.render(view, 0.0) for view in views}
+
+
+def sample_clicks(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 2) pixel (x, y) clicks drawn uniformly on the mask eroded by EDGE_MARGIN_PX."""
+    size = 2 * EDGE_MARGIN_PX + 1
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
+    rows, cols = np.nonzero(inner)
+    pick = rng.choice(len(rows), size=count, replace=False)
+    return np.column_stack([cols[pick], rows[pick]]).astype(np.float64)
+
+
+def describe(plan: StrokePlan) -> str:
+    """A short reason for a plan: ok, the most frequent IK failure, or the violated checks."""
+    if plan.ok:
+        return "ok"
+    if not plan.ik.reachable:
+        kind, _ = Counter(r.failure.value for r in plan.ik.failures).most_common(1)[0]
+        return f"ik:{kind}"
+    return "check:" + "+".join(sorted({v.kind.value for v in plan.violations}))
+
+
+def study_frame(
+    frame: SimFrame,
+    clicks: np.ndarray,
+    safety: SafetySettings,
+    settings: PlannerSettings,
+    q_start: np.ndarray = jm.HOME_Q,
+) -> list[ClickOutcome]:
+    """Plan every click of one frame with both methods; one outcome per (click, method)."""
+    found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+    if found is None:
+        raise ValueError(f"{frame.view}: too few hair pixels with depth to fit the hair plane")
+    plane = HairPlane(found.point, found.normal)
+    limits = safety.limits(COMB_SPEED_M_S)
+    planner = FramePlanner(frame.rgb, frame.hair_mask)
+    outcomes = []
+    for click in clicks:
+        start = (float(click[0]), float(click[1]))
+        for method in METHODS:
+            try:
+                pixels = planner.plan(start, method).points
+            except PlanError as exc:
+                outcomes.append(ClickOutcome(frame.view, method, start, f"path:{exc.reason}", 0.0, 0, 0.0))
+                continue
+            began = time.perf_counter()
+            try:
+                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings)
+            except MissingDepthError:
+                outcomes.append(ClickOutcome(frame.view, method, start, "depth", 0.0, len(pixels), 0.0))
+                continue
+            ms = (time.perf_counter() - began) * 1e3
+            tips = plan.comb.poses[plan.comb.stroke, :3, 3]
+            length = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
+            outcomes.append(ClickOutcome(frame.view, method, start, describe(plan), ms, len(pixels), length))
+    return outcomes
+
+
+def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
+    """Per view (and "all"): paths planned, ok rate among them, reasons, plan time and stroke length."""
+    summary = {}
+    for view in sorted({o.view for o in outcomes}) + ["all"]:
+        mine = [o for o in outcomes if view in ("all", o.view)]
+        planned = [o for o in mine if not o.outcome.startswith("path:")]
+        ok = [o for o in planned if o.outcome == "ok"]
+        ms = np.array([o.plan_ms for o in planned if o.plan_ms > 0] or [np.nan])
+        summary[view] = {
+            "clicks_x_methods": len(mine),
+            "paths": len(planned),
+            "ok": len(ok),
+            "ok_rate": round(len(ok) / max(len(planned), 1), 3),
+            "reasons": dict(Counter(o.outcome for o in mine if o.outcome != "ok").most_common()),
+            "plan_ms_median": round(float(np.nanmedian(ms)), 1),
+            "plan_ms_p90": round(float(np.nanpercentile(ms, 90)), 1),
+            "plan_ms_max": round(float(np.nanmax(ms)), 1),
+            "stroke_m_median_ok": round(float(np.median([o.stroke_m for o in ok])), 3) if ok else None,
+            "stroke_m_median_failed": round(float(np.median([o.stroke_m for o in planned if o.outcome != "ok"] or [np.nan])), 3),
+        }
+    return summary
+
+
+def run_study(
+    clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
+    centre: tuple[float, float, float], settings: PlannerSettings | None = None,
+) -> list[ClickOutcome]:
+    """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`."""
+    safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2])
+    settings = settings or PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+    outcomes = []
+    for style in styles:
+        for seed in seeds:
+            rng = np.random.default_rng(seed)
+            for view, frame in render_views(style, seed, centre, views).items():
+                outcomes += study_frame(frame, sample_clicks(frame.hair_mask, clicks, rng), safety, settings)
+    return outcomes
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clicks", type=int, default=10, help="clicks per frame (each planned with both methods)")
+    parser.add_argument("--styles", default="medium-wavy,long-straight", help="comma-separated LENGTH-CURL styles")
+    parser.add_argument("--seeds", default="0", help="comma-separated world seeds")
+    parser.add_argument("--views", default=",".join(VIEWS))
+    parser.add_argument("--centre", default=None, help="head centre x,y,z in the base frame, m (default: the sim's)")
+    parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
+    args = parser.parse_args(argv)
+    centre = tuple(float(v) for v in args.centre.split(",")) if args.centre else tuple(SafetySettings().head_centre)
+    began = time.perf_counter()
+    outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
+                         tuple(args.views.split(",")), centre)
+    result = {"centre_m": list(centre), "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
+    if args.json:
+        result["outcomes"] = [o.__dict__ for o in outcomes]
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,244 @@
+"""The hub between the bus and the pages. Lives in the web server's asyncio loop.
+
+Bus messages and liveliness changes reach it from the bus thread through
+`loop.call_soon_threadsafe`; page messages come from the WebSocket handlers. All its state is
+touched from the loop's thread only, so there are no locks. Frames are composed lazily: only when a
+page is ready for one, once per frame however many pages watch, in a worker thread.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import struct
+import time
+from typing import Any, Callable
+
+from common.errors import MessageError
+from common.messages import ArmState, HairMask, RgbdFrame, UserSettings
+from common.wire import Message
+from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
+from services.ui_bridge.page_client import PageClient, Socket
+from services.ui_bridge.service_health import health
+from services.ui_bridge.settings_store import SettingsStore, as_dict, field_limits, with_changes
+from services.ui_bridge.shown_views import ShownView, ShownViews, hair_guide
+from services.ui_bridge.stroke_session import SessionTiming, StrokeSession
+
+ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the page
+ARM_STALE_S = 1.0
+
+
+def frame_packet(header: dict, jpeg: bytes) -> bytes:
+    """What a page receives per frame: uint32 little-endian header length, JSON header, JPEG."""
+    head = json.dumps(header, separators=(",", ":")).encode()
+    return struct.pack("<I", len(head)) + head + jpeg
+
+
+def compose(frame: RgbdFrame, mask: HairMask | None) -> tuple[bytes, ShownView]:
+    """The page's view of `frame` (with `mask` tinted on it) and the record of what it showed."""
+    m = mask.mask if mask is not None else None
+    jpeg = encode_jpeg(compose_view_bgr(frame.rgb, m))
+    h, w = frame.rgb.shape[:2]
+    mask_seq = mask.frame_seq if mask is not None else -1
+    header = {"seq": frame.seq, "w": w, "h": h, "mask": m is not None, "mask_seq": mask_seq, "hair": hair_guide(m)}
+    return frame_packet(header, jpeg), ShownView(frame.seq, frame.stamp_ns, w, h, m, mask_seq, frame.K, frame.T_base_cam)
+
+
+class Bridge:
+    def __init__(self, publish: Callable[[str, Message], Any], store: SettingsStore, log: logging.Logger,
+                 timing: SessionTiming = SessionTiming(), mask_max_age_s: float = 0.5,
+                 clock: Callable[[], float] = time.monotonic):
+        self._publish, self.store, self.log, self._clock = publish, store, log, clock
+        self.settings, warning = store.load()
+        if warning:
+            log.warning("%s", warning)
+        self.session = StrokeSession(timing)
+        self.views = ShownViews()
+        self.clients: dict[int, PageClient] = {}
+        self.alive: set[str] = set()
+        self.mask_max_age_s = mask_max_age_s
+        self._frame: RgbdFrame | None = None
+        self._mask: HairMask | None = None
+        self._packet: tuple[int, bytes] | None = None  # (frame seq, packet) of the newest composed view
+        self._encoding = asyncio.Lock()
+        self._arm: ArmState | None = None
+        self._arm_at = self._arm_sent_at = -math.inf
+        self._last_event: dict | None = None
+        self._session_version = -1
+        self._next_client = 0
+
+    # --- bus side (from the bus thread, via call_soon_threadsafe) ------------------------------
+
+    def on_bus(self, topic: str, msg: Message) -> None:
+        now = self._clock()
+        if topic == "camera/rgbd":
+            self._frame = msg
+            for c in self.clients.values():
+                c.wake()
+        elif topic == "hair/mask":
+            self._mask = msg
+        elif topic == "path/candidate":
+            self.session.on_candidate(msg)
+        elif topic == "arm/trajectory":
+            req = self.session.request
+            self.session.on_preview(msg, self.views.get(req.frame_seq) if req else None, now)
+        elif topic == "arm/state":
+            self._arm, self._arm_at = msg, now
+            if now - self._arm_sent_at >= ARM_UPDATE_PERIOD_S:
+                self._offer_all("arm", self._arm_message())
+        elif topic == "arm/event":
+            self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}
+            self.session.on_arm_event(msg)
+            self._offer_all("arm", self._arm_message())
+        self._sync_session()
+
+    def on_liveliness(self, service: str, up: bool) -> None:
+        (self.alive.add if up else self.alive.discard)(service)
+        self._offer_all("services", self._services_message())
+
+    # --- page side ----------------------------------------------------------------------------
+
+    def connect(self, ws: Socket) -> PageClient:
+        self._next_client += 1
+        client = PageClient(self._next_client, ws, self._clock)
+        self.clients[client.id] = client
+        client.offer("session", self.session.snapshot())
+        client.offer("services", self._services_message())
+        client.offer("settings", self._settings_message())
+        client.offer("arm", self._arm_message())
+        return client
+
+    def disconnect(self, client: PageClient) -> None:
+        client.close()
+        self.clients.pop(client.id, None)
+
+    def on_page(self, client: PageClient, text: str) -> None:
+        """One JSON message from a page. STOP is handled before anything else is even parsed further."""
+        client.heard()
+        try:
+            msg = json.loads(text)
+            kind = msg["type"]
+        except (ValueError, TypeError, KeyError):
+            self.log.warning("page %d sent a message that is not JSON with a type: %.80r", client.id, text)
+            return
+        if kind == "stop":
+            self.stop()
+            return
+        try:
+            self._on_page(client, kind, msg)
+        except (KeyError, TypeError, ValueError) as exc:
+            self.log.warning("page %d: malformed %r message (%s)", client.id, kind, exc)
+        self._sync_session()
+
+    def stop(self) -> None:
+        """STOP from a page (WebSocket or the HTTP fallback)."""
+        self._send(self.session.stop())
+        self._sync_session()
+
+    def _on_page(self, client: PageClient, kind: str, msg: dict) -> None:
+        now = self._clock()
+        if kind == "ping":
+            client.offer("pong", {"type": "pong", "t": msg.get("t")})
+        elif kind == "frame_ack":
+            client.frame_acked()
+        elif kind == "pick":
+            x, y, seq = float(msg["x"]), float(msg["y"]), int(msg["frame_seq"])
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise ValueError("x and y must be finite")
+            blocked = health(self.alive).blocked["pick"]
+            if blocked:
+                self.session.refuse(blocked)
+            else:
+                self._send(self.session.pick(self.views.get(seq), x, y, self.settings, now, str(msg.get("click_id", ""))[:64]))
+        elif kind == "accept":
+            blocked = health(self.alive).blocked["accept"]
+            if blocked:
+                self.session.refuse(blocked)
+            else:
+                self._send(self.session.accept(str(msg["trajectory_id"]), str(msg["content_hash"]), client.id, now))
+        elif kind == "try_another":
+            self._send(self.session.try_another())
+        elif kind == "settings":
+            self._change_settings(client, msg["values"])
+        else:
+            raise ValueError(f"unknown type {kind!r}")
+
+    def _change_settings(self, client: PageClient, values: Any) -> None:
+        if not isinstance(values, dict):
+            raise TypeError("values must be an object")
+        try:
+            self.settings = with_changes(self.settings, values)
+        except MessageError as exc:
+            client.offer("settings", self._settings_message(error=f"Not changed: {exc}"))
+            return
+        error = ""
+        try:
+            self.store.save(self.settings)
+        except OSError as exc:
+            error = f"Changed for now, but could not be saved to {self.store.path}: {exc}"
+            self.log.error("%s", error)
+        self._send([("ui/settings", UserSettings(**as_dict(self.settings)))])
+        self._offer_all("settings", self._settings_message(error=error))
+
+    # --- periodic (from the loop) -------------------------------------------------------------
+
+    def tick(self) -> None:
+        """Every heartbeat period (0.1 s): heartbeat, lapse and timeouts."""
+        client = self.clients.get(self.session.accepted_by) if self.session.accepted_by is not None else None
+        self._send(self.session.tick(self._clock(), client.ping_age() if client is not None else None))
+        self._sync_session()
+
+    def every_second(self) -> None:
+        self._send([("ui/settings", UserSettings(**as_dict(self.settings)))])
+        if self._clock() - self._arm_at > ARM_STALE_S:
+            self._offer_all("arm", self._arm_message())
+
+    async def next_frame(self, have_seq: int) -> tuple[int, bytes] | None:
+        """The newest view as a packet, if its frame differs from `have_seq`; composed at most once per frame."""
+        frame = self._frame
+        if frame is None or frame.seq == have_seq:
+            return None
+        async with self._encoding:
+            if self._packet is None or self._packet[0] != frame.seq:
+                mask = self._mask
+                if mask is not None and (mask.mask.shape != frame.rgb.shape[:2]
+                                         or frame.stamp_ns - mask.frame_stamp_ns > self.mask_max_age_s * 1e9):
+                    mask = None  # a stale mask (segmenter stopped) would show hair where there is none
+                packet, view = await asyncio.get_running_loop().run_in_executor(None, compose, frame, mask)
+                self.views.add(view)
+                self._packet = (frame.seq, packet)
+        return self._packet
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _send(self, out: list[tuple[str, Message]]) -> None:
+        for topic, message in out:
+            self._publish(topic, message)
+
+    def _sync_session(self) -> None:
+        if self.session.version != self._session_version:
+            self._session_version = self.session.version
+            self._offer_all("session", self.session.snapshot())
+
+    def _offer_all(self, kind: str, message: dict) -> None:
+        if kind == "arm":
+            self._arm_sent_at = self._clock()
+        for c in self.clients.values():
+            c.offer(kind, message)
+
+    def _services_message(self) -> dict:
+        h = health(self.alive)
+        return {"type": "services", "services": h.services, "blocked": h.blocked, "stop_note": h.stop_note}
+
+    def _settings_message(self, error: str = "") -> dict:
+        return {"type": "settings", "values": as_dict(self.settings), "limits": field_limits(), "error": error}
+
+    def _arm_message(self) -> dict:
+        a, age = self._arm, self._clock() - self._arm_at
+        base = {"type": "arm", "force_limit_n": self.settings.force_limit_n, "last_event": self._last_event}
+        if a is None or age > ARM_STALE_S:
+            return base | {"known": False, "age_s": None if a is None else round(age, 1)}
+        return base | {"known": True, "status": a.status, "force_n": round(a.force_n, 2), "progress": round(a.progress, 3),
+                       "trajectory_id": a.trajectory_id, "stop_reason": a.stop_reason, "backend": a.backend}

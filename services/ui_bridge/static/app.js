@@ -1,0 +1,217 @@
+// The page: one WebSocket to the bridge, pinged every 100 ms (the bridge keeps the arm's heartbeat
+// going only while these pings arrive), the camera view, the stroke's controls, status and settings.
+import {CameraView} from "./camera_view.js";
+import {Scanner} from "./scanning.js";
+
+const PING_MS = 100;
+const LOST_AFTER_MS = 1000;   // no pong for this long: the bridge is not answering
+const $ = (id) => document.getElementById(id);
+
+const metrics = {frames: 0, fps: 0, picks: {}};   // read by the browser tests and the benchmark
+window.hairbot = {metrics};
+
+let ws = null, lastHeard = 0, connected = false, session = null, services = null, arm = null, frameMeta = null;
+let clickSeq = 0;
+
+const view = new CameraView($("view"), (x, y, frameSeq) => {
+  const click_id = `c${++clickSeq}`;
+  metrics.picks[click_id] = {t_click: performance.now()};
+  send({type: "pick", x, y, frame_seq: frameSeq, click_id});
+});
+view.onDrawn = () => {
+  const now = performance.now();
+  for (const m of Object.values(metrics.picks)) {
+    if (m.path_ready && m.t_path === undefined) m.t_path = now - m.t_click;
+    if (m.preview_ready && m.t_preview === undefined) m.t_preview = now - m.t_click;
+  }
+};
+const scanner = new Scanner(view, () => [$("stop"), $("view"), $("accept"), $("another")].filter(usable));
+
+function usable(el) {
+  if (el === $("stop")) return true;
+  if (el === $("view")) return connected && session && !session.running && !(services && services.blocked.pick);
+  return !el.disabled;
+}
+
+function send(msg) {
+  if (ws && ws.readyState === WebSocket.OPEN) { ws.send(JSON.stringify(msg)); return true; }
+  return false;
+}
+
+function stop() {
+  // The WebSocket when it is up; otherwise a plain POST, in case only the socket broke.
+  if (!send({type: "stop"})) fetch("/stop", {method: "POST", credentials: "same-origin"}).catch(() => {});
+  $("notice").textContent = "STOP sent.";
+  $("notice").className = "notice level-stop";
+}
+
+function connect() {
+  const url = new URL("/ws", location.href);
+  url.protocol = location.protocol === "https:" ? "wss:" : "ws:";
+  url.search = location.search;   // carries ?token= when the page was opened with one
+  ws = new WebSocket(url);
+  ws.binaryType = "arraybuffer";
+  ws.onopen = () => { lastHeard = performance.now(); setConnected(true); };
+  ws.onclose = () => { setConnected(false); ws = null; setTimeout(connect, 1000); };
+  ws.onmessage = (e) => { lastHeard = performance.now(); typeof e.data === "string" ? onText(JSON.parse(e.data)) : onFrame(e.data); };
+}
+
+function setConnected(on) {
+  connected = on;
+  $("lost").hidden = on;
+  $("connection").textContent = on ? "Connected" : "Connection lost";
+  $("connection").className = "connection " + (on ? "ok" : "down");
+  render();
+}
+
+async function onFrame(buffer) {
+  const headLen = new DataView(buffer).getUint32(0, true);
+  const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, headLen)));
+  await view.showFrame(header, new Blob([new Uint8Array(buffer, 4 + headLen)], {type: "image/jpeg"}));
+  frameMeta = header;
+  metrics.frames++;
+  send({type: "frame_ack", seq: header.seq});
+}
+
+function onText(msg) {
+  if (msg.type === "session") session = msg;
+  else if (msg.type === "services") services = msg;
+  else if (msg.type === "arm") arm = msg;
+  else if (msg.type === "settings") showSettings(msg);
+  if (msg.type === "session") {
+    const req = msg.request, m = req && metrics.picks[req.click_id];
+    if (m) { m.path_ready = m.path_ready || !!msg.path; m.preview_ready = m.preview_ready || !!msg.preview; }
+  }
+  render();
+}
+
+function render() {
+  const live = connected && session;
+  const pickBlocked = services ? services.blocked.pick : "";
+  const acceptBlocked = services ? services.blocked.accept : "";
+  if (session) {
+    $("notice").textContent = session.notice;
+    $("notice").className = `notice level-${session.level}`;
+  }
+  if (!connected) {
+    $("notice").textContent = "Connection to the robot lost: nothing can be picked or accepted until it is back.";
+    $("notice").className = "notice level-error";
+  }
+  $("accept").disabled = !(live && session.phase === "review" && !acceptBlocked);
+  $("another").disabled = !(live && (session.phase === "review" || session.phase === "planning"));
+  $("blocked").textContent = [pickBlocked, session && session.phase === "review" ? acceptBlocked : ""].filter(Boolean).join(" ");
+  $("stop-extra").textContent = services ? services.stop_note : "";
+  const p = session && session.preview;
+  $("p-duration").textContent = p ? `${p.duration_s.toFixed(1)} s` : "-";
+  $("p-speed").textContent = p ? `${p.peak_comb_speed.toFixed(3)} m/s (${(p.peak_comb_speed * 100).toFixed(1)} cm/s)` : "-";
+  $("p-force").textContent = p ? `${p.expected_force_n.toFixed(1)} N` + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-";
+  renderArm();
+  renderServices();
+  const progress = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id ? arm.progress : null;
+  view.setPlan(session && session.path, p && (p.comb_px || session.path), p && p.duration_s, progress, session && session.request);
+}
+
+function renderArm() {
+  if (!arm) return;
+  const bar = $("force-bar");
+  if (!arm.known) {
+    $("arm-status").textContent = arm.age_s === null ? "no word from the arm yet" : `no word from the arm for ${arm.age_s} s`;
+    $("arm-force").textContent = "-";
+    bar.style.width = "0";
+  } else {
+    $("arm-status").textContent = `${arm.status} (${arm.backend === "sim" ? "simulated arm" : "JACO arm"})`;
+    $("arm-force").textContent = `${arm.force_n.toFixed(1)} N (limit ${arm.force_limit_n.toFixed(1)} N)`;
+    const share = Math.min(arm.force_n / arm.force_limit_n, 1);
+    bar.style.width = `${share * 100}%`;
+    bar.className = "meter-fill" + (share > 0.8 ? " high" : "");
+    $("progress").value = session && arm.trajectory_id === session.stroke_id ? arm.progress : 0;
+  }
+  const e = arm.last_event, reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.reason;
+  $("arm-reason").textContent = reason ? `Last stop reason: ${reason}` : "";
+}
+
+function renderServices() {
+  if (!services) return;
+  const list = $("services");
+  list.replaceChildren(...services.services.map((s) => {
+    const li = document.createElement("li");
+    li.className = s.up ? "up" : "down";
+    li.textContent = `${s.role} (${s.name}): ${s.up ? "running" : "not running"}`;
+    return li;
+  }));
+}
+
+// --- settings ------------------------------------------------------------------------------
+
+const UNITS = {force_limit_n: (v) => `${v.toFixed(1)} N`, comb_speed_m_s: (v) => `${v.toFixed(2)} m/s (${Math.round(v * 100)} cm/s)`,
+               straightness: (v) => v.toFixed(1)};
+
+function showSettings(msg) {
+  for (const [name, lim] of Object.entries(msg.limits)) {
+    const value = msg.values[name];
+    if (name === "method") {
+      document.querySelectorAll('input[name="method"]').forEach((r) => { r.checked = r.value === value; });
+      continue;
+    }
+    const input = $(name);
+    input.min = lim.lo; input.max = lim.hi;
+    if (document.activeElement !== input) input.value = value;
+    $(`${name}-out`).textContent = UNITS[name](Number(input.value));
+  }
+  $("straightness").disabled = msg.values.method !== "straight";
+  $("settings-error").textContent = msg.error || "";
+}
+
+for (const name of Object.keys(UNITS)) {
+  const input = $(name);
+  input.addEventListener("input", () => { $(`${name}-out`).textContent = UNITS[name](Number(input.value)); });
+  input.addEventListener("change", () => send({type: "settings", values: {[name]: Number(input.value)}}));
+}
+document.querySelectorAll('input[name="method"]').forEach((r) => {
+  r.addEventListener("change", () => send({type: "settings", values: {method: r.value}}));
+});
+
+// --- page preferences (this device's input, so kept in this browser) -------------------------
+
+const prefs = JSON.parse(localStorage.getItem("hairbot.prefs") || "{}");
+$("scanning").checked = !!prefs.scanning;
+$("scan-interval").value = prefs.scanInterval || 1.5;
+$("scan-interval-out").textContent = `${$("scan-interval").value} s`;
+scanner.setInterval(Number($("scan-interval").value));
+scanner.enable($("scanning").checked);
+function savePrefs() {
+  localStorage.setItem("hairbot.prefs", JSON.stringify({scanning: $("scanning").checked, scanInterval: Number($("scan-interval").value)}));
+}
+$("scanning").addEventListener("change", () => { scanner.enable($("scanning").checked); savePrefs(); });
+$("scan-interval").addEventListener("change", () => {
+  $("scan-interval-out").textContent = `${$("scan-interval").value} s`;
+  scanner.setInterval(Number($("scan-interval").value));
+  savePrefs();
+});
+
+// --- buttons and keys ------------------------------------------------------------------------
+
+$("stop").addEventListener("click", stop);
+$("accept").addEventListener("click", () => {
+  const p = session && session.preview;
+  if (p) send({type: "accept", trajectory_id: p.trajectory_id, content_hash: p.content_hash});
+});
+$("another").addEventListener("click", () => send({type: "try_another"}));
+window.addEventListener("keydown", (e) => {
+  if (e.key === "Escape") { stop(); e.preventDefault(); e.stopPropagation(); return; }
+  if (scanner.on && (e.key === " " || e.key === "Enter") && e.target !== $("scanning")) {
+    scanner.press(); e.preventDefault(); e.stopPropagation();
+  }
+}, true);
+
+setInterval(() => {
+  send({type: "ping", t: performance.now()});
+  if (connected && performance.now() - lastHeard > LOST_AFTER_MS) setConnected(false);
+  else if (!connected && ws && ws.readyState === WebSocket.OPEN && performance.now() - lastHeard < LOST_AFTER_MS) setConnected(true);
+}, PING_MS);
+setInterval(() => {
+  metrics.fps = metrics.frames - (metrics.lastFrames || 0);
+  metrics.lastFrames = metrics.frames;
+  $("view-fps").textContent = frameMeta ? `${metrics.fps} frames/s${frameMeta.mask ? "" : ", hair not found yet"}` : "";
+}, 1000);
+connect();

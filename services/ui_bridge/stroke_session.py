@@ -1,0 +1,204 @@
+"""One stroke at a time, from the click to the arm's last event: what goes on the bus, what the page says.
+
+Pure: no bus, no web. The bridge feeds it the page's choices and the bus's answers, publishes the
+(topic, message) pairs it returns and shows `snapshot()` on every page. Phases:
+
+  pick      waiting for a start point
+  planning  a PathRequest is out: waiting for the planner's path, then the trajectory preview
+  review    a preview is shown: Accept or Try another point
+  running   the arm runs the accepted stroke; a heartbeat goes out every tick while the page that
+            accepted it keeps pinging, and STOP goes out the moment its pings lapse
+"""
+
+from __future__ import annotations
+
+import uuid
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from common.messages import (ArmEvent, Decision, Heartbeat, PathCandidate, PathRequest, Stop, TrajectoryPreview,
+                             UserSettings, trajectory_hash)
+from common.wire import Message
+from services.ui_bridge.comb_projection import project_to_pixels
+from services.ui_bridge.shown_views import ShownView, start_point_refusal
+
+Out = list[tuple[str, Message]]
+SOURCE = "ui"
+STOP_REASON = "STOP pressed on the web page"
+LAPSE_REASON = "the web page that accepted the stroke lost its connection to the bridge"
+
+
+@dataclass(frozen=True)
+class SessionTiming:
+    """Seconds. The planner answers in tens of ms and IK in hundreds; these only catch a silent service."""
+
+    plan_timeout_s: float = 3.0  # click to the planner's path
+    preview_timeout_s: float = 5.0  # path to the trajectory preview
+    start_timeout_s: float = 3.0  # Accept to the arm's "started"
+    ping_lapse_s: float = 0.3  # the accepting page pings every 0.1 s; the arm's watchdog is 0.5 s
+
+
+class StrokeSession:
+    def __init__(self, timing: SessionTiming = SessionTiming(), new_id: Callable[[], str] = lambda: uuid.uuid4().hex[:12]):
+        self.timing, self._new_id = timing, new_id
+        self.phase = "pick"
+        self.notice, self.level = "Pick a start point on the hair.", "info"
+        self.request: PathRequest | None = None
+        self.click_id = ""  # the page's own id of the click that made `request` (for its latency metric)
+        self.candidate: PathCandidate | None = None
+        self.preview: TrajectoryPreview | None = None
+        self.preview_px: np.ndarray | None = None
+        self.stroke_id = ""  # the last stroke accepted here, kept after it ends to explain its end
+        self.accepted_by: int | None = None  # the page (client id) whose pings keep the stroke alive
+        self.started = False
+        self.version = 0  # bumped on every change the page should see
+        self._since = 0.0  # when the current wait began (monotonic s)
+
+    # --- the page's choices -------------------------------------------------------------------
+
+    def pick(self, view: ShownView | None, x: float, y: float, settings: UserSettings, now: float, click_id: str = "") -> Out:
+        """A click or keyboard pick at pixel (x, y) of `view` (None: that frame is no longer held)."""
+        if self.phase == "running":
+            return self.refuse("A stroke is running: wait for it to finish, or press STOP.")
+        refusal = start_point_refusal(view, x, y)
+        if refusal is not None:
+            return self.refuse(refusal)
+        out = self._reject_shown()
+        self.request = PathRequest(request_id=self._new_id(), x=float(x), y=float(y), method=settings.method,
+                                   straightness=settings.straightness, frame_seq=view.frame_seq)
+        self.click_id, self.candidate, self.preview, self.preview_px = click_id, None, None, None
+        self.phase, self._since = "planning", now
+        self._say("Planning a path from that point ...", "busy")
+        return out + [("path/request", self.request)]
+
+    def accept(self, trajectory_id: str, content_hash: str, client: int, now: float) -> Out:
+        p = self.preview
+        if self.phase != "review" or p is None:
+            return self.refuse("There is no preview to accept: pick a start point first.")
+        if trajectory_id != p.trajectory_id or content_hash != p.content_hash:
+            return self.refuse("That preview was replaced by a newer one: check the preview shown now.")
+        self.phase, self.stroke_id, self.accepted_by, self.started, self._since = "running", p.trajectory_id, client, False, now
+        self._say("Accepted: the arm is starting the stroke.", "busy")
+        return [("arm/decision", Decision(trajectory_id=p.trajectory_id, content_hash=p.content_hash, accept=True, source=SOURCE))]
+
+    def try_another(self) -> Out:
+        if self.phase == "running":
+            return self.refuse("A stroke is running: wait for it to finish, or press STOP.")
+        out = self._reject_shown()
+        self._to_pick("Pick another start point on the hair.", "info")
+        return out
+
+    def stop(self) -> Out:
+        """STOP: the Stop message first, whatever the phase; a preview on show is rejected too."""
+        out: Out = [("arm/stop", Stop(reason=STOP_REASON, source=SOURCE))]
+        was_running = self.phase == "running"
+        out += self._reject_shown()
+        self._to_pick("STOP sent: the arm is stopping." if was_running else "STOP sent: the arm holds still.", "stop")
+        return out
+
+    # --- the bus's answers --------------------------------------------------------------------
+
+    def on_candidate(self, c: PathCandidate) -> None:
+        if self.phase != "planning" or self.request is None or c.request_id != self.request.request_id:
+            return  # an answer to someone else's request, or to one already given up
+        if not c.ok:
+            self._to_pick(f"No path from that point: {c.reason}", "error")
+            return
+        self.candidate = c
+        self._say("Path planned: preparing the arm's motion ...", "busy")
+
+    def on_preview(self, p: TrajectoryPreview, view: ShownView | None, now: float) -> None:
+        """`view`: the frame the request was made on, to project the comb poses into its image."""
+        if self.phase != "planning" or self.request is None or p.request_id != self.request.request_id:
+            return
+        if not p.ok:  # the path stays on show, so the person sees which one the arm cannot do
+            self._to_pick(f"The arm cannot comb along that path ({p.reason}). Pick another start point.", "error", keep_path=True)
+            return
+        if trajectory_hash(p.dt, p.q, p.comb_poses) != p.content_hash:
+            self._to_pick("The motion preview arrived damaged (its content hash does not match). Pick the point again.", "error")
+            return
+        self.preview, self.phase, self._since = p, "review", now
+        self.preview_px = project_to_pixels(p.comb_poses[:, :3, 3], view.K, view.T_base_cam) if view is not None and len(p.comb_poses) else None
+        self._say("Check the preview, then Accept to comb or Try another point.", "info")
+
+    def on_arm_event(self, e: ArmEvent) -> None:
+        if not self.stroke_id or e.trajectory_id != self.stroke_id:
+            return
+        running = self.phase == "running"
+        if e.event == "started" and running:
+            self.started = True
+            self._say("Combing ... press STOP (or Esc) to stop at any moment.", "busy")
+        elif e.event == "done" and running:
+            self._to_pick("Stroke done. Pick the next start point.", "done")
+        elif e.event in ("stopped", "rejected", "fault"):
+            words = {"stopped": "The stroke stopped", "rejected": "The arm refused the stroke", "fault": "The arm reported a fault"}
+            text, level = f"{words[e.event]}: {e.reason or 'no reason given'}.", "stop" if e.event == "stopped" else "error"
+            if running:
+                self._to_pick(text, level)
+            elif self.phase == "pick":  # after STOP here: now the arm's own words; never wipe a newer pick
+                self._say(text, level)
+
+    def tick(self, now: float, ping_age_s: float | None) -> Out:
+        """Every heartbeat period. `ping_age_s`: since the accepting page's last message, None if it left."""
+        t = self.timing
+        if self.phase == "planning":
+            if self.candidate is None and now - self._since > t.plan_timeout_s:
+                self._to_pick(f"The planner did not answer within {t.plan_timeout_s:g} s. Is it running?", "error")
+            elif now - self._since > t.plan_timeout_s + t.preview_timeout_s:
+                self._to_pick(f"No motion preview came within {t.preview_timeout_s:g} s. Is the trajectory service running?", "error")
+            return []
+        if self.phase != "running":
+            return []
+        if ping_age_s is None or ping_age_s > t.ping_lapse_s:
+            self._to_pick("This page lost its connection during the stroke, so the arm was told to stop.", "error")
+            return [("arm/stop", Stop(reason=LAPSE_REASON, source=SOURCE))]
+        if not self.started and now - self._since > t.start_timeout_s:
+            self._to_pick(f"The arm did not start the stroke within {t.start_timeout_s:g} s, so it was told to stop.", "error")
+            return [("arm/stop", Stop(reason=f"the arm did not start within {t.start_timeout_s:g} s of Accept", source=SOURCE))]
+        return [("ui/heartbeat", Heartbeat(source=SOURCE, trajectory_id=self.stroke_id))]
+
+    # --- what the page shows ------------------------------------------------------------------
+
+    def snapshot(self) -> dict:
+        req, p = self.request, self.preview
+        return {
+            "type": "session", "phase": self.phase, "notice": self.notice, "level": self.level,
+            "request": None if req is None else {"x": req.x, "y": req.y, "frame_seq": req.frame_seq, "click_id": self.click_id,
+                                                 "method": req.method},
+            "path": None if self.candidate is None else _points(self.candidate.points),
+            "preview": None if p is None else {
+                "trajectory_id": p.trajectory_id, "content_hash": p.content_hash, "duration_s": p.duration_s,
+                "peak_comb_speed": p.peak_comb_speed, "expected_force_n": p.expected_force_n,
+                "unreachable": len(p.unreachable), "comb_px": None if self.preview_px is None else _points(self.preview_px)},
+            "stroke_id": self.stroke_id, "running": self.phase == "running",
+        }
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _reject_shown(self) -> Out:
+        p = self.preview
+        if self.phase != "review" or p is None:
+            return []
+        return [("arm/decision", Decision(trajectory_id=p.trajectory_id, content_hash=p.content_hash, accept=False, source=SOURCE))]
+
+    def _to_pick(self, text: str, level: str, keep_path: bool = False) -> None:
+        self.phase, self.accepted_by = "pick", None
+        if not keep_path:
+            self.request, self.candidate = None, None
+        self.preview, self.preview_px = None, None
+        self._say(text, level)
+
+    def _say(self, text: str, level: str) -> None:
+        self.notice, self.level = text, level
+        self.version += 1
+
+    def refuse(self, text: str) -> Out:
+        """Say why nothing was sent, and send nothing."""
+        self._say(text, "error")
+        return []
+
+
+def _points(points: np.ndarray) -> list[list[float]]:
+    return np.round(np.asarray(points, dtype=np.float64), 1).tolist()

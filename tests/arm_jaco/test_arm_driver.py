@@ -1,0 +1,192 @@
+"""The driver cycle by cycle on a fake clock, with the simulated arm: accepts, stops, force, watchdog."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from common.errors import HardwareUnavailable
+from common.messages import Decision, Heartbeat, Stop, UserSettings
+from services.arm_jaco import bench_strokes
+from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
+from services.arm_jaco.sim_arm import SimArm, WorldContact
+from services.arm_jaco.stop_ramp import stop_cycles
+from services.trajectory import jaco_model as jm
+
+from .conftest import LIMITS, TOOL, crafted, out_of_the_box, slow_move
+
+DT = 0.01
+
+
+class Harness:
+    """A driver on a SimArm, a fake monotonic clock, and everything the cycles produced."""
+
+    def __init__(self, contact=lambda T, t: 0.0, **settings):
+        self.now = 0.0
+        self.arm = SimArm(contact, dt=DT, clock=lambda: 1000.0 + self.now)
+        self.driver = ArmDriver(self.arm, DriverSettings(**settings))
+        self.states, self.events, self.strokes = [], [], []
+
+    def accept(self, preview, **overrides):
+        self.driver.preview(preview, self.now)
+        decision = dict(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True, source="test")
+        self.driver.decide(Decision(**{**decision, **overrides}), self.now)
+
+    def run(self, cycles: int, beat_for: str | None = None, until=None):
+        for _ in range(cycles):
+            self.now += DT
+            if beat_for:
+                self.driver.heartbeat(Heartbeat(source="test", trajectory_id=beat_for), self.now)
+            cycle = self.driver.step(self.now)
+            self.states.append(cycle.state)
+            self.events += cycle.events
+            if cycle.stroke is not None:
+                self.strokes.append(cycle.stroke)
+            if until and until(cycle):
+                return
+
+    def kinds(self) -> list[str]:
+        return [e.event for e in self.events]
+
+
+@pytest.mark.parametrize("case", ["wrong hash", "unknown id", "not ok", "stale", "too fast", "out of the box"])
+def test_nothing_moves_without_the_exact_accept_of_a_valid_trajectory(case):
+    h = Harness(max_preview_age_s=5.0)
+    preview = slow_move()
+    if case == "wrong hash":
+        h.accept(preview, content_hash="f" * 64)
+    elif case == "unknown id":
+        h.accept(preview, trajectory_id="someone-else")
+    elif case == "not ok":
+        h.accept(replace(preview, ok=False, reason="unreachable"))
+    elif case == "stale":
+        h.driver.preview(preview, h.now)
+        h.now += 6.0
+        h.driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True), h.now)
+    else:
+        # Correctly hashed but unsafe: the driver checks again and refuses.
+        h.accept(crafted(preview.q[::4]) if case == "too fast" else out_of_the_box())  # too fast: 4x the comb speed
+    h.run(50, beat_for=preview.trajectory_id)
+    assert h.kinds() == ["rejected"]
+    words = {"wrong hash": "content hash does not match", "unknown id": "no preview 'someone-else'",
+             "not ok": "not ok: unreachable", "stale": "old", "too fast": "over the 0.050 m/s limit",
+             "out of the box": "leave the workspace box"}[case]
+    assert words in h.events[0].reason, h.events[0].reason
+    assert all(s.status == "idle" for s in h.states)
+    assert np.array_equal(h.states[-1].q, jm.HOME_Q), "not a single joint moved"
+
+
+def test_an_accepted_run_plays_every_sample_then_reports_done_and_the_stroke():
+    h = Harness()
+    preview = slow_move()
+    h.accept(preview)
+    h.run(len(preview.q) + 5, beat_for=preview.trajectory_id)
+    played = np.array([s.q for s in h.states[: len(preview.q)]])
+    assert np.allclose(played, preview.q, atol=1e-12), "the sim arm is exactly where each sample says"
+    assert h.kinds() == ["started", "done"]
+    assert [s.status for s in h.states[len(preview.q) - 2: len(preview.q) + 1]] == ["moving", "idle", "idle"]
+    assert h.states[len(preview.q) - 2].progress == pytest.approx((len(preview.q) - 2) / (len(preview.q) - 1))
+    (stroke,) = h.strokes
+    assert stroke.trajectory_id == preview.trajectory_id
+    assert np.allclose(stroke.poses, jm.forward_kinematics(preview.q, TOOL))
+
+
+def test_a_second_accept_while_moving_is_refused():
+    h = Harness()
+    first = slow_move()
+    h.accept(first)
+    h.run(20, beat_for=first.trajectory_id)
+    h.accept(slow_move(h.states[-1].q))
+    assert h.kinds() == ["started", "rejected"] and "busy" in h.events[1].reason
+    h.run(1, beat_for=first.trajectory_id)
+    assert h.states[-1].trajectory_id == first.trajectory_id and h.states[-1].status == "moving"
+
+
+def test_a_stop_halts_motion_starting_in_the_next_control_cycle():
+    h = Harness()
+    preview = slow_move()
+    h.accept(preview)
+    h.run(100, beat_for=preview.trajectory_id)  # cruising
+    v_before = h.states[-1].dq
+    assert np.max(np.abs(v_before)) > 0.05
+    h.driver.stop(Stop(reason="user pressed STOP", source="ui"), h.now)
+    h.run(1, beat_for=preview.trajectory_id)
+    assert h.states[-1].status == "stopping"
+    assert np.all(np.abs(h.states[-1].dq) < np.abs(v_before) + 1e-12) and np.linalg.norm(h.states[-1].dq) < np.linalg.norm(v_before)
+    ramp = stop_cycles(v_before, jm.JointLimits().acceleration, DT)
+    h.run(ramp + 2, beat_for=preview.trajectory_id)
+    speeds = np.array([np.max(np.abs(s.dq)) for s in h.states[-ramp - 3:]])
+    assert speeds[ramp - 1] == 0.0 and np.all(speeds[ramp - 1:] == 0.0), "at rest after the ramp, and staying there"
+    assert np.all(speeds[: ramp - 1] > 0)
+    assert h.kinds() == ["started", "stopped"] and h.events[1].reason == "stop from ui: user pressed STOP"
+    assert h.states[-1].status == "stopped" and h.states[-1].stop_reason == h.events[1].reason
+    assert len(h.strokes) == 1, "a stopped stroke still reaches the simulated world"
+    h.accept(slow_move(h.states[-1].q, delta_rad=0.1))
+    assert h.kinds()[-1] == "started", "after a stop the arm takes a new trajectory"
+
+
+def test_heartbeat_silence_stops_the_arm_half_a_second_after_the_last_beat():
+    h = Harness()
+    preview = slow_move()
+    h.accept(preview)
+    h.run(30, beat_for=preview.trajectory_id)
+    last_beat = h.now
+    h.run(100, until=lambda c: c.state.status != "moving")
+    assert h.states[-1].status == "stopping"
+    assert 0.5 < h.now - last_beat <= 0.5 + DT + 1e-9
+    h.run(100)
+    assert h.kinds() == ["started", "stopped"] and "no heartbeat for 0.51 s" in h.events[1].reason
+
+
+def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world):
+    h = Harness(contact=WorldContact(world))
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
+    h.accept(preview)
+    h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
+    forces = np.array([s.force_n for s in h.states])
+    statuses = [s.status for s in h.states]
+    tripped = statuses.index("stopping")
+    assert forces[tripped] > 5.0 and np.all(forces[:tripped] <= 5.0), "it stops on the first reading over 5 N"
+    assert h.states[tripped].progress < 1.0, "before the press is over"
+    assert h.kinds() == ["started", "stopped"]
+    assert h.events[1].reason.startswith(f"force {forces[tripped]:.1f} N over the 5.0 N limit; retracted 5.0 cm")
+    start = jm.forward_kinematics(h.states[tripped].q, TOOL)[:3, 3]
+    end = jm.forward_kinematics(h.states[-1].q, TOOL)[:3, 3]
+    out = -preview.comb_poses[0][:3, 2]  # against the teeth of the approach
+    assert (end - start) @ out > 0.045, "the comb backed out along the approach"
+    assert forces[-1] < 0.5 and np.max(np.abs(h.states[-1].dq)) == 0.0
+
+
+def test_the_users_force_limit_applies_from_the_next_run():
+    h = Harness(contact=lambda T, t: 4.0)  # a constant 4 N: under the default 5 N limit
+    first = slow_move()
+    h.driver.user_settings(UserSettings(force_limit_n=3.0))
+    h.accept(first)
+    h.run(3, beat_for=first.trajectory_id)
+    assert h.states[-1].status == "stopping" and "over the 3.0 N limit" in h.states[-1].stop_reason
+    h.run(400, until=lambda c: c.state.status == "stopped")
+    h.driver.user_settings(UserSettings(force_limit_n=4.5))
+    second = slow_move(h.states[-1].q, delta_rad=0.1)
+    h.accept(second)
+    h.run(len(second.q) + 1, beat_for=second.trajectory_id)
+    assert h.kinds()[-1] == "done"
+
+
+def test_a_backend_error_faults_the_driver_and_it_refuses_to_move():
+    h = Harness()
+    preview = slow_move()
+    h.accept(preview)
+    h.run(10, beat_for=preview.trajectory_id)
+
+    def broken():
+        raise HardwareUnavailable("USB cable pulled")
+
+    h.arm.read = broken
+    h.run(2)
+    assert h.kinds() == ["started", "fault"] and h.events[1].reason == "USB cable pulled"
+    assert h.states[-1].status == "fault"
+    h.accept(slow_move())
+    assert h.kinds()[-1] == "rejected" and "fault" in h.events[-1].reason

@@ -1,0 +1,60 @@
+"""The simulated arm: exact tracking within the limits, contact force from the world, strokes handed on."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from services.arm_jaco import bench_strokes
+from services.arm_jaco.sim_arm import SimArm, WorldContact
+from services.trajectory import jaco_model as jm
+
+from .conftest import TOOL, slow_move
+
+JOINTS = jm.JointLimits()
+
+
+def test_a_validated_trajectory_is_followed_exactly_and_recorded():
+    preview = slow_move()
+    strokes = []
+    clock = iter(np.arange(1000.0, 2000.0, 0.01))
+    arm = SimArm(lambda T, t: 0.0, dt=0.01, clock=lambda: next(clock), on_stroke=strokes.append)
+    arm.start_stroke()
+    previous = jm.HOME_Q
+    for q in preview.q:
+        arm.command(q, (q - previous) / 0.01)  # the feed-forward the driver sends
+        previous = q
+        assert np.allclose(arm.read().q, q, atol=1e-12)
+    executed = arm.end_stroke()
+    assert strokes == [executed] and len(executed.poses) == len(preview.q)
+    assert np.allclose(executed.poses, jm.forward_kinematics(preview.q, TOOL))
+    assert np.all(np.diff(executed.times_s) > 0)
+    assert arm.end_stroke() is None, "nothing is recorded between runs"
+
+
+def test_a_jump_is_followed_only_as_fast_as_the_limits_allow_and_without_overshoot():
+    arm = SimArm(lambda T, t: 0.0, dt=0.01)
+    target = jm.HOME_Q + np.array([0.5, -0.5, 0.01, 0.5, 0.0, -0.2])
+    positions, velocities = [], []
+    arm.command(target, (target - jm.HOME_Q) / 0.01)  # the jump, as the driver would send it
+    for _ in range(300):
+        arm.command(target, np.zeros(6))  # then holding the target
+        reading = arm.read()
+        positions.append(reading.q)
+        velocities.append(reading.dq)
+    q, v = np.array(positions), np.array(velocities)
+    assert np.all(np.abs(v) <= JOINTS.velocity * (1 + 1e-5))
+    assert np.all(np.abs(np.diff(v, axis=0)) <= JOINTS.acceleration * 0.01 * (1 + 1e-5))
+    assert np.allclose(q[-1], target, atol=1e-6), "it gets there"
+    overshoot = np.max((q - target) * np.sign(target - jm.HOME_Q), axis=0)
+    assert np.all(overshoot < 1e-4), overshoot
+
+
+def test_the_world_pushes_back_on_a_comb_pressed_into_the_head(world):
+    contact = WorldContact(world)
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    forces = np.array([contact(T, 0.0) for T in poses])
+    assert forces[0] == 0.0, "6 cm above the scalp the comb touches nothing"
+    assert np.all(np.diff(forces) >= -1e-9), "deeper is harder"
+    assert 2.0 < forces[-2] < 5.0 < forces[-1], "hair pushes back gently; past the scalp beyond the default limit"
+    far = jm.forward_kinematics(jm.HOME_Q, TOOL)
+    assert contact(far, 0.0) == 0.0
