@@ -17,6 +17,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "planner": ("services.planner.bench", "bench_command"),
     "segmenter": ("services.segmenter.benchmark", "bench_segmenter"),
     "trajectory": ("services.trajectory.bench", "bench_command"),
+    "arm": ("services.arm_jaco.bench", "bench_command"),
 }
 
 

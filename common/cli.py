@@ -22,6 +22,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("sim", "services.sim_world.cli", "the simulated head, hair and Kinect"),
     ("plan", "services.planner.cli", "plan a combing path on one image (offline)"),
     ("kinematics", "services.trajectory.kinematics_cli", "JACO 2 forward kinematics"),
+    ("stroke", "services.arm_jaco.stroke_client", "plan a stroke from a start pixel; with --accept run it and wait"),
     ("segment", "services.segmenter.cli", "segment the hair in one image (offline)"),
     ("train-segmenter", "services.segmenter.cli", "train the hair segmentation network"),
 ]

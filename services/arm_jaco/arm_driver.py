@@ -27,7 +27,16 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from common.errors import HardwareUnavailable
-from common.messages import ArmEvent, ArmState, Decision, Heartbeat, SimStroke, Stop, TrajectoryPreview, UserSettings
+from common.messages import (
+    ArmEvent,
+    ArmState,
+    Decision,
+    Heartbeat,
+    SimStroke,
+    Stop,
+    TrajectoryPreview,
+    UserSettings,
+)
 from services.arm_jaco.backend import ArmBackend, JointReading
 from services.arm_jaco.preview_gate import PreviewGate, Refused
 from services.arm_jaco.retract import plan_retract, retract_direction
@@ -72,7 +81,6 @@ class Cycle:
 @dataclass
 class _Run:
     preview: TrajectoryPreview
-    source: str
     force_limit_n: float
     k: int = -1  # the sample commanded last
 
@@ -91,6 +99,7 @@ class ArmDriver:
         self._run: _Run | None = None
         self._queue, self._queued = np.empty((0, jm.N_JOINTS)), 0  # stop targets and how many were played
         self._retract_pending = False
+        self._ending: tuple[str, str] | None = None  # the run ends with this event after this cycle's command
         self._events: list[ArmEvent] = []
         self._stroke: SimStroke | None = None
 
@@ -123,16 +132,20 @@ class ArmDriver:
             self.log.info("refused trajectory %s: %s", decision.trajectory_id, exc)
             self._event(decision.trajectory_id, "rejected", str(exc))
             return
+        try:
+            self.backend.start_stroke()
+        except HardwareUnavailable as exc:
+            self._fault(str(exc))
+            return
         force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
-        self._run = _Run(preview, decision.source, force_limit)
+        self._run = _Run(preview, force_limit)
         self.status, self.stop_reason, self.progress = "moving", "", 0.0
         self.watchdog.arm(preview.trajectory_id, now_s)
-        self.backend.start_stroke()
         self.log.info("running %s (%.1f s, accepted by %s, force limit %.1f N)", preview.trajectory_id,
                       preview.duration_s, decision.source or "?", force_limit)
         self._event(preview.trajectory_id, "started", f"accepted by {decision.source or 'an unnamed sender'}")
 
-    def stop(self, stop: Stop, now_s: float) -> None:
+    def stop(self, stop: Stop) -> None:
         why = f"stop from {stop.source or 'an unnamed sender'}" + (f": {stop.reason}" if stop.reason else "")
         if self.status in ("moving", "stopping"):
             self._begin_stop(why if self.status == "moving" else f"{self.stop_reason}; then {why}", retract=False)
@@ -155,6 +168,8 @@ class ArmDriver:
                 if self.status == "moving":
                     self._watch(now_s)
                 self._command(self._next_target())
+                if self._ending is not None:  # after the last command, so the stroke includes it
+                    self._finish(*self._ending)
             except HardwareUnavailable as exc:
                 self._fault(str(exc))
         events, self._events = self._events, []
@@ -177,7 +192,7 @@ class ArmDriver:
             self.progress = run.k / last if last else 1.0
             target = run.preview.q[run.k]
             if run.k == last:
-                self._finish("done", "")
+                self._ending = ("done", "")
             return target
         if self.status == "stopping":
             if self._queued == len(self._queue) and self._retract_pending:
@@ -185,7 +200,7 @@ class ArmDriver:
             if self._queued < len(self._queue):
                 self._queued += 1
                 return self._queue[self._queued - 1]
-            self._finish("stopped", self.stop_reason)
+            self._ending = ("stopped", self.stop_reason)
         return self._q_cmd  # hold
 
     def _command(self, q: np.ndarray) -> None:
@@ -215,7 +230,7 @@ class ArmDriver:
         self._queue, self._queued = plan.q[1:], 0
 
     def _finish(self, event: str, reason: str) -> None:
-        run, self._run = self._run, None
+        run, self._run, self._ending = self._run, None, None
         self.watchdog.disarm()
         self.status = "idle" if event == "done" else "stopped"
         executed = self.backend.end_stroke()
@@ -231,7 +246,7 @@ class ArmDriver:
     def _fault(self, reason: str) -> None:
         self.log.error("arm fault: %s", reason)
         trajectory_id = self._run.preview.trajectory_id if self._run else ""
-        self._run, self.status, self.stop_reason = None, "fault", reason
+        self._run, self._ending, self.status, self.stop_reason = None, None, "fault", reason
         self.watchdog.disarm()
         self._event(trajectory_id, "fault", reason)
 

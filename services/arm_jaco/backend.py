@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Self
 
 import numpy as np
 
@@ -64,7 +64,7 @@ class ArmBackend(ABC):
     def close(self) -> None:
         """Leave the arm at rest and release it."""
 
-    def __enter__(self) -> ArmBackend:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -9,7 +9,12 @@ from dataclasses import dataclass
 from common.config import Config
 from common.runtime import ServiceContext
 from common.wire import spec
-from services.arm_jaco.arm_driver import CONTROL_RATE_HZ, FORCE_HARD_CAP_N, ArmDriver, DriverSettings
+from services.arm_jaco.arm_driver import (
+    CONTROL_RATE_HZ,
+    FORCE_HARD_CAP_N,
+    ArmDriver,
+    DriverSettings,
+)
 from services.arm_jaco.backend import ArmBackend
 from services.trajectory.safety_settings import SafetySettings
 
@@ -67,7 +72,7 @@ def run(ctx: ServiceContext) -> None:
                 driver.decide(m, now)
             # Stops last: a stop that arrives with an accept in the same cycle wins.
             for m in inbox.drain("arm/stop"):
-                driver.stop(m, now)
+                driver.stop(m)
             cycle = driver.step(now)
             state_out.put(cycle.state)
             for event in cycle.events:

@@ -23,7 +23,16 @@ import uuid
 from common.bus import Bus, BusSettings, open_bus
 from common.config import add_config_arguments, config_from_args
 from common.errors import HairbotError
-from common.messages import METHODS, ArmEvent, Decision, Heartbeat, PathCandidate, PathRequest, Stop, TrajectoryPreview
+from common.messages import (
+    METHODS,
+    ArmEvent,
+    Decision,
+    Heartbeat,
+    PathCandidate,
+    PathRequest,
+    Stop,
+    TrajectoryPreview,
+)
 
 SOURCE = "hairbot stroke"
 HEARTBEAT_PERIOD_S = 0.1

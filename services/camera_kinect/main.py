@@ -60,8 +60,8 @@ def run(ctx: ServiceContext) -> None:
             if strokes is not None:
                 for stroke in strokes.drain("sim/stroke"):
                     source.apply_stroke(stroke.poses, stroke.times_s, stroke.width_m, stroke.depth_m)
-                    ctx.log.info("applied stroke %s (%d poses) to the simulated hair", stroke.trajectory_id, len(stroke.poses))
-            capture = source.read(time.monotonic() - start)
+                    ctx.log.info("combing the simulated hair along stroke %s (%d poses)", stroke.trajectory_id, len(stroke.poses))
+            capture = source.read(time.time())
             if capture is None:
                 ctx.log.info("source ended after %d frames", n)
                 break

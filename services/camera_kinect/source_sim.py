@@ -1,6 +1,12 @@
-"""The simulated Kinect: renders the simulated world, which the simulated arm's strokes change."""
+"""The simulated Kinect: renders the simulated world, which the simulated arm's strokes change.
+
+World time is Unix time (s), as in the simulated arm, so both see the swaying head in the same place.
+"""
 
 from __future__ import annotations
+
+import copy
+import threading
 
 import numpy as np
 
@@ -14,6 +20,7 @@ class SimSource:
     def __init__(self, sim: SimSettings, rate_hz: float):
         self.world = build_world(sim)
         self.view, self.rate_hz = sim.view, rate_hz
+        self._lock, self._pending, self._worker = threading.Lock(), [], None
         self.world.layers(self.view)  # the slow part (rasterising strands), once, before the stream starts
 
     def read(self, t: float) -> Capture:
@@ -21,8 +28,24 @@ class SimSource:
         return Capture(f.rgb, f.depth_mm, f.K, f.T_base_cam)
 
     def apply_stroke(self, poses: np.ndarray, times_s: np.ndarray, width_m: float, depth_m: float) -> None:
-        self.world.apply_stroke(poses, times_s, width_m, depth_m)
-        self.world.layers(self.view)
+        """Comb a copy of the world in the background and swap it in: the stream never waits."""
+        with self._lock:
+            self._pending.append((poses, times_s, width_m, depth_m))
+            if self._worker is None or not self._worker.is_alive():
+                self._worker = threading.Thread(target=self._comb_pending, name="sim-combing", daemon=True)
+                self._worker.start()
+
+    def _comb_pending(self) -> None:
+        while True:
+            with self._lock:
+                if not self._pending:
+                    return
+                strokes, self._pending = self._pending, []
+            world = copy.deepcopy(self.world)
+            for stroke in strokes:
+                world.apply_stroke(*stroke)
+            world.layers(self.view)  # re-rasterise the hair here, not in the frame loop
+            self.world = world
 
     def close(self) -> None:
         pass

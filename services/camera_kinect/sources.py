@@ -25,6 +25,6 @@ class FrameSource(Protocol):
     rate_hz: float  # the rate it produces frames at
 
     def read(self, t: float) -> Capture | None:
-        """The frame at time t (s since start); None when the source has ended."""
+        """The frame at Unix time t (s); None when the source has ended."""
 
     def close(self) -> None: ...

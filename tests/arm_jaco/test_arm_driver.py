@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -31,7 +32,7 @@ class Harness:
 
     def accept(self, preview, **overrides):
         self.driver.preview(preview, self.now)
-        decision = dict(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True, source="test")
+        decision = {"trajectory_id": preview.trajectory_id, "content_hash": preview.content_hash, "accept": True, "source": "test"}
         self.driver.decide(Decision(**{**decision, **overrides}), self.now)
 
     def run(self, cycles: int, beat_for: str | None = None, until=None):
@@ -82,12 +83,14 @@ def test_an_accepted_run_plays_every_sample_then_reports_done_and_the_stroke():
     h = Harness()
     preview = slow_move()
     h.accept(preview)
-    h.run(len(preview.q) + 5, beat_for=preview.trajectory_id)
-    played = np.array([s.q for s in h.states[: len(preview.q)]])
+    m = len(preview.q)
+    h.run(m + 5, beat_for=preview.trajectory_id)
+    # A cycle reads the arm, then commands: the state of cycle k shows sample k - 1 reached.
+    played = np.array([s.q for s in h.states[1: m + 1]])
     assert np.allclose(played, preview.q, atol=1e-12), "the sim arm is exactly where each sample says"
     assert h.kinds() == ["started", "done"]
-    assert [s.status for s in h.states[len(preview.q) - 2: len(preview.q) + 1]] == ["moving", "idle", "idle"]
-    assert h.states[len(preview.q) - 2].progress == pytest.approx((len(preview.q) - 2) / (len(preview.q) - 1))
+    assert [s.status for s in h.states[m - 2: m + 1]] == ["moving", "idle", "idle"]
+    assert h.states[m - 2].progress == pytest.approx((m - 2) / (m - 1))
     (stroke,) = h.strokes
     assert stroke.trajectory_id == preview.trajectory_id
     assert np.allclose(stroke.poses, jm.forward_kinematics(preview.q, TOOL))
@@ -99,8 +102,8 @@ def test_a_second_accept_while_moving_is_refused():
     h.accept(first)
     h.run(20, beat_for=first.trajectory_id)
     h.accept(slow_move(h.states[-1].q))
-    assert h.kinds() == ["started", "rejected"] and "busy" in h.events[1].reason
     h.run(1, beat_for=first.trajectory_id)
+    assert h.kinds() == ["started", "rejected"] and "busy" in h.events[1].reason
     assert h.states[-1].trajectory_id == first.trajectory_id and h.states[-1].status == "moving"
 
 
@@ -108,22 +111,24 @@ def test_a_stop_halts_motion_starting_in_the_next_control_cycle():
     h = Harness()
     preview = slow_move()
     h.accept(preview)
-    h.run(100, beat_for=preview.trajectory_id)  # cruising
-    v_before = h.states[-1].dq
-    assert np.max(np.abs(v_before)) > 0.05
-    h.driver.stop(Stop(reason="user pressed STOP", source="ui"), h.now)
-    h.run(1, beat_for=preview.trajectory_id)
-    assert h.states[-1].status == "stopping"
-    assert np.all(np.abs(h.states[-1].dq) < np.abs(v_before) + 1e-12) and np.linalg.norm(h.states[-1].dq) < np.linalg.norm(v_before)
-    ramp = stop_cycles(v_before, jm.JointLimits().acceleration, DT)
-    h.run(ramp + 2, beat_for=preview.trajectory_id)
-    speeds = np.array([np.max(np.abs(s.dq)) for s in h.states[-ramp - 3:]])
-    assert speeds[ramp - 1] == 0.0 and np.all(speeds[ramp - 1:] == 0.0), "at rest after the ramp, and staying there"
-    assert np.all(speeds[: ramp - 1] > 0)
+    h.run(60, beat_for=preview.trajectory_id)  # cruising
+    h.driver.stop(Stop(reason="user pressed STOP", source="ui"))
+    h.run(60, beat_for=preview.trajectory_id)
+    after = h.states[-60:]
+    # The first state after the stop shows the last commanded velocity v0 and "stopping"; the very
+    # next shows the first ramp step: the stop changed the command in the cycle it arrived.
+    v0 = after[0].dq
+    assert after[0].status == "stopping" and np.max(np.abs(v0)) > 0.05
+    n = stop_cycles(v0, jm.JointLimits().acceleration, DT)
+    assert 5 < n < 40
+    v = np.array([s.dq for s in after[1: n + 3]])
+    expected = v0[None] * np.clip(1.0 - np.arange(1, n + 3)[:, None] / n, 0.0, None)
+    assert np.allclose(v, expected, atol=1e-9), "decelerating at once, at rest after n cycles, staying at rest"
     assert h.kinds() == ["started", "stopped"] and h.events[1].reason == "stop from ui: user pressed STOP"
-    assert h.states[-1].status == "stopped" and h.states[-1].stop_reason == h.events[1].reason
+    assert after[-1].status == "stopped" and after[-1].stop_reason == h.events[1].reason
     assert len(h.strokes) == 1, "a stopped stroke still reaches the simulated world"
-    h.accept(slow_move(h.states[-1].q, delta_rad=0.1))
+    h.accept(slow_move(after[-1].q, delta_rad=-0.1))
+    h.run(1)
     assert h.kinds()[-1] == "started", "after a stop the arm takes a new trajectory"
 
 
@@ -137,7 +142,8 @@ def test_heartbeat_silence_stops_the_arm_half_a_second_after_the_last_beat():
     assert h.states[-1].status == "stopping"
     assert 0.5 < h.now - last_beat <= 0.5 + DT + 1e-9
     h.run(100)
-    assert h.kinds() == ["started", "stopped"] and "no heartbeat for 0.51 s" in h.events[1].reason
+    assert h.kinds() == ["started", "stopped"]
+    assert re.fullmatch(r"no heartbeat for 0\.5\d s \(limit 0\.50 s\)", h.events[1].reason), h.events[1].reason
 
 
 def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world):
@@ -146,6 +152,7 @@ def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world)
     preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
     h.accept(preview)
     h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
+    h.run(2)
     forces = np.array([s.force_n for s in h.states])
     statuses = [s.status for s in h.states]
     tripped = statuses.index("stopping")
@@ -162,17 +169,16 @@ def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world)
 
 def test_the_users_force_limit_applies_from_the_next_run():
     h = Harness(contact=lambda T, t: 4.0)  # a constant 4 N: under the default 5 N limit
-    first = slow_move()
     h.driver.user_settings(UserSettings(force_limit_n=3.0))
+    first = slow_move()
     h.accept(first)
-    h.run(3, beat_for=first.trajectory_id)
-    assert h.states[-1].status == "stopping" and "over the 3.0 N limit" in h.states[-1].stop_reason
-    h.run(400, until=lambda c: c.state.status == "stopped")
+    h.run(400, beat_for=first.trajectory_id, until=lambda c: c.state.status == "stopped")
+    assert h.kinds() == ["started", "stopped"] and h.events[1].reason.startswith("force 4.0 N over the 3.0 N limit")
     h.driver.user_settings(UserSettings(force_limit_n=4.5))
-    second = slow_move(h.states[-1].q, delta_rad=0.1)
+    second = slow_move(h.states[-1].q, delta_rad=-0.1)
     h.accept(second)
     h.run(len(second.q) + 1, beat_for=second.trajectory_id)
-    assert h.kinds()[-1] == "done"
+    assert h.kinds()[2:] == ["started", "done"]
 
 
 def test_a_backend_error_faults_the_driver_and_it_refuses_to_move():
@@ -189,4 +195,5 @@ def test_a_backend_error_faults_the_driver_and_it_refuses_to_move():
     assert h.kinds() == ["started", "fault"] and h.events[1].reason == "USB cable pulled"
     assert h.states[-1].status == "fault"
     h.accept(slow_move())
+    h.run(1)
     assert h.kinds()[-1] == "rejected" and "fault" in h.events[-1].reason

@@ -30,9 +30,9 @@ def test_the_exact_decision_opens_it_once(preview):
 
 
 @pytest.mark.parametrize("case, decision, why", [
-    ("wrong hash", dict(content_hash="0" * 64), "content hash does not match"),
-    ("unknown id", dict(trajectory_id="nope"), "no preview 'nope'"),
-    ("a rejection", dict(accept=False), "rejects"),
+    ("wrong hash", {"content_hash": "0" * 64}, "content hash does not match"),
+    ("unknown id", {"trajectory_id": "nope"}, "no preview 'nope'"),
+    ("a rejection", {"accept": False}, "rejects"),
 ])
 def test_anything_but_the_exact_decision_is_refused(preview, case, decision, why):
     gate = PreviewGate(max_age_s=10)

@@ -58,3 +58,21 @@ def test_the_world_pushes_back_on_a_comb_pressed_into_the_head(world):
     assert 2.0 < forces[-2] < 5.0 < forces[-1], "hair pushes back gently; past the scalp beyond the default limit"
     far = jm.forward_kinematics(jm.HOME_Q, TOOL)
     assert contact(far, 0.0) == 0.0
+
+
+def test_an_executed_stroke_combs_the_arms_own_world_in_the_background():
+    from services.arm_jaco.backend import ExecutedStroke
+    from services.sim_world.settings import SimSettings, build_world
+    from services.sim_world.strokes import surface_stroke, to_base
+
+    world = build_world(SimSettings(motion=0.0))  # its own: combing changes the hair
+    on_head = surface_stroke(world.head, world.style, np.array([0.0, 0.08, 0.05]), 0.08, 0.01)
+    poses, times = to_base(on_head, world.head_pose(0.0))
+    contact = WorldContact(world)
+    middle = poses[len(poses) // 2]
+    before = contact(middle, 0.0)
+    worker = contact.comb(ExecutedStroke(poses, times, 0.06, 0.03))
+    assert contact(middle, 0.0) == before, "until the combed hair is ready, the old contact model answers"
+    worker.join(30)
+    after = contact(middle, 0.0)
+    assert before > 0.5 and after != before, "combed hair lies differently under the comb"

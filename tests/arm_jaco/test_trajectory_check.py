@@ -15,7 +15,7 @@ def test_a_valid_trajectory_from_where_the_arm_is_passes():
 
 
 def test_too_fast_is_refused_with_the_joint_and_the_limit():
-    # Joint 5 turns 0.3 rad in 0.2 s (1.5 rad/s; its limit is 0.838 rad/s), starting and ending at rest.
+    # Joint 5 turns 0.3 rad in 0.2 s (up to 2.35 rad/s; its limit is 0.838 rad/s), starting and ending at rest.
     ramp = 0.3 * (1 - np.cos(np.linspace(0, np.pi, 21))) / 2
     q = np.repeat(jm.HOME_Q[None], 61, axis=0)
     q[20:41, 4] += ramp

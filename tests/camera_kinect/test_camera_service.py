@@ -161,3 +161,43 @@ def test_kinect_source_through_libfreenect_and_fakenect(router_env, bus_settings
         assert any(np.array_equal(f.rgb, s.rgb) for s in sims), "colour comes through libfreenect unchanged"
         # Colour and depth are separate streams in libfreenect: the depth may come from a neighbouring frame.
         assert any(_depth_matches(f.depth, s.depth_mm) for s in sims), "depth is the dump's, within code quantisation"
+
+
+def _stroke_down_the_left_side(n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Comb poses (teeth toward the head centre, y along the motion) down the person's left side."""
+    from services.sim_world.head import DEFAULT_CENTRE_M
+    from services.trajectory.head_scene import arc_on_sphere
+
+    centre = np.array(DEFAULT_CENTRE_M)
+    points = arc_on_sphere((0.2, 0.8, 0.6), (-0.1, 0.95, -0.3), n, centre=centre, radius_m=0.095)
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    for i, p in enumerate(points):
+        z = (centre - p) / np.linalg.norm(centre - p)
+        y = points[min(i + 1, n - 1)] - points[max(i - 1, 0)]
+        y = y - (y @ z) * z
+        y /= np.linalg.norm(y)
+        poses[i, :3, :3] = np.column_stack([np.cross(y, z), y, z])
+        poses[i, :3, 3] = p
+    return poses, time.time() + np.linspace(0, 2, n)
+
+
+def test_strokes_reach_the_simulated_hair_without_stalling_the_stream(router_env, bus_settings):
+    from common.messages import SimStroke
+
+    with open_bus(bus_settings, "t", alive=False) as bus:
+        inbox = bus.inbox("camera/rgbd")
+        proc = _camera(router_env, "sim.motion=0", "sim.view=left")
+        try:
+            before = _collect(inbox, 10, 60)[-1]
+            poses, times = _stroke_down_the_left_side()
+            bus.publisher("sim/stroke").put(SimStroke(trajectory_id="t", poses=poses, times_s=times, width_m=0.06, depth_m=0.02))
+            during = _collect(inbox, 90, 30)
+        finally:
+            out = _stop(proc)
+    assert len(during) == 90, out
+    gaps = np.diff([f.stamp_ns for f in during]) / 1e9
+    assert gaps.max() < 0.5, f"the stream stalled for {gaps.max():.2f} s while combing"
+    after = during[-1]
+    changed = np.abs(after.rgb.astype(int) - before.rgb.astype(int)).max(axis=2) > 40
+    assert changed.mean() > 0.002, "the combed hair looks different"
+    assert "combing the simulated hair" in out
