@@ -59,7 +59,7 @@ def _cpu_s(usage: resource.struct_rusage) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int = 256) -> dict:
+def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int = 64) -> dict:
     settings = BusSettings(connect=[connect], shm_pool_mb=shm_pool_mb)
     latencies, seqs, sizes = [], [], []
     with open_bus(settings, "bench-subscriber", alive=False) as bus:

@@ -38,7 +38,7 @@ class BusSettings:
     connect: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="router endpoints")
     listen: list[str] = spec(list, doc="endpoints to listen on (peer mode)")
     prefix: str = spec("", max_len=200, doc="namespace for every key, one per robot, e.g. lab/jaco1")
-    shm_pool_mb: int = spec(256, lo=0, hi=4096, doc="shared-memory pool for local RGB-D frames; 0 disables SHM")
+    shm_pool_mb: int = spec(64, lo=0, hi=4096, doc="shared-memory pool for local RGB-D frames (~40 of them); 0 disables SHM")
     compress_images: bool = spec(False, doc="JPEG/PNG frames and masks, for links between machines")
     connect_timeout_s: float = spec(10.0, lo=0, hi=600, doc="how long to wait for the router at start")
     zenoh_config: str = spec("", doc="optional Zenoh JSON5 file applied before these settings")
