@@ -18,6 +18,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "segmenter": ("services.segmenter.benchmark", "bench_segmenter"),
     "trajectory": ("services.trajectory.bench", "bench_command"),
     "arm": ("services.arm_jaco.bench", "bench_command"),
+    "ui": ("services.ui_bridge.bench", "bench_command"),
 }
 
 

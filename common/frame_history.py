@@ -40,16 +40,20 @@ class FrameHistory:
             store.popitem(last=False)
 
     def frame(self, frame_seq: int = -1) -> RgbdFrame:
-        """Frame `frame_seq`, or the latest for -1."""
+        """Frame `frame_seq` (or the nearest earlier one held, if it was skipped), or the latest for -1."""
         if not self._frames:
             raise FrameUnavailable("no_frame", "no camera frame has arrived yet: is camera_kinect running?")
         if frame_seq < 0:
             frame_seq = next(reversed(self._frames))
-        frame = self._frames.get(frame_seq)
-        if frame is None:
-            raise FrameUnavailable("stale_frame", f"frame {frame_seq} is no longer held (only the last "
-                                                  f"{self.history_s:g} s are): pick the point again")
-        return frame
+        if frame_seq in self._frames:
+            return self._frames[frame_seq]
+        # Latest-only delivery may have skipped the very frame the user clicked on: the nearest
+        # earlier one held shows the same scene a few ms before.
+        earlier = [seq for seq in self._frames if seq < frame_seq]
+        if earlier and next(iter(self._frames)) < frame_seq:
+            return self._frames[earlier[-1]]
+        raise FrameUnavailable("stale_frame", f"frame {frame_seq} is no longer held (only the last "
+                                              f"{self.history_s:g} s are): pick the point again")
 
     def mask_for(self, frame: RgbdFrame) -> HairMask:
         masks = [m for m in self._masks.values() if m.frame_seq <= frame.seq

@@ -23,7 +23,7 @@ from common.bus import BusSettings, RouterSettings, open_bus
 from common.config import Config, add_config_arguments, config_from_args
 from common.errors import ConfigError, HairbotError
 from common.messages import ServiceStats
-from common.runtime import SERVICES, serve
+from common.runtime import SERVICES, serve, service_module
 from common.topics import TOPICS
 
 STOP_TIMEOUT_S = 4.0  # SIGTERM, then SIGKILL: everything is down within 5 s of Ctrl-C
@@ -250,6 +250,9 @@ def _up(args: argparse.Namespace) -> int:
             print(f"rerun web viewer: http://127.0.0.1:{RERUN_WEB_PORT}/?url=rerun%2Bhttp://127.0.0.1:{args.rerun_port}/proxy")
         for name in names:
             children.append(spawn(name, [sys.executable, "-m", "common.cli", "run", name, *cfg_args]))
+        if "ui_bridge" in names:
+            ui = config.section("ui_bridge", service_module("ui_bridge").Settings)
+            print(f"web page: http://{ui.host}:{ui.port}/")
         return _supervise(children, bus_settings, args.start_timeout, stop)
     finally:
         _stop_all([c.proc for c in children])

@@ -48,7 +48,11 @@ def router_env(tmp_path_factory):
         yield env
     finally:
         proc.terminate()
-        proc.wait(5)
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
 
 
 @pytest.fixture
@@ -63,4 +67,5 @@ def up_env(tmp_path):
     """Env for `hairbot up` with its own router port and log folder."""
     endpoint = f'["tcp/127.0.0.1:{free_port()}"]'
     return dict(os.environ, HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint, PYTHONUNBUFFERED="1",
-                HAIRBOT_LOG_DIR=str(tmp_path / "logs"))
+                HAIRBOT_LOG_DIR=str(tmp_path / "logs"), HAIRBOT__UI_BRIDGE__PORT=str(free_port()),
+                HAIRBOT__UI_BRIDGE__SETTINGS_FILE=str(tmp_path / "ui_settings.json"))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -35,7 +36,7 @@ def run(ctx: ServiceContext) -> None:
         raise ConfigError("[segmenter] device = cuda, but torch sees no CUDA device: use auto or cpu")
     device = None if s.device == "auto" else torch.device(s.device)
     try:
-        segmenter = Segmenter.from_weights(s.weights or DEFAULT_WEIGHTS_PATH, device=device)
+        segmenter = Segmenter.from_weights(Path(s.weights) if s.weights else DEFAULT_WEIGHTS_PATH, device=device)
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
     inbox = ctx.bus.inbox("camera/rgbd")

@@ -45,8 +45,8 @@ class PreviewDesk:
         except (FrameUnavailable, MissingDepthError, ValueError) as exc:
             return _refusal(base, str(exc))
         if not plan.ok:
-            why = [f"{r.index}: {r.failure.value}" for r in plan.ik.failures] or [str(v) for v in plan.violations]
-            return _refusal(base, "the arm cannot comb this path: " + "; ".join(why[:3]), unreachable=why)
+            return _refusal(base, "the arm cannot comb this path: " + _plain_words(plan),
+                            unreachable=[f"{r.index}: {r.failure.value}" for r in plan.ik.failures])
         t = plan.trajectory
         dt = 1.0 / self.planner.timing.control_rate_hz
         poses = np.ascontiguousarray(plan.comb.poses, dtype=np.float64)
@@ -73,6 +73,28 @@ class PreviewDesk:
         depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
         return plan_stroke(np.asarray(c.points, np.float64), depth_mm, frame.K, T_cam, plane, self.arm.q,
                            self.safety.limits(self.user.comb_speed_m_s), settings)
+
+
+# What each IK failure and limit violation means to the person watching (IKFailure / ViolationKind values).
+_IK_WORDS = {"position_error": "out of the arm's reach", "orientation_error": "reachable only with the comb tilted",
+             "joint_limit": "past a joint's limit", "joint_jump": "only by flipping the arm's wrist midway"}
+_LIMIT_WORDS = {"workspace": "the arm would leave its safe box around the head",
+                "head_keep_out": "the arm would pass too close to the head",
+                "duration": "the stroke would take too long", "start_state": "the arm is not where the stroke starts",
+                "comb_speed": "the comb would move too fast", "joint_range": "a joint would pass its limit"}
+
+
+def _plain_words(plan: StrokePlan) -> str:
+    failures = plan.ik.failures
+    if failures:
+        kinds: dict[str, int] = {}
+        for r in failures:
+            kinds[r.failure.value] = kinds.get(r.failure.value, 0) + 1
+        worst = max(kinds, key=kinds.get)
+        return (f"{len(failures)} of {len(plan.ik.reports)} comb poses are {_IK_WORDS.get(worst, worst)} "
+                f"(first at pose {failures[0].index}); try a start point nearer the top of the head")
+    kinds = sorted({v.kind.value for v in plan.violations})
+    return "; ".join(_LIMIT_WORDS.get(k, f"{k} limit exceeded") for k in kinds)
 
 
 def _refusal(base: dict, reason: str, unreachable: list[str] | None = None) -> TrajectoryPreview:

@@ -14,15 +14,22 @@ import logging
 import math
 import struct
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from common.errors import MessageError
 from common.messages import ArmState, HairMask, RgbdFrame, UserSettings
 from common.wire import Message
+from services.ui_bridge.comb_projection import comb_pixel
 from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 from services.ui_bridge.page_client import PageClient, Socket
 from services.ui_bridge.service_health import health
-from services.ui_bridge.settings_store import SettingsStore, as_dict, field_limits, with_changes
+from services.ui_bridge.settings_store import (
+    SettingsStore,
+    as_dict,
+    field_limits,
+    with_changes,
+)
 from services.ui_bridge.shown_views import ShownView, ShownViews, hair_guide
 from services.ui_bridge.stroke_session import SessionTiming, StrokeSession
 
@@ -48,13 +55,13 @@ def compose(frame: RgbdFrame, mask: HairMask | None) -> tuple[bytes, ShownView]:
 
 class Bridge:
     def __init__(self, publish: Callable[[str, Message], Any], store: SettingsStore, log: logging.Logger,
-                 timing: SessionTiming = SessionTiming(), mask_max_age_s: float = 0.5,
+                 timing: SessionTiming | None = None, mask_max_age_s: float = 0.5,
                  clock: Callable[[], float] = time.monotonic):
         self._publish, self.store, self.log, self._clock = publish, store, log, clock
         self.settings, warning = store.load()
         if warning:
             log.warning("%s", warning)
-        self.session = StrokeSession(timing)
+        self.session = StrokeSession(timing or SessionTiming())
         self.views = ShownViews()
         self.clients: dict[int, PageClient] = {}
         self.alive: set[str] = set()
@@ -240,5 +247,8 @@ class Bridge:
         base = {"type": "arm", "force_limit_n": self.settings.force_limit_n, "last_event": self._last_event}
         if a is None or age > ARM_STALE_S:
             return base | {"known": False, "age_s": None if a is None else round(age, 1)}
+        f = self._frame
+        comb = comb_pixel(a.q, f.K, f.T_base_cam) if f is not None else None
         return base | {"known": True, "status": a.status, "force_n": round(a.force_n, 2), "progress": round(a.progress, 3),
-                       "trajectory_id": a.trajectory_id, "stop_reason": a.stop_reason, "backend": a.backend}
+                       "trajectory_id": a.trajectory_id, "stop_reason": a.stop_reason, "backend": a.backend,
+                       "comb_px": None if comb is None else [round(comb[0], 1), round(comb[1], 1)]}

@@ -1,12 +1,17 @@
-"""Where the comb will be in the image: the preview's comb poses projected through the camera.
+"""Where the comb is, or will be, in the image: comb poses and the arm's joint state projected through the camera.
 
-The page draws this rather than the planner's pixel path, so what it animates is what the arm was
-asked to do (after the depth lookup and the hair-plane offsets), not what was clicked.
+The page draws these rather than the planner's pixel path, so what it animates is what the arm was
+asked to do (after the depth lookup, approach and retreat) and, while it runs, where the arm's comb
+really is (forward kinematics of arm/state's joint angles with the comb tool the trajectory uses).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from services.trajectory.jaco_model import comb_tool, forward_kinematics
+
+_COMB = comb_tool()
 
 
 def project_to_pixels(points_base: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray) -> np.ndarray:
@@ -19,3 +24,9 @@ def project_to_pixels(points_base: np.ndarray, K: np.ndarray, T_base_cam: np.nda
     cam = cam[cam[:, 2] > 1e-6]
     uv = cam @ K.T
     return uv[:, :2] / uv[:, 2:3]
+
+
+def comb_pixel(q: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray) -> tuple[float, float] | None:
+    """Pixel of the comb's teeth tips for joint angles q (6,) rad (Kinova SDK convention); None if behind the camera."""
+    px = project_to_pixels(forward_kinematics(q, _COMB)[:3, 3], K, T_base_cam)
+    return (float(px[0, 0]), float(px[0, 1])) if len(px) else None

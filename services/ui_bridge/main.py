@@ -13,6 +13,7 @@ from pathlib import Path
 import zenoh
 
 from common import keys
+from common.errors import HairbotError
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.ui_bridge.bind_policy import bind_refusal
@@ -64,6 +65,8 @@ def run(ctx: ServiceContext) -> None:
     ctx.bus.watch_liveliness(on_liveliness)
     try:
         while ctx.running():
+            if not server.is_alive():  # the page is gone: say so and exit, rather than look alive
+                raise HairbotError("the web server stopped unexpectedly (see the log above)")
             got = inbox.get(timeout=0.1)
             if got is not None:
                 server.submit(bridge.on_bus, got.topic, got.message)

@@ -11,7 +11,8 @@ from __future__ import annotations
 import asyncio
 import json
 import time
-from typing import Awaitable, Callable, Protocol
+from collections.abc import Awaitable, Callable
+from typing import Protocol
 
 SEND_ORDER = ("session", "services", "settings", "arm", "pong")  # what the person must see first goes first
 

@@ -7,19 +7,30 @@ Pure: no bus, no web. The bridge feeds it the page's choices and the bus's answe
   planning  a PathRequest is out: waiting for the planner's path, then the trajectory preview
   review    a preview is shown: Accept or Try another point
   running   the arm runs the accepted stroke; a heartbeat goes out every tick while the page that
-            accepted it keeps pinging, and STOP goes out the moment its pings lapse
+            accepted it keeps pinging. When its pings lapse the heartbeats pause, and the arm's own
+            watchdog stops it 0.5 s after the last one; a page that closed its socket, or stays
+            silent past `ping_give_up_s`, is also sent a STOP outright.
 """
 
 from __future__ import annotations
 
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
-from common.messages import (ArmEvent, Decision, Heartbeat, PathCandidate, PathRequest, Stop, TrajectoryPreview,
-                             UserSettings, trajectory_hash)
+from common.messages import (
+    ArmEvent,
+    Decision,
+    Heartbeat,
+    PathCandidate,
+    PathRequest,
+    Stop,
+    TrajectoryPreview,
+    UserSettings,
+    trajectory_hash,
+)
 from common.wire import Message
 from services.ui_bridge.comb_projection import project_to_pixels
 from services.ui_bridge.shown_views import ShownView, start_point_refusal
@@ -38,11 +49,12 @@ class SessionTiming:
     preview_timeout_s: float = 5.0  # path to the trajectory preview
     start_timeout_s: float = 3.0  # Accept to the arm's "started"
     ping_lapse_s: float = 0.3  # the accepting page pings every 0.1 s; the arm's watchdog is 0.5 s
+    ping_give_up_s: float = 1.0  # past the watchdog: the stroke is over, say so and send STOP
 
 
 class StrokeSession:
-    def __init__(self, timing: SessionTiming = SessionTiming(), new_id: Callable[[], str] = lambda: uuid.uuid4().hex[:12]):
-        self.timing, self._new_id = timing, new_id
+    def __init__(self, timing: SessionTiming | None = None, new_id: Callable[[], str] = lambda: uuid.uuid4().hex[:12]):
+        self.timing, self._new_id = timing or SessionTiming(), new_id
         self.phase = "pick"
         self.notice, self.level = "Pick a start point on the hair.", "info"
         self.request: PathRequest | None = None
@@ -151,9 +163,11 @@ class StrokeSession:
             return []
         if self.phase != "running":
             return []
-        if ping_age_s is None or ping_age_s > t.ping_lapse_s:
+        if ping_age_s is None or ping_age_s > t.ping_give_up_s:
             self._to_pick("This page lost its connection during the stroke, so the arm was told to stop.", "error")
             return [("arm/stop", Stop(reason=LAPSE_REASON, source=SOURCE))]
+        if ping_age_s > t.ping_lapse_s:
+            return []  # no proof the page is alive: no heartbeat; the arm stops itself after 0.5 s of this
         if not self.started and now - self._since > t.start_timeout_s:
             self._to_pick(f"The arm did not start the stroke within {t.start_timeout_s:g} s, so it was told to stop.", "error")
             return [("arm/stop", Stop(reason=f"the arm did not start within {t.start_timeout_s:g} s of Accept", source=SOURCE))]

@@ -10,8 +10,9 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import threading
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from aiohttp import WSMsgType, web
 
@@ -101,8 +102,11 @@ class WebServer:
         """Run `fn(*args)` in the server's loop (from any thread)."""
         self.loop.call_soon_threadsafe(fn, *args)
 
+    def is_alive(self) -> bool:
+        return self._thread.is_alive()
+
     def stop(self) -> None:
-        if self._stopping is not None:
+        if self._stopping is not None and self._thread.is_alive():
             self.loop.call_soon_threadsafe(self._stopping.set)
         self._thread.join(5.0)
 

@@ -63,7 +63,8 @@ def test_an_ok_preview_is_valid_hashed_and_starts_at_the_arm(scene):
     assert np.allclose(p.q[0], jm.HOME_Q, atol=1e-6) and np.allclose(p.q[-1], p.q[-2], atol=1e-6)
     assert p.frame_seq == 3 and p.duration_s == pytest.approx((len(p.q) - 1) * p.dt, abs=p.dt)
     for failed in (p for p in previews if not p.ok):
-        assert failed.reason.startswith("the arm cannot comb this path") and failed.unreachable
+        assert failed.reason.startswith("the arm cannot comb this path: ")
+        assert "_" not in failed.reason.split(": ", 1)[1], "plain words, not codes"
 
 
 def test_refusals_say_why(scene):
@@ -72,7 +73,7 @@ def test_refusals_say_why(scene):
     desk.arm = None
     assert "has not reported" in desk.preview(c).reason
     assert "still moving" in desk_for(scene, status="moving").preview(c).reason
-    other = PathCandidate(frame_stamp_ns=10, frame_seq=99, request_id="r", path_id="x", ok=True, method="image",
+    other = PathCandidate(frame_stamp_ns=10, frame_seq=1, request_id="r", path_id="x", ok=True, method="image",
                           points=c.points)
     assert "no longer held" in desk_for(scene).preview(other).reason
     flat = desk_for(scene)

@@ -7,7 +7,7 @@ const PING_MS = 100;
 const LOST_AFTER_MS = 1000;   // no pong for this long: the bridge is not answering
 const $ = (id) => document.getElementById(id);
 
-const metrics = {frames: 0, fps: 0, picks: {}};   // read by the browser tests and the benchmark
+const metrics = {frames: 0, fps: 0, mask: false, picks: {}};   // read by the browser tests and the benchmark
 window.hairbot = {metrics};
 
 let ws = null, lastHeard = 0, connected = false, session = null, services = null, arm = null, frameMeta = null;
@@ -23,9 +23,12 @@ view.onDrawn = () => {
   for (const m of Object.values(metrics.picks)) {
     if (m.path_ready && m.t_path === undefined) m.t_path = now - m.t_click;
     if (m.preview_ready && m.t_preview === undefined) m.t_preview = now - m.t_click;
+    if (m.answer_ready && m.t_answer === undefined) m.t_answer = now - m.t_click;
+    if (m.verdict_ready && m.t_verdict === undefined) m.t_verdict = now - m.t_click;
   }
 };
 const scanner = new Scanner(view, () => [$("stop"), $("view"), $("accept"), $("another")].filter(usable));
+window.hairbot.scanner = scanner;
 
 function usable(el) {
   if (el === $("stop")) return true;
@@ -65,12 +68,18 @@ function setConnected(on) {
 }
 
 async function onFrame(buffer) {
-  const headLen = new DataView(buffer).getUint32(0, true);
-  const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, headLen)));
-  await view.showFrame(header, new Blob([new Uint8Array(buffer, 4 + headLen)], {type: "image/jpeg"}));
-  frameMeta = header;
-  metrics.frames++;
-  send({type: "frame_ack", seq: header.seq});
+  let seq = -1;
+  try {
+    const headLen = new DataView(buffer).getUint32(0, true);
+    const header = JSON.parse(new TextDecoder().decode(new Uint8Array(buffer, 4, headLen)));
+    seq = header.seq;
+    await view.showFrame(header, new Blob([new Uint8Array(buffer, 4 + headLen)], {type: "image/jpeg"}));
+    frameMeta = header;
+    metrics.frames++;
+    metrics.mask = header.mask;
+  } finally {
+    send({type: "frame_ack", seq});   // even after a bad frame: the bridge sends the next only after this
+  }
 }
 
 function onText(msg) {
@@ -80,7 +89,13 @@ function onText(msg) {
   else if (msg.type === "settings") showSettings(msg);
   if (msg.type === "session") {
     const req = msg.request, m = req && metrics.picks[req.click_id];
-    if (m) { m.path_ready = m.path_ready || !!msg.path; m.preview_ready = m.preview_ready || !!msg.preview; }
+    if (m) {
+      m.path_ready = m.path_ready || !!msg.path;
+      m.preview_ready = m.preview_ready || !!msg.preview;
+      m.verdict_ready = m.verdict_ready || (!!msg.path && msg.phase !== "planning");   // the arm's preview, or why not
+    }
+    const last = metrics.picks[`c${clickSeq}`];
+    if (last) last.answer_ready = true;   // the bridge's first word after the click, whatever it is
   }
   render();
 }
@@ -97,6 +112,7 @@ function render() {
     $("notice").textContent = "Connection to the robot lost: nothing can be picked or accepted until it is back.";
     $("notice").className = "notice level-error";
   }
+  $("view").setAttribute("aria-disabled", String(!live || !!pickBlocked || session.running));  // a click still says why
   $("accept").disabled = !(live && session.phase === "review" && !acceptBlocked);
   $("another").disabled = !(live && (session.phase === "review" || session.phase === "planning"));
   $("blocked").textContent = [pickBlocked, session && session.phase === "review" ? acceptBlocked : ""].filter(Boolean).join(" ");
@@ -107,8 +123,9 @@ function render() {
   $("p-force").textContent = p ? `${p.expected_force_n.toFixed(1)} N` + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-";
   renderArm();
   renderServices();
-  const progress = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id ? arm.progress : null;
-  view.setPlan(session && session.path, p && (p.comb_px || session.path), p && p.duration_s, progress, session && session.request);
+  const stroke = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id;
+  view.setPlan(session && session.path, p && (p.comb_px || session.path), p && p.duration_s, stroke ? arm.comb_px : null,
+               session && session.request);
 }
 
 function renderArm() {
@@ -126,8 +143,9 @@ function renderArm() {
     bar.className = "meter-fill" + (share > 0.8 ? " high" : "");
     $("progress").value = session && arm.trajectory_id === session.stroke_id ? arm.progress : 0;
   }
-  const e = arm.last_event, reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.reason;
-  $("arm-reason").textContent = reason ? `Last stop reason: ${reason}` : "";
+  const e = arm.last_event;
+  const reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.event !== "started" && e.event !== "done" && e.reason;
+  $("arm-reason").textContent = reason ? `Last stop: ${reason}` : "";
 }
 
 function renderServices() {
@@ -182,7 +200,12 @@ scanner.enable($("scanning").checked);
 function savePrefs() {
   localStorage.setItem("hairbot.prefs", JSON.stringify({scanning: $("scanning").checked, scanInterval: Number($("scan-interval").value)}));
 }
-$("scanning").addEventListener("change", () => { scanner.enable($("scanning").checked); savePrefs(); });
+$("scanning").addEventListener("change", () => {
+  scanner.enable($("scanning").checked);
+  // Off the checkbox, so the very next switch press scans; Space on the checkbox itself still turns scanning off.
+  if ($("scanning").checked) $("scanning").blur();
+  savePrefs();
+});
 $("scan-interval").addEventListener("change", () => {
   $("scan-interval-out").textContent = `${$("scan-interval").value} s`;
   scanner.setInterval(Number($("scan-interval").value));

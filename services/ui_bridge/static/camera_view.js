@@ -18,16 +18,17 @@ export class CameraView {
     this.comb = null;           // [[x, y], ...] projected comb poses
     this.combDuration = 0;
     this.previewSince = 0;
-    this.progress = null;       // 0..1 while the arm runs the stroke
+    this.armComb = null;        // [x, y] where the arm's comb is while it runs the stroke
     this.request = null;        // {x, y} the picked start
     this.cursor = null;         // keyboard cursor, image pixels
     this.scanLine = null;       // {axis: "y" | "x", value, fixed} drawn by switch scanning
+    this.keyed = false;         // the last input was a key press (shows the cursor)
     this.dirty = true;
     this.onDrawn = null;        // called after a frame that showed new content
     canvas.addEventListener("click", (e) => this.clicked(e));
     canvas.addEventListener("keydown", (e) => this.key(e));
     canvas.addEventListener("focus", () => { this.cursor = this.cursor || this.startCursor(); this.dirty = true; });
-    canvas.addEventListener("blur", () => { this.dirty = true; });
+    canvas.addEventListener("blur", () => { this.keyed = false; this.dirty = true; });
     requestAnimationFrame((t) => this.draw(t));
   }
 
@@ -43,13 +44,13 @@ export class CameraView {
     this.dirty = true;
   }
 
-  setPlan(path, comb, durationS, progress, request) {
+  setPlan(path, comb, durationS, armComb, request) {
     const previewChanged = JSON.stringify(comb) !== JSON.stringify(this.comb);
     this.path = path;
     this.comb = comb;
     this.combDuration = durationS || 0;
     if (previewChanged) this.previewSince = performance.now();
-    this.progress = progress;
+    this.armComb = armComb;
     this.request = request;
     this.dirty = true;
   }
@@ -61,11 +62,13 @@ export class CameraView {
   }
 
   toPixel(clientX, clientY) {
-    const r = this.canvas.getBoundingClientRect();
-    return {x: (clientX - r.left) * this.canvas.width / r.width, y: (clientY - r.top) * this.canvas.height / r.height};
+    // The content box: a border, if the style ever adds one, is not part of the image.
+    const c = this.canvas, r = c.getBoundingClientRect();
+    return {x: (clientX - r.left - c.clientLeft) * c.width / c.clientWidth, y: (clientY - r.top - c.clientTop) * c.height / c.clientHeight};
   }
 
   clicked(e) {
+    this.keyed = false;
     const p = this.toPixel(e.clientX, e.clientY);
     this.cursor = {x: p.x, y: p.y};
     this.pick(p.x, p.y);
@@ -80,6 +83,7 @@ export class CameraView {
   key(e) {
     const step = e.shiftKey ? CURSOR_STEP * 4 : CURSOR_STEP;
     const moves = {ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step]};
+    this.keyed = true;
     if (moves[e.key]) {
       this.cursor = this.cursor || this.startCursor();
       this.cursor.x = Math.min(Math.max(this.cursor.x + moves[e.key][0], 0), this.canvas.width - 1);
@@ -95,7 +99,7 @@ export class CameraView {
 
   draw(t) {
     requestAnimationFrame((t2) => this.draw(t2));
-    const animating = this.comb && this.comb.length > 1 && this.progress === null;
+    const animating = this.comb && this.comb.length > 1 && !this.armComb;
     if (!this.dirty && !animating) return;
     this.dirty = false;
     const ctx = this.ctx;
@@ -103,15 +107,16 @@ export class CameraView {
     else { ctx.fillStyle = "#000"; ctx.fillRect(0, 0, this.canvas.width, this.canvas.height); }
     if (this.path) this.polyline(this.path, PATH_INK, 4);
     if (this.comb && this.comb.length > 1) {
-      let f = this.progress;
-      if (f === null) {  // the preview: the comb goes along the stroke at its real pace, again and again
+      if (this.armComb) {  // running: the comb where the arm has it, heading along the nearest stretch
+        this.combAt(this.comb, this.nearestFraction(this.comb, this.armComb), this.armComb);
+      } else {  // the preview: the comb goes along the stroke at its real pace, again and again
         const period = Math.max(this.combDuration, 1) * 1000 + 800;
-        f = Math.min(((t - this.previewSince) % period) / (period - 800), 1);
+        this.combAt(this.comb, Math.min(((t - this.previewSince) % period) / (period - 800), 1));
       }
-      this.combAt(this.comb, f);
     }
     if (this.request) this.ring(this.request.x, this.request.y, 9, PATH_INK);
-    if (this.cursor && document.activeElement === this.canvas) this.crosshair(this.cursor.x, this.cursor.y);
+    // The cursor is for the keyboard: shown when focus came by keyboard, not over a mouse click's path.
+    if (this.cursor && (this.canvas.matches(":focus-visible") || this.keyed)) this.crosshair(this.cursor.x, this.cursor.y);
     if (this.scanLine) this.scanGuide(this.scanLine);
     if (this.onDrawn) this.onDrawn();
   }
@@ -127,8 +132,14 @@ export class CameraView {
     }
   }
 
-  combAt(points, f) {
-    // Position and heading at fraction f of the polyline's length.
+  nearestFraction(points, [x, y]) {
+    let best = 0, bestD = Infinity;
+    points.forEach(([px, py], i) => { const d = Math.hypot(px - x, py - y); if (d < bestD) { bestD = d; best = i; } });
+    return best / (points.length - 1);
+  }
+
+  combAt(points, f, at = null) {
+    // Heading (and, unless `at` is given, position) at fraction f of the polyline's length.
     const lengths = [0];
     for (let i = 1; i < points.length; i++) {
       lengths.push(lengths[i - 1] + Math.hypot(points[i][0] - points[i - 1][0], points[i][1] - points[i - 1][1]));
@@ -140,7 +151,7 @@ export class CameraView {
     const seg = Math.max(lengths[i] - lengths[i - 1], 1e-6), u = Math.min(Math.max((goal - lengths[i - 1]) / seg, 0), 1);
     const ctx = this.ctx;
     ctx.save();
-    ctx.translate(x0 + u * (x1 - x0), y0 + u * (y1 - y0));
+    ctx.translate(at ? at[0] : x0 + u * (x1 - x0), at ? at[1] : y0 + u * (y1 - y0));
     ctx.rotate(Math.atan2(y1 - y0, x1 - x0));
     ctx.fillStyle = "#ffffff"; ctx.strokeStyle = OUTLINE; ctx.lineWidth = 2;
     ctx.fillRect(-5, -22, 10, 44); ctx.strokeRect(-5, -22, 10, 44);  // the comb's spine, across the stroke
