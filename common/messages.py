@@ -110,7 +110,7 @@ class TrajectoryPreview(FromFrame):
     duration_s: float = spec(lo=0, hi=600)
     peak_joint_speed: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad/s")
     peak_comb_speed: float = spec(lo=0, hi=10, doc="m/s")
-    expected_force_n: float = spec(0.0, lo=0, hi=1000)
+    expected_force_n: float = spec(0.0, lo=0, hi=1000, doc="estimated peak force on the comb; 0 = not estimated")
     unreachable: list[str] = spec(list, doc="one line per path point that failed IK: 'index: reason'")
 
 

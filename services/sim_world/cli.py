@@ -103,7 +103,8 @@ def _bench(args: argparse.Namespace) -> int:
     else:
         print(
             f"sim render {args.style} {args.color} {args.view}: {result['fps']:.1f} frames/s "
-            f"({result['ms_per_frame']:.1f} ms/frame, first frame {result['first_frame_s']:.2f} s)"
+            f"({result['ms_per_frame']:.1f} ms/frame wall, {result['cpu_ms_per_frame']:.1f} ms CPU; "
+            f"first frame {result['first_frame_s']:.2f} s)"
         )
     return 0
 

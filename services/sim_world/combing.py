@@ -1,14 +1,14 @@
 """Combing dynamics: a comb stroke drags the strands its teeth catch, and the hair follows.
 
-The comb's tool frame: z = teeth pointing into the hair, y = stroke direction, origin = comb centre
-at the tips of the teeth; x spans the comb's width. Each step the comb sweeps a slab of its width
-from the tips out to its back (`tooth_m`, plus BODY_M swept by the comb's back and the hand);
-strand vertices in it are carried to the tooth line, pressed into the teeth if the back met them,
-and slide part way down the teeth towards the tips, as strands under tension do. The strand between its
-root and the comb is then pulled taut towards the comb (one backward and one forward pass of
-FABRIK, the inextensible-chain solver), the rest trails behind (follow-the-leader),
-and all of it is kept out of the head. A comb moving along a strand thus straightens it along the
-stroke; one moving across the flow drags the hair across; hair deeper than the tips is not touched.
+The comb's tool frame: z = teeth pointing into the hair, y = stroke direction, origin = comb
+centre at the tips of the teeth; x spans the comb's width. Each step the comb sweeps a slab of its
+width from the tips out to its back (`tooth_m`, plus BODY_M swept by the comb's back and the
+hand). Strand vertices in it are carried to the tooth line, pressed into the teeth if the back met
+them, and slide part way down the teeth towards the tips, as strands under tension do. The strand
+between its root and the comb is then pulled taut towards the comb (one backward and one forward
+pass of FABRIK, the inextensible-chain solver), the rest trails behind (follow-the-leader), and
+all of it is kept out of the head. A comb moving along a strand thus straightens it along the
+stroke; one moving across the flow drags the hair across; hair deeper than the tips is untouched.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def comb(head: Head, strands: Strands, poses_head: np.ndarray, width_m: float, t
         raise ValueError(f"comb width and tooth depth must be positive, got {width_m}, {tooth_m}")
     poses = resample_poses(poses_head)
     # Only strands that come near the stroke can be caught.
-    reach = width_m / 2 + tooth_m + 0.01
+    reach = width_m / 2 + tooth_m + BODY_M + 0.01
     lo, hi = poses[:, :3, 3].min(0) - reach, poses[:, :3, 3].max(0) + reach
     near = np.nonzero(((strands.points >= lo) & (strands.points <= hi)).all(-1).any(-1))[0]
     pts, rest = strands.points[near].copy(), strands.rest_len[near]

@@ -34,16 +34,15 @@ def quantise_m(z_m: np.ndarray) -> np.ndarray:
     return (np.float32(_FB) / d).astype(np.float32)
 
 
-def projector_shadow(z_m: np.ndarray, fx: float) -> np.ndarray:
+def projector_shadow(z_m: np.ndarray, fx: float, reach_px: int = 128) -> np.ndarray:
     """Pixels (bool) the projector cannot light because something nearer is in the way.
 
-    A point at column x, depth z lands at projector column x - fx b / z. Scanning each row from
-    the right, a pixel is shadowed when a pixel to its right lands at or left of it there."""
+    A point at column x, depth z lands at projector column x - fx b / z. A pixel is shadowed when
+    a pixel up to `reach_px` to its right (more than any shadow here: 88 px for 0.4 m against
+    4 m) lands at or left of it there: a running minimum, done as a one-row erosion."""
     x = np.arange(z_m.shape[1], dtype=np.float32)[None, :]
     xp = (x - np.float32(fx * BASELINE_M) / np.maximum(z_m, np.float32(1e-3))).astype(np.float32)
-    # Running minimum from the right; done down the rows of the flipped transpose, which numpy
-    # vectorises across the whole image (along rows it would loop pixel by pixel).
-    right_min = cv2.flip(cv2.transpose(np.minimum.accumulate(cv2.transpose(cv2.flip(xp, 1)), axis=0)), 1)
+    right_min = cv2.erode(xp, np.ones((1, reach_px), np.uint8), anchor=(0, 0))  # min over [x, x + reach)
     blocked = np.zeros(xp.shape, dtype=bool)
     blocked[:, :-1] = xp[:, :-1] >= right_min[:, 1:] + np.float32(0.5)
     return blocked
@@ -68,24 +67,3 @@ def kinect_depth_mm(
     out = (sensed * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
     out[holes] = 0
     return out
-
-
-# The Kinect v1's raw 11-bit disparity and depth: 1 / z = RAW_A * raw + RAW_B (z in metres), a
-# widely used calibration of the stock sensor (N. Burrus); raw 2047 means "no depth".
-RAW_A, RAW_B = -0.0030711016, 3.3309495161
-RAW_NONE = 2047
-
-
-def raw_from_mm(depth_mm: np.ndarray) -> np.ndarray:
-    """11-bit raw disparity (uint16, RAW_NONE where depth is 0) for depth in mm, e.g. for a
-    fakenect dump; inverse of mm_from_raw up to rounding."""
-    z = np.maximum(depth_mm.astype(np.float64), 1.0) / 1000.0
-    raw = np.clip(np.rint((1.0 / z - RAW_B) / RAW_A), 0, RAW_NONE - 1)
-    return np.where(depth_mm > 0, raw, RAW_NONE).astype(np.uint16)
-
-
-def mm_from_raw(raw: np.ndarray) -> np.ndarray:
-    """Depth in mm (uint16, 0 where none) from 11-bit raw disparity."""
-    inv = RAW_A * raw.astype(np.float64) + RAW_B
-    ok = (raw < RAW_NONE) & (inv > 0)
-    return np.where(ok, np.rint(1000.0 / np.where(ok, inv, 1.0)), 0).astype(np.uint16)

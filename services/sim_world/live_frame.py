@@ -2,8 +2,10 @@
 
 A seated person sways by a few millimetres and about a degree. For motion that small the image of
 the head moves by an affine map, fitted each frame to the exact projection of anchor points on the
-person, and its depth by a fitted plane, so a frame costs a few image warps instead of a re-render
-(exact at zero motion; sub-pixel error at these amplitudes).
+person, and its depth by a fitted plane, so a frame costs a few image warps instead of a re-render.
+Exact at zero motion; for sway of up to ~5 px the parallax it ignores puts anchor points a median
+~0.9 px (at most ~2 px) from their exact projection (tested). Image and 2D ground truth are
+warped together, so they always agree with each other.
 """
 
 from __future__ import annotations
@@ -109,37 +111,60 @@ class LiveView:
             ]
         ).astype(np.float32)
         self.xs, self.ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
+        ys, xs = np.nonzero(np.isfinite(layers.fg_depth_m) | (layers.fg_alpha > 0) | layers.hair_mask)
+        self.box = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)  # the person at rest
         size = (h + _MARGIN, w + _MARGIN)
         self.rgb_noise = rng.standard_normal((*size, 3), dtype=np.float32) * np.float32(app.noise_dn / 255.0)
         self.depth_normal = rng.standard_normal(size, dtype=np.float32)
         self.depth_uniform = rng.random(size, dtype=np.float32)
 
+    def _moved_box(self, A: np.ndarray) -> tuple[int, int, int, int]:
+        """The person's box moved by A, grown by the largest corner motion, inside the image."""
+        x0, y0, x1, y1 = self.box
+        corners = np.array([[x0, y0], [x1, y0], [x0, y1], [x1, y1]], float)
+        grow = int(np.ceil(np.abs(corners @ A[:, :2].T + A[:, 2] - corners).max())) + 2
+        h, w = self.layers.fg_alpha.shape
+        return max(x0 - grow, 0), max(y0 - grow, 0), min(x1 + grow, w), min(y1 + grow, h)
+
     def frame(
         self, A: np.ndarray, plane: np.ndarray, t: float, view: str, T_base_head: np.ndarray, rng: np.random.Generator
     ) -> SimFrame:
-        """Warp the person by A, put them in front of the room, add this frame's sensor noise."""
+        """Warp the person by A, put them in front of the room, add this frame's sensor noise.
+
+        Only the box around the person is warped and composited; the rest of the frame is the room."""
         layers = self.layers
         h, w = layers.fg_alpha.shape
-        colour = cv2.warpAffine(self.colour, A, (w, h), flags=cv2.INTER_LINEAR)
-        exact = cv2.warpAffine(self.exact, A, (w, h), flags=cv2.INTER_NEAREST)
+        x0, y0, x1, y1 = self._moved_box(A)
+        box = (slice(y0, y1), slice(x0, x1))
+        A_box = A - np.array([[0.0, 0.0, x0], [0.0, 0.0, y0]])
+        colour = cv2.warpAffine(self.colour, A_box, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR)
+        exact = cv2.warpAffine(
+            self.exact, A_box, (x1 - x0, y1 - y0), flags=cv2.INTER_NEAREST, borderValue=(0.0, -1.0, 0.0, 0.0)
+        )
         alpha = np.ascontiguousarray(colour[..., 3])
-        rgb = cv2.blendLinear(np.ascontiguousarray(colour[..., :3]), self.bg_rgb, alpha, 1.0 - alpha)
+        rgb = self.bg_rgb.copy()
+        rgb[box] = cv2.blendLinear(np.ascontiguousarray(colour[..., :3]), self.bg_rgb[box], alpha, 1.0 - alpha)
         oy, ox = (int(v) for v in rng.integers(0, _MARGIN, 2))
         # Auto-exposure hunts a little from frame to frame; sensor noise is fresh each frame.
         gain = 255.0 * (1.0 + rng.normal(0.0, 0.01))
         rgb_u8 = cv2.convertScaleAbs(cv2.add(rgb, self.rgb_noise[oy : oy + h, ox : ox + w]), alpha=gain, beta=0.5)
         person = exact[..., 0] > 0
-        dz = cv2.add(cv2.add(self.xs * np.float32(plane[0]), self.ys * np.float32(plane[1])), float(plane[2]))
-        clean = np.where(person, exact[..., 0] + dz, layers.bg_depth_m)
-        mask = exact[..., 1] >= 0
-        orientation = exact[..., 1] + np.float32(np.arctan2(A[1, 0], A[0, 0]))  # rotation is < 0.1 rad
-        np.subtract(orientation, np.float32(np.pi), out=orientation, where=orientation >= np.pi)
-        np.add(orientation, np.float32(np.pi), out=orientation, where=orientation < 0)
-        np.copyto(orientation, np.float32(np.nan), where=~mask)
+        dz = self.xs[box] * np.float32(plane[0]) + self.ys[box] * np.float32(plane[1]) + np.float32(plane[2])
+        clean = layers.bg_depth_m.copy()
+        clean[box] = np.where(person, exact[..., 0] + dz, clean[box])
+        mask = np.zeros((h, w), bool)
+        mask[box] = exact[..., 1] >= 0
+        orientation = np.full((h, w), np.nan, np.float32)
+        o = exact[..., 1] + np.float32(np.arctan2(A[1, 0], A[0, 0]))  # rotation is < 0.1 rad
+        np.subtract(o, np.float32(np.pi), out=o, where=o >= np.pi)
+        np.add(o, np.float32(np.pi), out=o, where=o < 0)
+        orientation[box] = np.where(mask[box], o, np.float32(np.nan))
+        confidence, dropout = np.zeros((h, w), np.float32), np.zeros((h, w), np.float32)
+        confidence[box], dropout[box] = exact[..., 2], exact[..., 3]
         oy, ox = (int(v) for v in rng.integers(0, _MARGIN, 2))
         depth_mm = kinect_depth_mm(
             clean,
-            exact[..., 3],
+            dropout,
             float(layers.camera.K[0, 0]),
             self.depth_normal[oy : oy + h, ox : ox + w],
             self.depth_uniform[oy : oy + h, ox : ox + w],
@@ -150,7 +175,7 @@ class LiveView:
             depth_clean_mm=np.minimum(clean * 1000.0 + 0.5, 65535).astype(np.uint16),
             hair_mask=mask,
             orientation=orientation,
-            orientation_confidence=exact[..., 2],
+            orientation_confidence=confidence,
             K=layers.camera.K.copy(),
             T_base_cam=layers.camera.T_base_cam.copy(),
             T_base_head=T_base_head,

@@ -1,7 +1,7 @@
 """Rendering the still layers of one view: background, and the person (head + hair) with ground truth.
 
-This is the expensive part (0.3-1.5 s) and is cached per view: it is redone only when the hair
-changes (a stroke) or the view does. The live frame (live_frame.py) then only moves these layers
+This is the expensive part (1-3 s) and is cached per view: the head and the room (HeadLayer) once,
+the hair again only when it changes (a stroke). The live frame (live_frame.py) then only moves these layers
 with the head and adds fresh sensor noise. Hair is rasterised at SUPERSAMPLE x resolution and
 averaged down, so strands thinner than a pixel blend as in a real photograph.
 """
@@ -82,40 +82,67 @@ def _down(img: np.ndarray, f: int) -> np.ndarray:
     return cv2.resize(img, (img.shape[1] // f, img.shape[0] // f), interpolation=cv2.INTER_AREA)
 
 
+@dataclass
+class HeadLayer:
+    """What does not change when the hair does, for one view: the shaded head and the room."""
+
+    camera: Camera
+    rgb_linear: np.ndarray  # (H, W, 3) float32, zero off the head
+    hit: np.ndarray  # (H, W) bool
+    depth_m: np.ndarray  # (H, W) float32, inf off the head
+    scalp_cover: np.ndarray  # (H, W) float32, the hair's inner layer (head_paint.py)
+    grazing: np.ndarray  # (H, W) float32, 1 where the surface is seen edge-on
+    bg_linear: np.ndarray  # (H, W, 3) float32
+    bg_depth_m: np.ndarray  # (H, W) float32
+
+
+def render_head(
+    head: Head, hits: HeadHits, hair_rgb: np.ndarray, camera: Camera, app: Appearance, T_base_head: np.ndarray
+) -> HeadLayer:
+    """Shade the traced head of one view and draw the room behind it."""
+    h, w = camera.height, camera.width
+    R = (invert_pose(camera.T_base_cam) @ T_base_head)[:3, :3]
+    hit = hits.hit
+    albedo, cover = head_albedo(head, hits.points_head[hit], app, hair_rgb)
+    rgb = np.zeros((h, w, 3), np.float32)
+    rgb[hit] = shade_lambert(hits.normals_head[hit] @ R.T, -hits.rays_head[hit] @ R.T, albedo, app.light)
+    cover_1x = np.zeros((h, w), np.float32)
+    cover_1x[hit] = cover
+    grazing = np.zeros((h, w), np.float32)
+    grazing[hit] = np.clip(1.0 - 4.0 * np.abs((hits.normals_head[hit] * hits.rays_head[hit]).sum(-1)), 0.0, 1.0)
+    bg_linear, bg_depth = background_image(app, w, h)
+    return HeadLayer(
+        camera, rgb, hit, np.where(hit, hits.depth_m, np.inf).astype(np.float32), cover_1x, grazing, bg_linear, bg_depth
+    )
+
+
 def render_view(
-    head: Head,
-    hits: HeadHits,
+    head_layer: HeadLayer,
     strands: Strands,
     height_m: np.ndarray,
     layer: HairLayer,
-    hair_rgb: np.ndarray,
-    camera: Camera,
     app: Appearance,
     T_base_head: np.ndarray,
+    head_scale: float,
     dropout_base: float,
 ) -> ViewLayers:
-    """Render the still layers of one view (see ViewLayers). `height_m` (S, P): strand vertex
-    heights above the head; `dropout_base`: the hair's chance of missing Kinect depth."""
+    """Render the still layers of one view (see ViewLayers) with the hair as it is now.
+    `height_m` (S, P): strand vertex heights above the head; `dropout_base`: the hair's chance of
+    missing Kinect depth."""
     f = SUPERSAMPLE
+    camera, hit = head_layer.camera, head_layer.hit
     h, w = camera.height, camera.width
     T_cam_head = invert_pose(camera.T_base_cam) @ T_base_head
-    R = T_cam_head[:3, :3]
-    # Head: shaded at camera resolution.
-    hit = hits.hit
-    albedo, cover = head_albedo(head, hits.points_head[hit], app, hair_rgb)
-    head_lin = np.zeros((h, w, 3), np.float32)
-    head_lin[hit] = shade_lambert(hits.normals_head[hit] @ R.T, -hits.rays_head[hit] @ R.T, albedo, app.light)
-    head_depth = np.where(hit, hits.depth_m, np.inf).astype(np.float32)
     # Hair: supersampled z-buffer against the head.
-    cam = strands.points.reshape(-1, 3) @ R.T + T_cam_head[:3, 3]
+    cam = strands.points.reshape(-1, 3) @ T_cam_head[:3, :3].T + T_cam_head[:3, 3]
     z = cam[:, 2]
     px = (cam[:, :2] / np.maximum(z, 1e-6)[:, None]) * np.diag(camera.K)[:2] + camera.K[:2, 2]
     S, P = strands.points.shape[:2]
-    vertex_rgb = _hair_vertex_rgb(strands, height_m, layer, T_cam_head, app, head.params.scale)
-    occluder = cv2.resize(head_depth, (w * f, h * f), interpolation=cv2.INTER_NEAREST)
+    vertex_rgb = _hair_vertex_rgb(strands, height_m, layer, T_cam_head, app, head_scale)
+    occluder = cv2.resize(head_layer.depth_m, (w * f, h * f), interpolation=cv2.INTER_NEAREST)
     raster = rasterise(px.reshape(S, P, 2), z.reshape(S, P), vertex_rgb, occluder, f)
     is_hair = raster.segment >= 0
-    head_up = cv2.resize(head_lin, (w * f, h * f), interpolation=cv2.INTER_LINEAR)
+    head_up = cv2.resize(head_layer.rgb_linear, (w * f, h * f), interpolation=cv2.INTER_LINEAR)
     alpha_up = cv2.resize(hit.astype(np.float32), (w * f, h * f), interpolation=cv2.INTER_NEAREST)
     lin = np.where(is_hair[..., None], raster.colour, head_up)
     alpha = np.maximum(alpha_up, is_hair.astype(np.float32))
@@ -124,29 +151,23 @@ def render_view(
     depth_hi = np.minimum(np.where(is_hair, raster.depth_m, np.inf), occluder)
     fg_depth = depth_hi.reshape(h, f, w, f).min(axis=(1, 3))
     # Ground-truth orientation: doubled angles of the visible segments, averaged down.
-    seg_px = px.reshape(S, P, 2)
-    d = np.diff(seg_px, axis=1).reshape(-1, 2)
+    d = np.diff(px.reshape(S, P, 2), axis=1).reshape(-1, 2)
     theta2 = 2.0 * np.arctan2(d[:, 1], d[:, 0])
     seg = np.where(is_hair, raster.segment, 0)
     c2 = _down(np.where(is_hair, np.cos(theta2)[seg], 0.0).astype(np.float32), f)
     s2 = _down(np.where(is_hair, np.sin(theta2)[seg], 0.0).astype(np.float32), f)
     coverage = _down(is_hair.astype(np.float32), f)
-    cover_1x = np.zeros((h, w), np.float32)
-    cover_1x[hit] = cover
-    hair_mask = (coverage >= 0.5) | ((cover_1x >= 0.5) & (coverage + fg_alpha > 0.5))
+    hair_mask = (coverage >= 0.5) | ((head_layer.scalp_cover >= 0.5) & (coverage + fg_alpha > 0.5))
     orientation, confidence = _dense_orientation(c2, s2, coverage, hair_mask)
-    bg_lin, bg_depth = background_image(app, w, h)
-    grazing = np.zeros((h, w), np.float32)
-    grazing[hit] = np.clip(1.0 - 4.0 * np.abs((hits.normals_head[hit] * hits.rays_head[hit]).sum(-1)), 0.0, 1.0)
-    dropout = np.maximum(grazing, hair_mask * dropout_base)
+    dropout = np.maximum(head_layer.grazing, hair_mask * dropout_base)
     dropout = np.maximum(dropout, (coverage > 0) * (coverage < 0.75) * ~hit * 0.8)  # thin strands against the room
     return ViewLayers(
         camera=camera,
         fg_rgb=camera_response(fg_lin, app) * fg_alpha[..., None],
         fg_alpha=fg_alpha,
         fg_depth_m=fg_depth.astype(np.float32),
-        bg_rgb=camera_response(bg_lin, app),
-        bg_depth_m=bg_depth,
+        bg_rgb=camera_response(head_layer.bg_linear, app),
+        bg_depth_m=head_layer.bg_depth_m,
         hair_mask=hair_mask,
         orientation=orientation,
         confidence=confidence,

@@ -10,22 +10,29 @@ from __future__ import annotations
 import numpy as np
 
 from .appearance import Appearance
-from .camera import Camera, view_camera
+from .camera import VIEW_AZIMUTH_RAD, Camera, view_camera
 from .combing import StrokeResult, comb
 from .contact import Contact, ContactModel
 from .hair_layer import HairLayer
 from .head import Head, HeadParams
 from .live_frame import HeadMotion, LiveView, image_motion
 from .neatness import neatness
-from .raymarch import HeadHits, trace_head
+from .raymarch import trace_head
 from .sim_frame import SimFrame
 from .strands import HAIR_RGB, grow_strands
 from .style import HairStyle
-from .view_render import ViewLayers, render_view
+from .view_render import HeadLayer, ViewLayers, render_head, render_view
 
 # Chance that a hair pixel gives no Kinect depth in a frame: dark hair returns little infrared.
 HAIR_DROPOUT = {"black": 0.35, "brown": 0.15, "auburn": 0.1, "blond": 0.03, "grey": 0.05}
 _STREAM = {"hair": 1, "appearance": 2, "motion": 3, "camera": 4, "noise": 5, "anchors": 6}
+
+
+def _view_id(view: str) -> int:
+    """A stable small number per view name, for seeding."""
+    if view not in VIEW_AZIMUTH_RAD:
+        raise ValueError(f"unknown view {view!r}; allowed: {', '.join(VIEW_AZIMUTH_RAD)}")
+    return list(VIEW_AZIMUTH_RAD).index(view)
 
 
 class World:
@@ -48,8 +55,8 @@ class World:
         self.strands = grow_strands(self.head, style, self._rng("hair"))
         self.appearance = Appearance.sample(self._rng("appearance"), randomize)
         self.motion = HeadMotion.sample(self._rng("motion"), motion)
-        self._hits: dict[str, HeadHits] = {}
-        self._layers: dict[str, LiveView] = {}
+        self._heads: dict[str, HeadLayer] = {}
+        self._live: dict[str, LiveView] = {}
         self._height: np.ndarray | None = None
         self._contact: ContactModel | None = None
         self._layer: HairLayer | None = None
@@ -70,7 +77,7 @@ class World:
         """The Kinect for a named view (camera.py), jittered per seed if view_jitter."""
         if not self.view_jitter:
             return view_camera(view, self.T_base_head_rest)
-        rng = self._rng("camera", sum(map(ord, view)))
+        rng = self._rng("camera", _view_id(view))
         return view_camera(
             view,
             self.T_base_head_rest,
@@ -93,36 +100,37 @@ class World:
 
     def layers(self, view: str) -> ViewLayers:
         """The still layers of a view (rendered once, again only after a stroke)."""
-        if view not in self._layers:
-            cam = self.camera(view)
-            if view not in self._hits:
-                self._hits[view] = trace_head(self.head, cam, self.T_base_head_rest)
+        if view not in self._live:
+            if view not in self._heads:
+                cam = self.camera(view)
+                hits = trace_head(self.head, cam, self.T_base_head_rest)
+                self._heads[view] = render_head(
+                    self.head, hits, np.asarray(HAIR_RGB[self.style.color]), cam, self.appearance, self.T_base_head_rest
+                )
             layers = render_view(
-                self.head,
-                self._hits[view],
+                self._heads[view],
                 self.strands,
                 self.heights(),
                 self.hair_layer(),
-                np.asarray(HAIR_RGB[self.style.color]),
-                cam,
                 self.appearance,
                 self.T_base_head_rest,
+                self.head.params.scale,
                 HAIR_DROPOUT[self.style.color],
             )
-            self._layers[view] = LiveView(layers, self.appearance, self._rng("anchors", sum(map(ord, view))))
-        return self._layers[view].layers
+            self._live[view] = LiveView(layers, self.appearance, self._rng("anchors", _view_id(view)))
+        return self._live[view].layers
 
     def render(self, view: str = "left", t: float = 0.0) -> SimFrame:
         """The Kinect frame of `view` at time t (s): fresh sensor noise, the head where it is at t."""
         layers = self.layers(view)
-        live = self._layers[view]
+        live = self._live[view]
         A, plane = image_motion(layers, live.anchors, self.T_base_head_rest, self.motion.delta(t))
-        rng = self._rng("noise", sum(map(ord, view)), int(round(t * 1e6)))
+        rng = self._rng("noise", _view_id(view), int(round(t * 1e6)) % (1 << 63))
         return live.frame(A, plane, t, view, self.head_pose(t), rng)
 
     def apply_stroke(self, poses: np.ndarray, times_s: np.ndarray, width_m: float, depth_m: float) -> StrokeResult:
         """Comb the hair: poses (N, 4, 4) comb poses in the base frame at times_s (N,); width_m the
-        comb's width; depth_m the length of its teeth (hair up to that far behind the tips is caught).
+        comb's width; depth_m the length of its teeth (combing.py says what the comb catches).
         The head may sway: each pose is taken relative to the head where it is at that time."""
         poses, times_s = np.asarray(poses, float), np.asarray(times_s, float)
         if poses.ndim != 3 or poses.shape[1:] != (4, 4) or len(times_s) != len(poses):
@@ -130,7 +138,7 @@ class World:
         local = np.array([np.linalg.inv(self.head_pose(t)) @ T for T, t in zip(poses, times_s, strict=True)])
         result = comb(self.head, self.strands, local, width_m, depth_m)
         if result.strands_moved:
-            self._layers.clear()
+            self._live.clear()
             self._height, self._layer, self._contact = None, None, None
         return result
 

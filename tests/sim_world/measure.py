@@ -17,6 +17,7 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).res
 
 from sim_structure_tensor import angle_difference, structure_tensor_orientation  # noqa: E402
 
+from services.sim_world.figures import comb_back_of_head  # noqa: E402
 from services.sim_world.strokes import surface_stroke, to_base  # noqa: E402
 from services.sim_world.style import HairStyle  # noqa: E402
 from services.sim_world.world import World  # noqa: E402
@@ -86,5 +87,16 @@ def timing() -> None:
         print(f"| {style} | {S} x {P} | {build:.2f} | {first:.2f} | {neat:.2f} | {stroke:.2f} |")
 
 
+def combing() -> None:
+    print("| strokes (3 passes of 8, back of the head) | misalignment deg | aligned fraction | coherence |")
+    print("|---|---|---|---|")
+    for label, across in (("none", None), ("along the flow", False), ("across the flow", True)):
+        world = World(HairStyle.parse("medium-straight", color="brown", teased=0.8), 0, randomize="none", motion=0.0)
+        if across is not None:
+            comb_back_of_head(world, across=across)
+        n = world.neatness()
+        print(f"| {label} | {n['misalignment_deg']:.1f} | {n['aligned_fraction']:.3f} | {n['coherence']:.3f} |")
+
+
 if __name__ == "__main__":
-    {"orientation": orientation, "contact": contact, "timing": timing}[sys.argv[1]]()
+    {"orientation": orientation, "contact": contact, "timing": timing, "combing": combing}[sys.argv[1]]()

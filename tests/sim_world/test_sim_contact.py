@@ -31,7 +31,10 @@ def test_force_pushes_the_comb_out_of_the_head(still_world):
 def test_contact_is_cheap_enough_for_100_hz(still_world):
     T = _pose_at_height(still_world, 0.004)
     still_world.contact_force(T)
-    start = time.perf_counter()
-    for _ in range(200):
-        still_world.contact_force(T)
-    assert (time.perf_counter() - start) / 200 < 0.001
+    batches = []
+    for _ in range(5):  # the median of batches, so one busy moment on a shared machine does not decide
+        start = time.perf_counter()
+        for _ in range(50):
+            still_world.contact_force(T)
+        batches.append((time.perf_counter() - start) / 50)
+    assert sorted(batches)[2] < 0.001

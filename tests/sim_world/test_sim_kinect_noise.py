@@ -54,7 +54,10 @@ def test_out_of_range_depth_is_missing():
 
 
 def test_raw_disparity_round_trip_and_known_points():
-    from services.sim_world.kinect_noise import RAW_NONE, mm_from_raw, raw_from_mm
+    # The raw code model lives with the Kinect driver; the sim's dumps (fakenect) use it too.
+    from services.camera_kinect.kinect_depth import NO_READING as RAW_NONE
+    from services.camera_kinect.kinect_depth import mm_to_raw11 as raw_from_mm
+    from services.camera_kinect.kinect_depth import raw11_to_mm as mm_from_raw
 
     mm = np.array([0, 600, 800, 1500, 3000], np.uint16)
     raw = raw_from_mm(mm)

@@ -101,3 +101,25 @@ def test_live_frames_are_fast_once_the_view_is_cached(still_world):
     for i in range(15):
         still_world.render("right", i / 30)
     assert (time.perf_counter() - start) / 15 < 0.1  # >= 30 fps measured by `hairbot sim bench`
+
+
+def test_sway_as_an_image_warp_stays_close_to_the_exact_projection(swaying_world):
+    from services.sim_world.live_frame import image_motion
+
+    layers = swaying_world.layers("front")
+    anchors = swaying_world._live["front"].anchors
+    K = layers.camera.K
+    T_cam_head = invert_pose(layers.camera.T_base_cam) @ swaying_world.T_base_head_rest
+    errors, motion = [], []
+    for t in np.linspace(0.5, 20.0, 12):
+        delta = swaying_world.motion.delta(t)
+        A, _ = image_motion(layers, anchors, swaying_world.T_base_head_rest, delta)
+        M = T_cam_head @ delta @ invert_pose(T_cam_head)
+        moved = anchors @ M[:3, :3].T + M[:3, 3]
+        exact = moved[:, :2] / moved[:, 2:] * K[[0, 1], [0, 1]] + K[:2, 2]
+        rest = anchors[:, :2] / anchors[:, 2:] * K[[0, 1], [0, 1]] + K[:2, 2]
+        errors.append(np.abs(rest @ A[:, :2].T + A[:, 2] - exact).max(1))
+        motion.append(np.abs(exact - rest).max())
+    errors = np.concatenate(errors)
+    assert max(motion) > 2.0  # the head does move by pixels
+    assert np.median(errors) < 1.2 and errors.max() < 3.0  # parallax the affine map cannot follow

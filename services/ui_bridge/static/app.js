@@ -120,7 +120,9 @@ function render() {
   const p = session && session.preview;
   $("p-duration").textContent = p ? `${p.duration_s.toFixed(1)} s` : "-";
   $("p-speed").textContent = p ? `${p.peak_comb_speed.toFixed(3)} m/s (${(p.peak_comb_speed * 100).toFixed(1)} cm/s)` : "-";
-  $("p-force").textContent = p ? `${p.expected_force_n.toFixed(1)} N` + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-";
+  // 0 means the planner made no force estimate: say so rather than promise a force-free stroke.
+  const force = p && p.expected_force_n > 0 ? `${p.expected_force_n.toFixed(1)} N` : "not estimated";
+  $("p-force").textContent = p ? force + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-";
   renderArm();
   renderServices();
   const stroke = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id;
