@@ -73,7 +73,9 @@ def test_service_survives_garbage_on_each_input(router_env, bus_settings, servic
             sent = {}
             for topic in inputs_of(service):
                 pub = bus.raw_publisher(topic)
-                time.sleep(0.2)
+                # Up (liveliness) comes before a service has built its world or loaded its network
+                # and subscribed: wait for its subscription, the only one on this router.
+                _wait(lambda: pub.matching_status.matching, 60, f"{service} to subscribe to {topic}")
                 for payload in _garbage(topic):
                     pub.put(payload)
                     time.sleep(0.02)  # latest-only topics keep one message: give the service time to take each

@@ -25,6 +25,7 @@ def test_up_status_and_clean_stop(up_env):
         assert status is not None and status.returncode == 0, status.stdout + status.stderr
         for name in SERVICES:
             assert f"{name}" in status.stdout and "down" not in status.stdout
+        time.sleep(2.0)  # the launcher's own liveliness view refreshes every 0.5 s
         children = psutil.Process(up.pid).children(recursive=True)
         assert len(children) >= len(SERVICES) + 1  # the services and the router
         t = time.monotonic()
