@@ -1,0 +1,84 @@
+"""`hairbot eval-segmenter`: IoU/F1 per style, colour and view on a held-out simulated split, the
+network's raw mask (probability > 0.5) beside the refined one (smoothing off: one image each), and
+a picture of masks overlaid. Writes a markdown table and a JSON file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from services.segmenter.datasets import read_mask, read_rgb, sim_folder
+from services.segmenter.metrics import grouped_scores, mask_score, mean_score
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("eval-segmenter", help="IoU/F1 per style, colour and view on a held-out simulated split")
+    p.add_argument("--sim-dir", required=True, type=Path, help="folder of `hairbot sim dataset`")
+    p.add_argument("--split", default="test", help="split to score (default test)")
+    p.add_argument("--weights", type=Path, default=None, help="weights file (default: the shipped one)")
+    p.add_argument("--out", required=True, type=Path, help="folder for eval.md, eval.json, overlays.png")
+    p.set_defaults(func=run)
+
+
+def _depth(folder: Path) -> tuple[np.ndarray | None, np.ndarray | None]:
+    depth = cv2.imread(str(folder / "depth.png"), cv2.IMREAD_UNCHANGED)
+    camera = folder / "camera.json"
+    K = np.array(json.loads(camera.read_text())["K"]) if camera.is_file() else None
+    return depth, K
+
+
+def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
+    raw, refined, metas, tiles = [], [], [], []
+    for i, files in enumerate(data.files):
+        rgb = read_rgb(files.rgb)
+        truth = read_mask(files.mask, rgb.shape[:2])
+        depth, K = _depth(files.rgb.parent)
+        result = segmenter.segment_image(rgb, depth, K)
+        raw.append(mask_score(result.probability > 0.5, truth))
+        refined.append(mask_score(result.mask, truth))
+        metas.append(data.meta(i))
+        if len(tiles) < 8:
+            tile = rgb.copy()
+            tile[result.mask] = (0.5 * tile[result.mask] + (0, 110, 127)).astype(np.uint8)
+            cv2.drawContours(tile, cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0], -1, (255, 200, 0), 2)
+            tiles.append(cv2.resize(tile, (320, 240)))
+    table = {"all": {"raw": mean_score(raw).__dict__, "refined": mean_score(refined).__dict__}}
+    for key in ("style", "color", "view"):
+        r, f = grouped_scores(raw, metas, key), grouped_scores(refined, metas, key)
+        table[key] = {v: {"raw": r[v].__dict__, "refined": f[v].__dict__} for v in f}
+    return table, tiles
+
+
+def markdown(table: dict, split: str, weights: str) -> str:
+    lines = [f"Held-out split `{split}`, weights `{weights}`: mean IoU / F1 per image, raw network mask "
+             "(probability > 0.5) and refined mask.", "", "| group | value | n | raw IoU | raw F1 | refined IoU | refined F1 |",
+             "|---|---|---|---|---|---|---|"]
+    rows = [("all", "all", table["all"])] + [(k, v, s) for k in ("style", "color", "view") for v, s in table[k].items()]
+    for group, value, s in rows:
+        lines.append(f"| {group} | {value} | {s['refined']['count']} | {s['raw']['iou']:.3f} | {s['raw']['f1']:.3f} | "
+                     f"{s['refined']['iou']:.3f} | {s['refined']['f1']:.3f} |")
+    return "\n".join(lines) + "\n"
+
+
+def run(args: argparse.Namespace) -> int:
+    from services.segmenter.model import DEFAULT_WEIGHTS_PATH
+    from services.segmenter.segment import Segmenter
+
+    weights = args.weights or DEFAULT_WEIGHTS_PATH
+    data = sim_folder(args.sim_dir).split(args.split)
+    if len(data) == 0:
+        print(f"hairbot eval-segmenter: no samples in split {args.split!r} of {args.sim_dir}")
+        return 1
+    table, tiles = evaluate(Segmenter.from_weights(weights), data)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "eval.json").write_text(json.dumps(table, indent=1))
+    (args.out / "eval.md").write_text(markdown(table, args.split, str(weights)))
+    rows = [np.hstack(tiles[i:i + 4] + [np.zeros_like(tiles[0])] * (4 - len(tiles[i:i + 4]))) for i in range(0, len(tiles), 4)]
+    cv2.imwrite(str(args.out / "overlays.png"), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
+    print(markdown(table, args.split, str(weights)))
+    return 0

@@ -1,0 +1,26 @@
+"""`hairbot eval-segmenter` on a tiny simulated-layout folder: tables per group, raw and refined."""
+
+import json
+from pathlib import Path
+
+import torch
+
+from common.cli import main as hairbot
+from services.segmenter.model import HairSegNet, ModelConfig, save_weights
+
+
+def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path) -> None:
+    data = write_sim(tmp_path / "sim", n_train=2, n_test=5)
+    torch.manual_seed(0)
+    weights = tmp_path / "w.pt"
+    save_weights(HairSegNet(ModelConfig(input_width=96, input_height=72)), weights)
+    out = tmp_path / "eval"
+    assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--weights", str(weights), "--out", str(out)]) == 0
+    table = json.loads((out / "eval.json").read_text())
+    assert table["all"]["refined"]["count"] == 5
+    assert set(table["style"]) == {"curly", "straight"} and set(table["view"]) == {"left"}
+    for scores in (table["all"]["raw"], table["all"]["refined"]):
+        assert 0.0 <= scores["iou"] <= scores["f1"] <= 1.0
+    assert "| all | all | 5 |" in (out / "eval.md").read_text() and (out / "overlays.png").stat().st_size > 1000
+    assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--split", "nope", "--weights", str(weights),
+                    "--out", str(out)]) == 1
