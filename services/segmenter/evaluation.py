@@ -22,6 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--split", default="test", help="split to score (default test)")
     p.add_argument("--weights", type=Path, default=None, help="weights file (default: the shipped one)")
     p.add_argument("--out", required=True, type=Path, help="folder for eval.md, eval.json, overlays.png")
+    p.add_argument("--photos", nargs="*", type=Path, default=[], help="real photos (no labels) to segment into photos.png")
     p.set_defaults(func=run)
 
 
@@ -30,6 +31,13 @@ def _depth(folder: Path) -> tuple[np.ndarray | None, np.ndarray | None]:
     camera = folder / "camera.json"
     K = np.array(json.loads(camera.read_text())["K"]) if camera.is_file() else None
     return depth, K
+
+
+def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The colour image with the predicted hair tinted cyan."""
+    out = rgb.copy()
+    out[mask] = (0.5 * out[mask] + (0, 110, 127)).astype(np.uint8)
+    return out
 
 
 def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
@@ -43,8 +51,7 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
         refined.append(mask_score(result.mask, truth))
         metas.append(data.meta(i))
         if len(tiles) < 8:
-            tile = rgb.copy()
-            tile[result.mask] = (0.5 * tile[result.mask] + (0, 110, 127)).astype(np.uint8)
+            tile = overlay(rgb, result.mask)
             cv2.drawContours(tile, cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0], -1, (255, 200, 0), 2)
             tiles.append(cv2.resize(tile, (320, 240)))
     table = {"all": {"raw": mean_score(raw).__dict__, "refined": mean_score(refined).__dict__}}
@@ -78,7 +85,22 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "eval.json").write_text(json.dumps(table, indent=1))
     (args.out / "eval.md").write_text(markdown(table, args.split, str(weights)))
-    rows = [np.hstack(tiles[i:i + 4] + [np.zeros_like(tiles[0])] * (4 - len(tiles[i:i + 4]))) for i in range(0, len(tiles), 4)]
-    cv2.imwrite(str(args.out / "overlays.png"), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))
+    _write_grid(args.out / "overlays.png", tiles)
+    if args.photos:
+        segmenter = Segmenter.from_weights(weights)
+        shots = []
+        for path in args.photos:
+            rgb = read_rgb(path)
+            scale = 480 / rgb.shape[0]
+            rgb = cv2.resize(rgb, (int(rgb.shape[1] * scale) // 4 * 4, 480))
+            shots.append(cv2.resize(overlay(rgb, segmenter.segment_image(rgb).mask), (320, 240)))
+        _write_grid(args.out / "photos.png", shots)
     print(markdown(table, args.split, str(weights)))
     return 0
+
+
+def _write_grid(path: Path, tiles: list[np.ndarray], columns: int = 4) -> None:
+    blank = np.zeros_like(tiles[0])
+    rows = [np.hstack(tiles[i:i + columns] + [blank] * (columns - len(tiles[i:i + columns])))
+            for i in range(0, len(tiles), columns)]
+    cv2.imwrite(str(path), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR))

@@ -15,7 +15,10 @@ def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path)
     weights = tmp_path / "w.pt"
     save_weights(HairSegNet(ModelConfig(input_width=96, input_height=72)), weights)
     out = tmp_path / "eval"
-    assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--weights", str(weights), "--out", str(out)]) == 0
+    photo = next(data.glob("test/*/rgb.png"))
+    assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--weights", str(weights), "--out", str(out),
+                    "--photos", str(photo)]) == 0
+    assert (out / "photos.png").stat().st_size > 1000
     table = json.loads((out / "eval.json").read_text())
     assert table["all"]["refined"]["count"] == 5
     assert set(table["style"]) == {"curly", "straight"} and set(table["view"]) == {"left"}
