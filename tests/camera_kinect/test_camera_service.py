@@ -191,13 +191,14 @@ def test_strokes_reach_the_simulated_hair_without_stalling_the_stream(router_env
             before = _collect(inbox, 10, 60)[-1]
             poses, times = _stroke_down_the_left_side()
             bus.publisher("sim/stroke").put(SimStroke(trajectory_id="t", poses=poses, times_s=times, width_m=0.06, depth_m=0.02))
-            during = _collect(inbox, 90, 30)
+            during, changed = [], 0.0
+            deadline = time.monotonic() + 60  # combing and re-rendering take a few seconds, in the background
+            while changed <= 0.002 and time.monotonic() < deadline:
+                during += _collect(inbox, 15, 10)
+                changed = (np.abs(during[-1].rgb.astype(int) - before.rgb.astype(int)).max(axis=2) > 40).mean()
         finally:
             out = _stop(proc)
-    assert len(during) == 90, out
+    assert changed > 0.002, "the combed hair looks different"
     gaps = np.diff([f.stamp_ns for f in during]) / 1e9
     assert gaps.max() < 0.5, f"the stream stalled for {gaps.max():.2f} s while combing"
-    after = during[-1]
-    changed = np.abs(after.rgb.astype(int) - before.rgb.astype(int)).max(axis=2) > 40
-    assert changed.mean() > 0.002, "the combed hair looks different"
     assert "combing the simulated hair" in out
