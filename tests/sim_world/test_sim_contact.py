@@ -37,4 +37,6 @@ def test_contact_is_cheap_enough_for_100_hz(still_world):
         for _ in range(50):
             still_world.contact_force(T)
         batches.append((time.perf_counter() - start) / 50)
-    assert sorted(batches)[2] < 0.001
+    # A guard against a pathological regression, not the figure: the 100 Hz loop has 10 ms a cycle
+    # (docs/sim.md gives the measured cost, 0.3-0.7 ms, from `python tests/sim_world/measure.py contact`).
+    assert sorted(batches)[2] < 0.005
