@@ -17,9 +17,9 @@ from services.trajectory.limits import SafetyLimits, validate
 from services.trajectory.stroke_plan import PlannerSettings, branches
 from services.trajectory.timing import TimedTrajectory, TimingSettings, time_trajectory
 
-# Where the press goes: the upper right side of the head (head frame, see services/sim_world/head.py),
+# Where the press goes: the upper left side of the head (head frame, see services/sim_world/head.py),
 # which the arm reaches from HOME without leaving the workspace box.
-PRESS_DIRECTION_HEAD = np.array([0.0, -0.71, 0.71])
+PRESS_DIRECTION_HEAD = np.array([0.0, 0.71, 0.71])
 
 
 def preview_of(trajectory: TimedTrajectory, comb_poses: np.ndarray, trajectory_id: str | None = None) -> TrajectoryPreview:

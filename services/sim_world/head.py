@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 DEFAULT_CENTRE_M = (
-    0.50,
+    0.40,
     0.10,
-    0.30,
-)  # the system's default scene: every typical stroke reachable (services/trajectory/KINEMATICS.md)
+    0.55,
+)  # the system's default scene: where the JACO reaches the most clicked strokes (services/trajectory/KINEMATICS.md)
 SKIN, CLOTH = 0, 1  # material ids returned by Head.material
 
 

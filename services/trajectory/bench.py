@@ -1,9 +1,10 @@
 """Benchmark: a 100-point pixel path to a timed, validated trajectory, beside pytorch-kinematics' IK.
 
-The scene is the shared default (head at base (0.50, 0.10, 0.30), "right" camera view, a sphere
-of radius 0.09 m); the stroke runs down the right side of the head. The arm starts where it would
-after positioning above the stroke (the approach pose's IK solution, computed before timing), so
-the timed run is the common case: one IK pass, no fallback search over seeds.
+The scene is the shared default (head at `DEFAULT_CENTRE_M` of services/sim_world/head.py,
+"right" camera view, a sphere of radius 0.09 m); the stroke runs down the right side of the
+head. The arm starts where it would after positioning above the stroke (the approach pose's IK
+solution, computed before timing), so the timed run is the common case: one IK pass, no
+fallback search over seeds.
 
 The peer is `pk.PseudoInverseIK` solving the same target poses as one batch, after a warm-up call
 (its first call is ~7x slower): once with its default settings plus the 10 random restarts it

@@ -5,14 +5,17 @@ For every (style, seed) the simulated world (services/sim_world, person still) i
 by `EDGE_MARGIN_PX` (a user aims at hair, not at its outline, where the Kinect has no depth). Each
 click is planned as the system would: `FramePlanner` traces the path ("image" and "straight",
 default direction), the hair plane is the segmenter's robust fit to the masked depth, and
-`plan_stroke` plans from Kinova's HOME position under `SafetySettings().limits(0.05)`.
+`plan_stroke` plans from Kinova's HOME position under `SafetySettings().limits(0.05)`, or with
+`--start ready` from the view's ready configuration (ready.py: where the arm waits to comb that
+side of the head, reached from HOME by a validated move).
 
-Printed per view: clicks that gave a path, the share of those that gave an ok trajectory, the
-failure reasons (the most frequent IK failure of the plan, or the violated checks), and the
-wall time of `plan_stroke` (ms). Not a test: it renders ~6 s per view and takes minutes.
+Printed per view, per style and overall: clicks that gave a path, the share of those that gave
+an ok trajectory, the failure reasons (the most frequent IK failure of the plan, or the violated
+checks), and the wall time of `plan_stroke` (ms). Not a test: it renders ~6 s per view and
+takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
-        [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--json]
+        [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready] [--json]
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import argparse
 import json
 import time
 from collections import Counter
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -35,8 +38,9 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.hair_plane import HairPlane
+from services.trajectory.ready import ready_configuration
 from services.trajectory.safety_settings import SafetySettings
-from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
+from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, fallback_seeds, plan_stroke
 
 METHODS = ("image", "straight")
 EDGE_MARGIN_PX = 4
@@ -45,6 +49,7 @@ COMB_SPEED_M_S = 0.05
 
 @dataclass(frozen=True)
 class ClickOutcome:
+    style: str
     view: str
     method: str
     click: tuple[float, float]
@@ -82,50 +87,59 @@ def describe(plan: StrokePlan) -> str:
 
 
 def study_frame(
-    frame: SimFrame,
-    clicks: np.ndarray,
-    safety: SafetySettings,
-    settings: PlannerSettings,
-    q_start: np.ndarray = jm.HOME_Q,
+    frame: SimFrame, style: str, clicks: np.ndarray, safety: SafetySettings, settings: PlannerSettings, start: str = "home"
 ) -> list[ClickOutcome]:
-    """Plan every click of one frame with both methods; one outcome per (click, method)."""
+    """Plan every click of one frame with both methods; one outcome per (click, method).
+
+    start: "home" (Kinova's HOME) or "ready" (the view's ready configuration, reached from HOME;
+    every click fails as "no_ready" when there is none).
+    """
     found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
     if found is None:
         raise ValueError(f"{frame.view}: too few hair pixels with depth to fit the hair plane")
     plane = HairPlane(found.point, found.normal)
     limits = safety.limits(COMB_SPEED_M_S)
+    q_start = jm.HOME_Q
+    if start == "ready":
+        seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
+        q_start = ready_configuration(plane.in_base(frame.T_base_cam)[1], jm.HOME_Q, limits, seeds, settings.tool, settings.ik, settings.timing)
+        if q_start is None:
+            return [ClickOutcome(style, frame.view, m, (float(c[0]), float(c[1])), "no_ready", 0.0, 0, 0.0) for c in clicks for m in METHODS]
     planner = FramePlanner(frame.rgb, frame.hair_mask)
     outcomes = []
     for click in clicks:
-        start = (float(click[0]), float(click[1]))
+        xy = (float(click[0]), float(click[1]))
         for method in METHODS:
             try:
-                pixels = planner.plan(start, method).points
+                pixels = planner.plan(xy, method).points
             except PlanError as exc:
-                outcomes.append(ClickOutcome(frame.view, method, start, f"path:{exc.reason}", 0.0, 0, 0.0))
+                outcomes.append(ClickOutcome(style, frame.view, method, xy, f"path:{exc.reason}", 0.0, 0, 0.0))
                 continue
             began = time.perf_counter()
             try:
                 plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings)
             except MissingDepthError:
-                outcomes.append(ClickOutcome(frame.view, method, start, "depth", 0.0, len(pixels), 0.0))
+                outcomes.append(ClickOutcome(style, frame.view, method, xy, "depth", 0.0, len(pixels), 0.0))
                 continue
             ms = (time.perf_counter() - began) * 1e3
             tips = plan.comb.poses[plan.comb.stroke, :3, 3]
             length = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
-            outcomes.append(ClickOutcome(frame.view, method, start, describe(plan), ms, len(pixels), length))
+            outcomes.append(ClickOutcome(style, frame.view, method, xy, describe(plan), ms, len(pixels), length))
     return outcomes
 
 
 def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
-    """Per view (and "all"): paths planned, ok rate among them, reasons, plan time and stroke length."""
+    """Per view, per style and overall: paths planned, ok rate among them, reasons, plan time (ms,
+    all plans and ok ones) and the median stroke length (m) of ok and failed plans."""
+    groups = {view: [o for o in outcomes if o.view == view] for view in sorted({o.view for o in outcomes})}
+    groups |= {style: [o for o in outcomes if o.style == style] for style in sorted({o.style for o in outcomes})}
+    groups["all"] = outcomes
     summary = {}
-    for view in sorted({o.view for o in outcomes}) + ["all"]:
-        mine = [o for o in outcomes if view in ("all", o.view)]
+    for name, mine in groups.items():
         planned = [o for o in mine if not o.outcome.startswith("path:")]
         ok = [o for o in planned if o.outcome == "ok"]
         ms = np.array([o.plan_ms for o in planned if o.plan_ms > 0] or [np.nan])
-        summary[view] = {
+        summary[name] = {
             "clicks_x_methods": len(mine),
             "paths": len(planned),
             "ok": len(ok),
@@ -134,6 +148,7 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
             "plan_ms_median": round(float(np.nanmedian(ms)), 1),
             "plan_ms_p90": round(float(np.nanpercentile(ms, 90)), 1),
             "plan_ms_max": round(float(np.nanmax(ms)), 1),
+            "plan_ms_median_ok": round(float(np.median([o.plan_ms for o in ok])), 1) if ok else None,
             "stroke_m_median_ok": round(float(np.median([o.stroke_m for o in ok])), 3) if ok else None,
             "stroke_m_median_failed": round(float(np.median([o.stroke_m for o in planned if o.outcome != "ok"] or [np.nan])), 3),
         }
@@ -142,7 +157,7 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
 
 def run_study(
     clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
-    centre: tuple[float, float, float], settings: PlannerSettings | None = None,
+    centre: tuple[float, float, float], start: str = "home", settings: PlannerSettings | None = None,
 ) -> list[ClickOutcome]:
     """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`."""
     safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2])
@@ -151,8 +166,8 @@ def run_study(
     for style in styles:
         for seed in seeds:
             rng = np.random.default_rng(seed)
-            for view, frame in render_views(style, seed, centre, views).items():
-                outcomes += study_frame(frame, sample_clicks(frame.hair_mask, clicks, rng), safety, settings)
+            for frame in render_views(style, seed, centre, views).values():
+                outcomes += study_frame(frame, style, sample_clicks(frame.hair_mask, clicks, rng), safety, settings, start)
     return outcomes
 
 
@@ -163,13 +178,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0", help="comma-separated world seeds")
     parser.add_argument("--views", default=",".join(VIEWS))
     parser.add_argument("--centre", default=None, help="head centre x,y,z in the base frame, m (default: the sim's)")
+    parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
     parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
     args = parser.parse_args(argv)
     centre = tuple(float(v) for v in args.centre.split(",")) if args.centre else tuple(SafetySettings().head_centre)
     began = time.perf_counter()
     outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
-                         tuple(args.views.split(",")), centre)
-    result = {"centre_m": list(centre), "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
+                         tuple(args.views.split(",")), centre, args.start)
+    result = {"centre_m": list(centre), "start": args.start, "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
     if args.json:
         result["outcomes"] = [o.__dict__ for o in outcomes]
     print(json.dumps(result, indent=2))

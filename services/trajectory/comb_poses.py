@@ -13,7 +13,11 @@ p[t-1] - p[t+1], would point the frame backwards along the path; we follow the d
 The teeth tips sit `comb_depth_m` below the surface along -h. Before the stroke the comb comes
 straight down along -h from `approach_offset_m` above the first point, and after it leaves along
 +h to `retreat_offset_m` above the last point; both lines are sampled every `line_step_m` so that
-IK and timing follow them as straight lines rather than joint-space arcs.
+IK and timing follow them as straight lines rather than joint-space arcs. The stroke itself gets
+interpolated poses wherever neighbouring path points are farther apart than `line_step_m` or turn
+the comb by more than `turn_step_rad`: the arm moves linearly in joint space between IK
+waypoints, and across a 10-degree turn of a sharply curving path that straight joint move
+strayed ~1 cm from the comb's path (measured on the click study's paths).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from services.trajectory import jaco_model as jm
 from services.trajectory.depth_lookup import back_project, lookup_depth, smooth_along_path, to_base
 from services.trajectory.hair_plane import HairPlane
 
@@ -34,6 +39,11 @@ class StrokeGeometry:
     approach_offset_m: float = 0.05
     retreat_offset_m: float = 0.05
     line_step_m: float = 0.005
+    # The comb's direction follows the path's tangent over this much arc length either side: a
+    # comb ~6 cm wide cannot follow bends of the path shorter than that, and following them made
+    # the wrist joints turn ~50 rad per metre of stroke, which the timing must crawl through.
+    tangent_half_window_m: float = 0.015
+    turn_step_rad: float = float(np.radians(3.0))  # largest turn of the comb between neighbouring poses
     smoothing_points: int = 5  # moving average over this many path points (1 = none)
     window_radius_px: int = 1
     max_hole_radius_px: int = 8
@@ -43,6 +53,8 @@ class StrokeGeometry:
             raise ValueError("StrokeGeometry: comb depth must be >= 0 and approach/retreat offsets > 0")
         if self.line_step_m <= 0 or self.smoothing_points < 1:
             raise ValueError("StrokeGeometry: line_step_m must be > 0 and smoothing_points >= 1")
+        if self.turn_step_rad <= 0 or self.tangent_half_window_m < 0:
+            raise ValueError("StrokeGeometry: turn_step_rad must be > 0 and tangent_half_window_m >= 0")
 
 
 @dataclass(frozen=True)
@@ -50,18 +62,26 @@ class CombPoses:
     """Tool poses (M, 4, 4) in the base frame: approach line, then the stroke, then the retreat line."""
 
     poses: np.ndarray
-    stroke: slice  # where the stroke's poses (one per path pixel) lie in `poses`
+    stroke: slice  # where the stroke's poses lie in `poses`: one per path pixel, plus interpolated ones
     surface_points: np.ndarray  # (N, 3) hair surface under each path pixel, base frame, m
     filled: np.ndarray  # (N,) bool: depth came from a neighbour farther than the first window
 
 
-def stroke_rotations(points: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """Rotations (N, 3, 3) with columns x, y, z: z = -normal, y = projected path tangent."""
+def stroke_rotations(points: np.ndarray, normal: np.ndarray, half_window_m: float = 0.0) -> np.ndarray:
+    """Rotations (N, 3, 3) with columns x, y, z: z = -normal, y = projected path tangent.
+
+    The tangent at point t is p[t+] - p[t-], where t+ is the first point at least `half_window_m`
+    of arc length ahead (at least t + 1) and t- the last one at least as far behind (at most
+    t - 1), clamped to the ends: the paper's centred difference when half_window_m = 0.
+    """
     if len(points) < 2:
         raise ValueError("a stroke needs at least 2 points")
     normal = normal / np.linalg.norm(normal)
-    padded = np.vstack([points[:1], points, points[-1:]])
-    d = padded[2:] - padded[:-2]  # centred difference inside, one-sided at the ends
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    index = np.arange(len(points))
+    ahead = np.maximum(np.searchsorted(arc, arc + half_window_m, side="left"), index + 1)
+    behind = np.minimum(np.searchsorted(arc, arc - half_window_m, side="right") - 1, index - 1)
+    d = points[np.minimum(ahead, len(points) - 1)] - points[np.maximum(behind, 0)]
     in_plane = d - (d @ normal)[:, None] * normal
     length = np.linalg.norm(in_plane, axis=1)
     ok = length > 1e-9
@@ -81,6 +101,20 @@ def _line(start: np.ndarray, end: np.ndarray, step: float) -> np.ndarray:
     return start + (end - start) * (np.arange(count) / count)[:, None]
 
 
+def _interpolate(positions: np.ndarray, rotations: np.ndarray, step_m: float, turn_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (positions (N, 3), rotations (N, 3, 3)) with poses inserted between neighbours that are
+    more than step_m apart or turn by more than turn_rad: positions linear, rotations about one axis."""
+    turn = jm.rotation_error(rotations[1:], rotations[:-1])  # from each pose to the next, base axes
+    counts = np.maximum(np.ceil(np.linalg.norm(np.diff(positions, axis=0), axis=1) / step_m),
+                        np.ceil(np.linalg.norm(turn, axis=1) / turn_rad)).astype(int)
+    counts = np.maximum(counts, 1)
+    t = np.concatenate([np.arange(n) / n for n in counts])[:, None]
+    start = np.repeat(np.arange(len(counts)), counts)
+    inner_p = positions[start] + t * (positions[start + 1] - positions[start])
+    inner_R = jm.rotation_from_vector(t * turn[start]) @ rotations[start]
+    return np.vstack([inner_p, positions[-1:]]), np.concatenate([inner_R, rotations[-1:]])
+
+
 def comb_poses(
     pixels: np.ndarray,
     depth_mm: np.ndarray,
@@ -95,8 +129,8 @@ def comb_poses(
     z, filled = lookup_depth(depth_mm, pixels, geometry.window_radius_px, geometry.max_hole_radius_px)
     surface = smooth_along_path(to_base(back_project(pixels, z, K), T_base_cam), geometry.smoothing_points)
     _, normal = plane.in_base(T_base_cam)
-    rotations = stroke_rotations(surface, normal)
-    tips = surface - geometry.comb_depth_m * normal
+    rotations = stroke_rotations(surface, normal, geometry.tangent_half_window_m)
+    tips, rotations = _interpolate(surface - geometry.comb_depth_m * normal, rotations, geometry.line_step_m, geometry.turn_step_rad)
     approach = _line(surface[0] + geometry.approach_offset_m * normal, tips[0], geometry.line_step_m)
     retreat = _line(surface[-1] + geometry.retreat_offset_m * normal, tips[-1], geometry.line_step_m)[::-1]
     positions = np.vstack([approach, tips, retreat])

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 
-HEAD_CENTRE_M = np.array([0.50, 0.10, 0.30])  # the shared default scene (services/sim_world/head.py)
+from services.sim_world.head import DEFAULT_CENTRE_M
+
+HEAD_CENTRE_M = np.array(DEFAULT_CENTRE_M)  # the shared default scene
 HEAD_RADIUS_M = 0.09
 IMAGE_SIZE = (640, 480)  # (W, H)
 # Kinect v1 colour intrinsics as commonly calibrated (pixels).

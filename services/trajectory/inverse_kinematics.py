@@ -47,6 +47,11 @@ class IKSettings:
     error_damping: float = 1.0
     orientation_weight_m_per_rad: float = 0.1  # 1 deg of orientation error weighs like 1.7 mm
     max_step_rad: float = 0.15  # largest change of any joint in one iteration
+    # A pose whose weighted error shrank by less than this fraction over the last `stall_window`
+    # iterations stops: it sits at the edge of the workspace or a joint limit, and iterating it to
+    # max_iterations took ~90 % of the planning time of an unreachable stroke.
+    stall_fraction: float = 0.1
+    stall_window: int = 10
     max_joint_jump_rad: float = 0.35  # largest change of any joint between neighbouring poses
 
 
@@ -98,7 +103,7 @@ def solve_batch(
     """Solve N independent poses (N, 4, 4) from seeds (N, 6).
 
     Returns q (N, 6), position errors (N,) in m, orientation errors (N,) in rad, and (N,) bool:
-    a bounded joint sits at its limit. Converged poses stop moving; the rest iterate on.
+    a bounded joint sits at its limit. Converged and stalled poses stop moving; the rest iterate on.
     """
     q = np.array(seeds, dtype=np.float64)
     weight = np.array([1.0, 1.0, 1.0] + [settings.orientation_weight_m_per_rad] * 3)
@@ -108,12 +113,17 @@ def solve_batch(
     active = np.arange(len(q))
     pos_err = np.full(len(q), np.inf)
     rot_err = np.full(len(q), np.inf)
-    for _ in range(settings.max_iterations + 1):
+    checkpoint = np.full(len(q), np.inf)  # weighted error `stall_window` iterations ago
+    for iteration in range(settings.max_iterations + 1):
         J, poses = jm.jacobian(q[active], tool)
         dp, dr = _pose_errors(targets[active], poses)
         pos_err[active] = np.linalg.norm(dp, axis=1)
         rot_err[active] = np.linalg.norm(dr, axis=1)
         done = (pos_err[active] < settings.converged_position_m) & (rot_err[active] < settings.converged_orientation_rad)
+        if iteration % settings.stall_window == 0:
+            now = np.hypot(pos_err[active], settings.orientation_weight_m_per_rad * rot_err[active])
+            done |= now > (1.0 - settings.stall_fraction) * checkpoint[active]
+            checkpoint[active] = now
         active = active[~done]
         if active.size == 0:
             break

@@ -95,7 +95,7 @@ class Tool:
         object.__setattr__(self, "T_ee_tool", matrix)
 
 
-def comb_tool(handle_m: float = 0.10, teeth_m: float = 0.03) -> Tool:
+def comb_tool(handle_m: float = 0.10, teeth_m: float = 0.03, tilt_rad: float = 0.0) -> Tool:
     """A comb held by its handle along the hand's axis, as a person holds one; origin at the teeth tips.
 
     The spine runs along the hand's axis (tool x = end-effector z) and the teeth stick out sideways
@@ -105,13 +105,19 @@ def comb_tool(handle_m: float = 0.10, teeth_m: float = 0.03) -> Tool:
     axis), so this choice costs no reach. A comb pointing straight out of the hand (teeth along
     end-effector z) is a `Tool` too, but puts the wrist ~0.3 m farther from the head and reaches
     far less of it (KINEMATICS.md).
+
+    `tilt_rad` > 0 raises the handle out of the hair: the hand's axis leans from the spine toward
+    the teeth by that angle, so turning the comb about its teeth is partly a turn of joint 6. It
+    helps strokes on the sides of the head and costs those seen from the front (KINEMATICS.md).
     """
-    matrix = np.eye(4)
-    matrix[:3, 0] = [0.0, 0.0, 1.0]
-    matrix[:3, 1] = [-1.0, 0.0, 0.0]
-    matrix[:3, 2] = [0.0, -1.0, 0.0]
-    matrix[:3, 3] = [0.0, -teeth_m, handle_m]
-    return Tool("comb", matrix)
+    lean = np.array([np.cos(tilt_rad), 0.0, np.sin(tilt_rad)])  # the hand's axis, tool coordinates
+    teeth = np.array([0.0, 0.0, 1.0])
+    away = lean * (teeth @ lean) - teeth  # end-effector y: square to the hand, away from the teeth
+    away /= np.linalg.norm(away)
+    T_tool_ee = np.eye(4)
+    T_tool_ee[:3, :3] = np.column_stack([np.cross(away, lean), away, lean])
+    T_tool_ee[:3, 3] = -teeth_m * teeth - handle_m * lean
+    return Tool("comb", np.linalg.inv(T_tool_ee))
 
 
 def forward_kinematics_frames(q: np.ndarray) -> np.ndarray:
@@ -180,3 +186,17 @@ def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
         axis = axis / np.linalg.norm(axis, axis=-1, keepdims=True)
         vector = np.where(near_pi[..., None], axis * np.pi, vector)
     return vector
+
+
+def rotation_from_vector(vector: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3) (axis times angle, rad): Rodrigues."""
+    vector = np.asarray(vector, dtype=np.float64)
+    angle = np.linalg.norm(vector, axis=-1)[..., None, None]
+    x, y, z = vector[..., 0], vector[..., 1], vector[..., 2]
+    zero = np.zeros_like(x)
+    skew = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1), np.stack([-y, x, zero], -1)], -2)
+    # sin(a)/a and (1 - cos(a))/a^2, with their limits 1 and 1/2 at a = 0.
+    safe = np.where(angle < 1e-9, 1.0, angle)
+    first = np.where(angle < 1e-9, 1.0, np.sin(safe) / safe)
+    second = np.where(angle < 1e-9, 0.5, (1.0 - np.cos(safe)) / safe**2)
+    return np.eye(3) + first * skew + second * skew @ skew

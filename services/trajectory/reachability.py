@@ -5,7 +5,7 @@ view named first in its label, planned from Kinova's HOME position with the hair
 that view (the paper's single plane per view), and validated with a workspace box of +-0.45 m
 around the head and the head as a keep-out sphere.
 
-    python -m services.trajectory.reachability --centre 0.50,0.00,0.35 [--comb side|axial]
+    python -m services.trajectory.reachability [--centre X,Y,Z] [--comb side|axial]
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ def reachability(centre: np.ndarray, tool: jm.Tool | None = None) -> dict[str, s
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--centre", default="0.50,0.00,0.35", help="head centre x,y,z in the base frame, m")
+    default = ",".join(f"{v:.2f}" for v in hs.HEAD_CENTRE_M)
+    parser.add_argument("--centre", default=default, help="head centre x,y,z in the base frame, m")
     parser.add_argument("--comb", choices=("side", "axial"), default="side", help="side: comb_tool(); axial: teeth along the hand")
     args = parser.parse_args()
     centre = np.array([float(v) for v in args.centre.split(",")])

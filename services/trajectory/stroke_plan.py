@@ -9,17 +9,20 @@ Choosing the arm configuration ("branch"): a 6-joint arm reaches most poses in s
 the frame turned by pi (`comb_poses.turned_half`). IK seeded from the arm's current state picks
 the branch nearest to it; it is kept if the whole path is reachable and the Jacobian's smallest
 singular value stays above `min_singular_value` along it (away from the wrist singularity, where
-joints 4 and 6 would have to spin and the stroke would crawl). Otherwise a fixed set of seeds
-spread over the joint ranges is tried (continuous joints unwrapped toward the current state), and
-then the reachable but poorly conditioned branches, best conditioned first. Each reachable branch
-is timed and validated in turn; the first that passes is the plan. A branch can be reachable and
-still fail, e.g. when the joint-space transit from the current state leaves the workspace box.
+joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the ready configuration
+of this side of the head (`ready.py`) seeds the IK, then a fixed set of seeds spread over the
+joint ranges (continuous joints unwrapped toward the current state), and then the reachable but
+poorly conditioned branches, best conditioned first. Each reachable branch is timed and
+validated in turn, first with a straight joint move from the current state to the approach, then
+(if that leaves the workspace box or crosses the head) through the ready configuration; the
+first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from functools import cache
 
 import numpy as np
 
@@ -28,6 +31,7 @@ from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses
 from services.trajectory.hair_plane import HairPlane
 from services.trajectory.inverse_kinematics import IKSettings, PathIK, solve_batch, solve_path
 from services.trajectory.limits import SafetyLimits, Violation, validate
+from services.trajectory.ready import ready_configuration
 from services.trajectory.timing import TimedTrajectory, TimingSettings, time_trajectory
 
 
@@ -73,12 +77,19 @@ def _conditioning(q: np.ndarray, tool: jm.Tool) -> float:
     return float(np.min(np.linalg.svd(J, compute_uv=False)[:, -1]))
 
 
-def branches(poses: np.ndarray, q_current: np.ndarray, settings: PlannerSettings) -> Iterator[tuple[np.ndarray, PathIK]]:
+def branches(
+    poses: np.ndarray,
+    q_current: np.ndarray,
+    settings: PlannerSettings,
+    preferred: Callable[[], tuple[np.ndarray, ...]] = tuple,
+) -> Iterator[tuple[np.ndarray, PathIK]]:
     """Candidate (targets, IK) pairs, best first; see the module docstring.
 
-    Yields reachable, well-conditioned branches from the current state, then from the fallback
-    seeds (nearest first), then the remaining reachable ones by conditioning, and finally, if
-    nothing was reachable, the attempt with the fewest failures (for its report).
+    Yields reachable, well-conditioned branches from the current state, then from the seeds that
+    `preferred()` returns (called only once the current state's branches are used up: the ready
+    configuration costs ~0.1-0.3 s), then from the fallback seeds (nearest first), then the
+    remaining reachable ones by conditioning, and finally, if nothing was reachable, the attempt
+    with the fewest failures (for its report).
     """
     frames = (poses, turned_half(poses))
     weak: list[tuple[float, np.ndarray, PathIK]] = []
@@ -99,6 +110,11 @@ def branches(poses: np.ndarray, q_current: np.ndarray, settings: PlannerSettings
         result = solve_path(targets, q_current, settings.tool, settings.joints, settings.ik)
         if sort(targets, result):
             yield targets, result
+    for start in preferred():
+        for targets in frames:
+            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik)
+            if sort(targets, result):
+                yield targets, result
     seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
     continuous = ~settings.joints.bounded
     for targets in frames:
@@ -140,22 +156,43 @@ def plan_stroke(
     always returns a plan: `ok`, or with the IK report / violations that say why not.
     """
     settings = settings or PlannerSettings()
-    q_current = np.asarray(q_current, dtype=np.float64)
     comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry)
+    return plan_poses(comb, q_current, safety, settings)
+
+
+def plan_poses(comb: CombPoses, q_current: np.ndarray, safety: SafetyLimits, settings: PlannerSettings | None = None) -> StrokePlan:
+    """Plan the comb poses of one stroke (approach, stroke, retreat) from joint angles q_current (6,)."""
+    settings = settings or PlannerSettings()
+    q_current = np.asarray(q_current, dtype=np.float64)
+
+    @cache
+    def ready() -> tuple[np.ndarray, ...]:
+        """The ready configuration of this side of the head (ready.py), or nothing; on first use."""
+        seeds = np.vstack([q_current, fallback_seeds(settings.fallback_seeds, settings.joints)])
+        found = ready_configuration(-comb.poses[0, :3, 2], q_current, safety, seeds, settings.tool, settings.ik, settings.timing)
+        return () if found is None else (found,)
+
+    def vias() -> Iterator[np.ndarray | None]:
+        yield None  # straight from the current state to the approach
+        yield from ready()
+
     best: StrokePlan | None = None
-    for targets, ik in branches(comb.poses, q_current, settings):
+    for targets, ik in branches(comb.poses, q_current, settings, ready):
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)
         if not ik.reachable:  # only offered once no reachable branch is left
             return best or StrokePlan(used, ik, None, ())
         q, stroke = ik.q, comb.stroke
-        # Rest at every corner: the current state, the top of the approach, both ends of the stroke.
-        pieces = [np.array([q_current, q[0]]), q[: stroke.start + 1], q[stroke], q[stroke.stop - 1 :]]
-        trajectory = time_trajectory(pieces, settings.tool, settings.joints, settings.timing)
-        plan = StrokePlan(used, ik, trajectory, tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current)))
-        if plan.ok:
-            return plan
-        # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
-        if best is None or len(plan.violations) < len(best.violations):
-            best = plan
+        # Rest at every corner: the current state, (the ready pose,) the top of the approach, both
+        # ends of the stroke. Straight to the approach first; through the ready pose if that fails.
+        for via in vias():
+            lead = [np.array([q_current, q[0]])] if via is None else [np.array([q_current, via]), np.array([via, q[0]])]
+            pieces = lead + [q[: stroke.start + 1], q[stroke], q[stroke.stop - 1 :]]
+            trajectory = time_trajectory(pieces, settings.tool, settings.joints, settings.timing)
+            plan = StrokePlan(used, ik, trajectory, tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current)))
+            if plan.ok:
+                return plan
+            # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
+            if best is None or len(plan.violations) < len(best.violations):
+                best = plan
     assert best is not None, "branches() always yields at least one candidate"
     return best

@@ -4,8 +4,14 @@ A trajectory is a list of pieces, each a run of joint waypoints that starts and 
 (the transit to the approach; approach line + stroke + retreat line). Each piece is timed as one
 path, not as a chain of joint-space segments:
 
-1. The waypoints (densified to <= 0.02 rad steps) get a path length s: the comb's arc length,
-   plus a small weight on joint motion so that a piece where only joints turn still has length.
+1. The waypoints (densified to <= 0.02 rad steps) get a path length s in "comb metres at full
+   speed": each step counts for the time it takes at the comb speed limit or at the joints'
+   velocity limits, whichever is longer, times the comb speed limit. Where only the comb limits,
+   s is the comb's arc length; where a joint limits (the wrist turning fast on a bending stroke,
+   a transit swinging the base), s stretches, so that |q'| stays within v_joint / v_comb and no
+   single spot forces the whole piece to crawl. (With s = comb length plus 0.01 m per rad of
+   joint motion, a 0.8 m transit took 65 s at a 0.05 m/s comb limit; now 37 s; the stroke of
+   the same plan 22 s, now 19 s: `click_study` paths, KINEMATICS.md.)
 2. A uniform cubic B-spline q(u) through control points resampled every `spline_step_m` of s
    (`bspline.py`) makes the joint path C2, with exact bounds on |q'|, |q''|, |q'''| per joint.
 3. The chain rule turns joint limits into bounds on the path parameter u: joint velocity is
@@ -41,7 +47,6 @@ class TimingSettings:
     comb_speed_m_s: float = 0.05  # user setting
     control_rate_hz: float = 100.0
     spline_step_m: float = 0.005  # control-point spacing along the path
-    joint_length_weight_m_per_rad: float = 0.01  # path length per rad of joint motion, beside the comb's metres
     bound_margin: float = 0.98  # use this fraction of each derived path-parameter bound
 
     def __post_init__(self) -> None:
@@ -105,10 +110,10 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     dt = 1.0 / settings.control_rate_hz
     dense = _densify(q) if len(q) > 1 else q
     comb = jm.forward_kinematics(dense, tool)[:, :3, 3]
-    steps = np.hypot(
-        np.linalg.norm(np.diff(comb, axis=0), axis=1),
-        settings.joint_length_weight_m_per_rad * np.linalg.norm(np.diff(dense, axis=0), axis=1),
-    )
+    # Path length in "comb metres at full speed": each step counts for the time it needs at the
+    # comb speed limit or at the joints' velocity limits, whichever is longer, times the comb speed.
+    joint_time = np.max(np.abs(np.diff(dense, axis=0)) / limits.velocity, axis=1)
+    steps = np.maximum(np.linalg.norm(np.diff(comb, axis=0), axis=1), settings.comb_speed_m_s * joint_time)
     s = np.concatenate([[0.0], np.cumsum(steps)])
     if s[-1] < 1e-9:  # nothing moves: a single sample at rest
         rest = np.zeros((1, jm.N_JOINTS))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from services.trajectory import head_scene as hs
+from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import StrokeGeometry, comb_poses, stroke_rotations, turned_half
 from services.trajectory.depth_lookup import MissingDepthError, lookup_depth, smooth_along_path
 from services.trajectory.hair_plane import HairPlane, fit_hair_plane
@@ -101,3 +102,37 @@ def test_smoothing_keeps_ends_and_straight_lines():
     smoothed = smooth_along_path(noisy, 5)
     np.testing.assert_allclose(smoothed[[0, -1]], noisy[[0, -1]])
     assert np.max(np.abs(smoothed[2:-2, 1])) < 0.005
+
+
+def test_a_sharp_bend_gets_interpolated_poses_that_keep_every_path_point():
+    depth = _plane_depth(TILTED_NORMAL, PLANE_POINT)
+    plane = HairPlane(PLANE_POINT, TILTED_NORMAL)
+    T_base_cam = hs.camera_pose("front")
+    # Two 60-pixel legs at a right angle, 6 px apart: ~9 mm between points at 0.8 m, a 90 degree turn.
+    leg = np.arange(0, 60, 6.0)
+    pixels = np.vstack([np.column_stack([250 + leg, np.full(10, 200.0)]), np.column_stack([np.full(10, 310.0), 206 + leg])])
+    geometry = StrokeGeometry(smoothing_points=1, tangent_half_window_m=0.0)
+    result = comb_poses(pixels, depth, K, T_base_cam, plane, geometry)
+    stroke = result.poses[result.stroke]
+    steps = np.linalg.norm(np.diff(stroke[:, :3, 3], axis=0), axis=1)
+    turns = np.linalg.norm(jm.rotation_error(stroke[1:, :3, :3], stroke[:-1, :3, :3]), axis=1)
+    assert len(stroke) > 2 * len(pixels)  # the 9 mm spacing alone doubles it
+    assert steps.max() <= geometry.line_step_m + 1e-9 and turns.max() <= geometry.turn_step_rad + 1e-9
+    # Every path point's own pose is still there, in order, and the rotations stay orthonormal.
+    normal = T_base_cam[:3, :3] @ plane.normal
+    tips = result.surface_points - geometry.comb_depth_m * normal
+    nearest = np.argmin(np.linalg.norm(stroke[None, :, :3, 3] - tips[:, None], axis=2), axis=1)
+    assert np.all(np.diff(nearest) > 0)
+    np.testing.assert_allclose(stroke[nearest, :3, 3], tips, atol=1e-12)
+    R = stroke[:, :3, :3]
+    np.testing.assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-9)
+
+
+def test_the_tangent_window_ignores_wiggles_shorter_than_the_comb():
+    normal = np.array([0.0, 0.0, 1.0])
+    s = np.linspace(0.0, 0.15, 76)  # 2 mm spacing along x, with a 1 mm wiggle every 8 mm
+    points = np.column_stack([s, 0.001 * np.sin(2 * np.pi * s / 0.008), np.zeros_like(s)])
+    along = np.degrees(np.arccos(np.abs(stroke_rotations(points, normal, 0.015)[:, 0, 1])))
+    neighbours = np.degrees(np.arccos(np.abs(stroke_rotations(points, normal, 0.0)[:, 0, 1])))
+    assert neighbours.max() > 20.0  # the paper's centred difference follows every wiggle
+    assert along[8:-8].max() < 5.0  # a 3 cm window sees the line (the ends have one side only)

@@ -95,3 +95,17 @@ def test_bspline_derivative_bounds_hold_on_a_fine_grid():
 def test_settings_refuse_a_comb_speed_over_the_hard_cap():
     with pytest.raises(ValueError):
         TimingSettings(comb_speed_m_s=0.2)
+
+
+
+def test_a_transit_is_not_held_back_by_the_spot_where_the_comb_barely_moves():
+    """HOME to a configuration beside the head (from the click study): joint 1 turns ~3 rad while
+    the comb passes close to the base axis. With the path measured in comb metres q(u) bent hard
+    there and the move took 58 s; the comb speed alone needs 16 s, the joints' speed 5 s."""
+    q = np.array([jm.HOME_Q, np.radians([102.0, 242.0, 41.0, 319.0, -93.0, 96.0])])
+    trajectory = time_trajectory([q], TOOL, LIMITS, TimingSettings(comb_speed_m_s=0.05))
+    tips = trajectory.comb_poses[:, :3, 3]
+    lower = max(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / 0.05, np.max(np.abs(q[1] - q[0]) / LIMITS.velocity))
+    assert lower <= trajectory.duration < 2.5 * lower
+    loose = SafetyLimits(workspace_min=np.full(3, -5.0), workspace_max=np.full(3, 5.0), comb_speed_m_s=0.05)
+    assert validate(trajectory.times, trajectory.q, TOOL, loose) == []
