@@ -33,6 +33,7 @@ from common.topics import TOPICS, topic
 SCHEMA_ENCODING = "hairbot-fields+json"
 CHUNK_BYTES = 4 * 1024 * 1024
 QUEUE_LIMIT = 512  # messages waiting for the writer; beyond this the recorder counts drops
+LINGER_S = 0.5  # replay's wait after its last put, before its session closes
 
 
 class Recorded(NamedTuple):
@@ -157,6 +158,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         stop = _until_signal()
         with open_bus(settings, "replay", alive=False) as bus:
             count = replay(bus, args.inp, args.rate, args.loop, set(args.keys) if args.keys else None, stop)
+            time.sleep(LINGER_S)  # Zenoh has no flush: let the last puts leave before the session closes
     except HairbotError as exc:
         print(f"hairbot replay: {exc}", file=sys.stderr)
         return 1

@@ -14,7 +14,7 @@ import numpy as np
 
 DEFAULT_CENTRE_M = (
     0.40,
-    0.10,
+    0.05,
     0.55,
 )  # the system's default scene: where the JACO reaches the most clicked strokes (services/trajectory/KINEMATICS.md)
 SKIN, CLOTH = 0, 1  # material ids returned by Head.material

@@ -7,7 +7,8 @@ click is planned as the system would: `FramePlanner` traces the path ("image" an
 default direction), the hair plane is the segmenter's robust fit to the masked depth, and
 `plan_stroke` plans from Kinova's HOME position under `SafetySettings().limits(0.05)`, or with
 `--start ready` from the view's ready configuration (ready.py: where the arm waits to comb that
-side of the head, reached from HOME by a validated move).
+side of the head, reached from HOME by a validated move). `--body` adds the torso keep-out
+(`limits.BodyKeepOut.below_head`), which those limits do not have yet.
 
 Printed per view, per style and overall: clicks that gave a path, the share of those that gave
 an ok trajectory, the failure reasons (the most frequent IK failure of the plan, or the violated
@@ -15,7 +16,8 @@ checks), and the wall time of `plan_stroke` (ms). Not a test: it renders ~6 s pe
 takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
-        [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready] [--json]
+        [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready]
+        [--comb-tilt-deg 0] [--body] [--json]
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import argparse
 import json
 import time
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -38,6 +40,7 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.hair_plane import HairPlane
+from services.trajectory.limits import BodyKeepOut
 from services.trajectory.ready import ready_configuration
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, fallback_seeds, plan_stroke
@@ -87,18 +90,21 @@ def describe(plan: StrokePlan) -> str:
 
 
 def study_frame(
-    frame: SimFrame, style: str, clicks: np.ndarray, safety: SafetySettings, settings: PlannerSettings, start: str = "home"
+    frame: SimFrame, style: str, clicks: np.ndarray, safety: SafetySettings, settings: PlannerSettings,
+    start: str = "home", body: bool = False,
 ) -> list[ClickOutcome]:
     """Plan every click of one frame with both methods; one outcome per (click, method).
 
     start: "home" (Kinova's HOME) or "ready" (the view's ready configuration, reached from HOME;
-    every click fails as "no_ready" when there is none).
+    every click fails as "no_ready" when there is none). body: validate with the torso keep-out.
     """
     found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
     if found is None:
         raise ValueError(f"{frame.view}: too few hair pixels with depth to fit the hair plane")
     plane = HairPlane(found.point, found.normal)
     limits = safety.limits(COMB_SPEED_M_S)
+    if body:
+        limits = replace(limits, body=BodyKeepOut.below_head(safety.head_centre))
     q_start = jm.HOME_Q
     if start == "ready":
         seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
@@ -157,17 +163,18 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
 
 def run_study(
     clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
-    centre: tuple[float, float, float], start: str = "home", settings: PlannerSettings | None = None,
+    centre: tuple[float, float, float], start: str = "home", comb_tilt_rad: float = 0.0, body: bool = False,
 ) -> list[ClickOutcome]:
     """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`."""
     safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2])
-    settings = settings or PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+    settings = PlannerSettings(tool=jm.comb_tool(tilt_rad=comb_tilt_rad), geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
     outcomes = []
     for style in styles:
         for seed in seeds:
             rng = np.random.default_rng(seed)
             for frame in render_views(style, seed, centre, views).values():
-                outcomes += study_frame(frame, style, sample_clicks(frame.hair_mask, clicks, rng), safety, settings, start)
+                clicked = sample_clicks(frame.hair_mask, clicks, rng)
+                outcomes += study_frame(frame, style, clicked, safety, settings, start, body)
     return outcomes
 
 
@@ -179,13 +186,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--views", default=",".join(VIEWS))
     parser.add_argument("--centre", default=None, help="head centre x,y,z in the base frame, m (default: the sim's)")
     parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
+    parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="jaco_model.comb_tool's tilt of the handle")
+    parser.add_argument("--body", action="store_true", help="validate with the torso keep-out too")
     parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
     args = parser.parse_args(argv)
     centre = tuple(float(v) for v in args.centre.split(",")) if args.centre else tuple(SafetySettings().head_centre)
     began = time.perf_counter()
     outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
-                         tuple(args.views.split(",")), centre, args.start)
-    result = {"centre_m": list(centre), "start": args.start, "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
+                         tuple(args.views.split(",")), centre, args.start, np.radians(args.comb_tilt_deg), args.body)
+    result = {"centre_m": list(centre), "start": args.start, "comb_tilt_deg": args.comb_tilt_deg, "body": args.body,
+              "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
     if args.json:
         result["outcomes"] = [o.__dict__ for o in outcomes]
     print(json.dumps(result, indent=2))

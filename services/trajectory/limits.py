@@ -9,7 +9,7 @@ angles, SDK convention), never by the planner's own velocity or acceleration arr
   before and after a trajectory, so the samples are padded with their first and last state:
   a trajectory that starts or ends moving shows up as a jump;
 - comb speed (finite differences of the tool origin's positions), a workspace box for the tool
-  origin, and optionally a keep-out sphere around the head;
+  origin, and optionally a keep-out sphere around the head and a keep-out cylinder for the torso;
 - maximum duration; first sample close to the arm's current joint angles.
 
 Finite differences are weighted averages of the true derivative over the window, so a
@@ -35,6 +35,7 @@ class ViolationKind(str, Enum):
     COMB_SPEED = "comb_speed"
     WORKSPACE = "workspace"
     HEAD_KEEP_OUT = "head_keep_out"
+    BODY_KEEP_OUT = "body_keep_out"
     DURATION = "duration"
     START_STATE = "start_state"
 
@@ -73,6 +74,42 @@ class HeadKeepOut:
             raise ValueError("HeadKeepOut: radius must be > 0 and comb depth in [0, radius)")
 
 
+@dataclass(frozen=True)
+class BodyKeepOut:
+    """The person's shoulders and chest: an upright elliptic cylinder (base frame, m) from `top` down,
+    which the arm's links (the polyline of `HeadKeepOut`) must stay out of. The comb may go there:
+    long hair lies over the shoulders, and the hand is held 3 cm or more above the teeth.
+
+    The person faces +x, so `half_depth_m` runs along base x (chest to back) and `half_width_m`
+    along y (shoulder to shoulder); `top` is the centre of its top face. Without it, about a
+    quarter of the plans found for the default scene took the elbow within 4 cm of the simulated
+    person's chest or shoulders, most of them through it (KINEMATICS.md).
+    """
+
+    top: np.ndarray
+    half_depth_m: float
+    half_width_m: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "top", np.asarray(self.top, dtype=np.float64).reshape(3))
+        if self.half_depth_m <= 0 or self.half_width_m <= 0:
+            raise ValueError("BodyKeepOut: half depth and half width must be > 0")
+
+    @classmethod
+    def below_head(cls, head_centre: np.ndarray) -> BodyKeepOut:
+        """An adult's torso under a head centred at `head_centre`, as services/sim_world/head.py models
+        it (shoulders from 0.19 m below the centre, 0.225 m either side; chest 0.115 m deep around
+        3 cm behind the centre): the top 2 cm above the shoulders, 1.5 cm beyond them either
+        side, 3.5 cm beyond chest and back."""
+        return cls(np.asarray(head_centre, dtype=np.float64) + [-0.03, 0.0, -0.17], 0.15, 0.24)
+
+    def intrusion(self, points: np.ndarray) -> np.ndarray:
+        """How far (m) each point (..., 3) lies inside the cylinder; <= 0 outside."""
+        d = points - self.top
+        radial = np.hypot(d[..., 0] / self.half_depth_m, d[..., 1] / self.half_width_m)
+        return np.minimum(-d[..., 2], (1.0 - radial) * min(self.half_depth_m, self.half_width_m))
+
+
 @dataclass(frozen=True, kw_only=True)
 class SafetyLimits:
     workspace_min: np.ndarray  # (3,) m, base frame, bounds on the tool origin
@@ -83,6 +120,7 @@ class SafetyLimits:
     start_tolerance_rad: float = 0.01
     control_rate_hz: float = 100.0
     head: HeadKeepOut | None = None
+    body: BodyKeepOut | None = None
     relative_tolerance: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -172,6 +210,9 @@ def validate(
         tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
         intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
         violations += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
+    if limits.body is not None:
+        inside = np.max(limits.body.intrusion(_link_points(frames)), axis=1)[:, None]
+        violations += _worst(ViolationKind.BODY_KEEP_OUT, inside, inside, 0.0, per_joint=False)
     if times[-1] > limits.max_duration_s:
         violations.append(Violation(ViolationKind.DURATION, len(times) - 1, None, float(times[-1]), limits.max_duration_s))
     if q_current is not None:

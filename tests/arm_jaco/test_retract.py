@@ -38,6 +38,8 @@ def test_retract_moves_the_comb_along_the_line_at_the_retract_speed():
 
 
 def test_a_retract_that_would_leave_the_box_is_refused_rather_than_run():
-    # HOME's comb is 4 mm inside the box's -y face: 5 cm towards -y leaves it.
-    plan = plan_retract(jm.HOME_Q, np.array([0.0, -1.0, 0.0]), 0.05, 0.02, TOOL, LIMITS)
+    # Backing out towards -y 2 cm further than HOME's comb is from the box's -y face leaves it.
+    margin = jm.forward_kinematics(jm.HOME_Q, TOOL)[1, 3] - LIMITS.workspace_min[1]
+    assert 0 < margin < 0.2
+    plan = plan_retract(jm.HOME_Q, np.array([0.0, -1.0, 0.0]), margin + 0.02, 0.02, TOOL, LIMITS)
     assert plan.q is None and "workspace" in plan.problem

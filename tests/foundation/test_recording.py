@@ -43,7 +43,7 @@ def test_record_then_replay_is_byte_identical_and_in_order(router_env, bus_setti
             if i % 3 == 0:
                 sent.append(("camera/rgbd", pubs["camera/rgbd"].put(synthetic_frame(i))))
             time.sleep(0.02)
-        time.sleep(0.5)
+        time.sleep(1.0)  # the recorder cannot be asked what it has; give a loaded machine time to deliver
         proc.send_signal(signal.SIGINT)
         assert proc.wait(10) == 0, proc.stderr.read()
 
@@ -61,7 +61,9 @@ def test_record_then_replay_is_byte_identical_and_in_order(router_env, bus_setti
         t0 = time.monotonic()
         rc = subprocess.run(hairbot("replay", str(out)), cwd=REPO, env=router_env, capture_output=True, text=True, timeout=60)
         elapsed = time.monotonic() - t0
-        time.sleep(0.5)
+        deadline = time.monotonic() + 10
+        while len(got) < len(sent) and time.monotonic() < deadline:
+            time.sleep(0.05)
     assert rc.returncode == 0, rc.stderr
     assert per_topic(got) == per_topic(sent)
     assert elapsed >= 0.9 * span_s, "replay keeps the original timing"

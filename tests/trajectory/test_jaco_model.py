@@ -100,6 +100,18 @@ def test_comb_tool_frame_is_right_handed_with_teeth_beside_the_hand():
     np.testing.assert_allclose(tool.T_ee_tool[:3, 3], [0, -0.03, 0.1])
 
 
+def test_a_tilted_comb_leans_the_hand_toward_the_teeth_with_the_handle_out_of_the_hair():
+    tilt = np.radians(20.0)
+    T_tool_ee = np.linalg.inv(jm.comb_tool(handle_m=0.1, teeth_m=0.03, tilt_rad=tilt).T_ee_tool)
+    hand_axis, flange = T_tool_ee[:3, 2], T_tool_ee[:3, 3]  # in tool coordinates: x spine, z teeth
+    assert np.degrees(np.arccos(hand_axis[0])) == pytest.approx(20.0)  # off the spine by the tilt...
+    assert hand_axis[1] == pytest.approx(0.0, abs=1e-12) and hand_axis[2] > 0  # ...toward the teeth
+    # The hand holds the handle 0.1 m back along its axis from the spine, 3 cm above the teeth tips.
+    np.testing.assert_allclose(flange, -0.03 * np.array([0, 0, 1.0]) - 0.1 * hand_axis, atol=1e-12)
+    assert flange[2] < -0.03  # farther out of the hair than the untilted handle
+    np.testing.assert_allclose(jm.comb_tool(tilt_rad=0.0).T_ee_tool, jm.comb_tool().T_ee_tool)
+
+
 def test_tool_and_limits_reject_bad_input():
     with pytest.raises(ValueError):
         jm.Tool("bent", np.diag([1.0, 1.0, 2.0, 1.0]))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.limits import HeadKeepOut, SafetyLimits, ViolationKind, validate
+from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate
 
 DT = 0.01
 TOOL = jm.comb_tool()
@@ -101,6 +101,20 @@ def test_head_keep_out_for_links_and_for_the_comb():
     away = tip - 0.095 * frames[6, :3, 2]  # head centre beside the tip, clear of the hand's links
     assert _kinds(validate(times, q, TOOL, _loose(head=HeadKeepOut(away, 0.09, 0.01)))) >= {ViolationKind.HEAD_KEEP_OUT}
     assert validate(times, q, TOOL, _loose(head=HeadKeepOut(tip + [0.0, 0.0, 0.5], 0.09, 0.01))) == []
+
+
+def test_body_keep_out_catches_an_elbow_in_the_chest_and_not_an_arm_above_the_shoulders():
+    times, q = _cycloid(0, 0.2, 2.0)
+    elbow = jm.forward_kinematics_frames(q[100])[2, :3, 3]
+    chest = BodyKeepOut(elbow + [0.0, 0.0, 0.02], 0.05, 0.05)  # the elbow 2 cm under its top
+    found = validate(times, q, TOOL, _loose(body=chest))
+    assert _kinds(found) == {ViolationKind.BODY_KEEP_OUT} and 0.015 < found[0].value <= 0.05
+    beside = BodyKeepOut(elbow + [0.6, 0.6, 0.02], 0.05, 0.05)  # the same cylinder 0.85 m away
+    assert validate(times, q, TOOL, _loose(body=beside)) == []
+    person = BodyKeepOut.below_head(np.array([0.4, 0.05, 0.55]))
+    assert person.intrusion(np.array([0.37, 0.05, 0.30])) == pytest.approx(0.08)  # 8 cm under the shoulders
+    assert person.intrusion(np.array([0.37, 0.05, 0.40])) < 0  # above the shoulders: the neck and chin
+    assert person.intrusion(np.array([0.37, 0.35, 0.30])) < 0  # beside the shoulder
 
 
 def test_bad_sampling_and_non_finite_angles():

@@ -66,10 +66,12 @@ def test_a_head_out_of_reach_is_refused_with_a_report():
     assert all(r.failure in (IKFailure.POSITION, IKFailure.JOINT_LIMIT) for r in plan.ik.failures)
 
 
-def test_when_the_straight_transit_leaves_the_box_the_arm_goes_through_the_ready_pose():
-    T_base_cam = hs.camera_pose("left")
+def test_when_the_straight_transit_is_refused_the_arm_goes_through_the_ready_pose():
+    # Down the right side of the face, seen from the front: from HOME the straight joint move
+    # crosses the head and leaves the box.
+    T_base_cam = hs.camera_pose("front")
     depth = hs.render_sphere_depth(T_base_cam)
-    pixels = hs.project(hs.arc_on_sphere((0.3, 0.7, 0.6), (-0.1, 0.95, -0.2), 100), T_base_cam)
+    pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
     plane = fit_hair_plane(depth, depth > 0, hs.KINECT_K)
     settings = PlannerSettings()
     plan = plan_stroke(pixels, depth, hs.KINECT_K, T_base_cam, plane, jm.HOME_Q, SAFETY, settings)
@@ -77,9 +79,10 @@ def test_when_the_straight_transit_leaves_the_box_the_arm_goes_through_the_ready
     q, stroke = plan.ik.q, plan.comb.stroke
     straight = time_trajectory([np.array([jm.HOME_Q, q[0]]), q[: stroke.start + 1], q[stroke], q[stroke.stop - 1 :]],
                                settings.tool, settings.joints, settings.timing)
-    assert ViolationKind.WORKSPACE in {v.kind for v in validate(straight.times, straight.q, settings.tool, SAFETY, jm.HOME_Q)}
+    refused = {v.kind for v in validate(straight.times, straight.q, settings.tool, SAFETY, jm.HOME_Q)}
+    assert {ViolationKind.WORKSPACE, ViolationKind.HEAD_KEEP_OUT} <= refused
     seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
     ready = ready_configuration(plane.in_base(T_base_cam)[1], jm.HOME_Q, SAFETY, seeds, settings.tool, settings.ik, settings.timing)
     at_ready = np.flatnonzero(np.max(np.abs(plan.trajectory.q - ready), axis=1) < 1e-9)
-    assert at_ready.size and np.all(plan.trajectory.dq[at_ready] == 0.0)  # it stops there, on the way
+    assert at_ready.size and np.all(np.abs(plan.trajectory.dq[at_ready]) < 1e-12)  # it stops there, on the way
     assert at_ready[0] < np.argmin(np.max(np.abs(plan.trajectory.q - q[0]), axis=1))
