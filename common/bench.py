@@ -19,6 +19,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "trajectory": ("services.trajectory.bench", "bench_command"),
     "arm": ("services.arm_jaco.bench", "bench_command"),
     "ui": ("services.ui_bridge.bench", "bench_command"),
+    "system": ("common.bench_system", "bench_command"),
 }
 
 

@@ -61,14 +61,9 @@ def _cpu_s(usage: resource.struct_rusage) -> float:
 
 def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int = 64) -> dict:
     settings = BusSettings(connect=[connect], shm_pool_mb=shm_pool_mb)
-    latencies, seqs, sizes = [], [], []
+    latencies, seqs = [], []
     with open_bus(settings, "bench-subscriber", alive=False) as bus:
         inbox = bus.inbox("camera/rgbd")
-
-        def on_size(sample) -> None:
-            sizes.append(len(sample.payload))
-
-        bus.subscribe_raw(bus.key("camera/rgbd"), on_size)
         me0 = _cpu_s(resource.getrusage(resource.RUSAGE_SELF))
         kids0 = _cpu_s(resource.getrusage(resource.RUSAGE_CHILDREN))
         proc = subprocess.Popen([sys.executable, "-m", "common.bench_bus", connect, str(hz), str(seconds), str(int(compress)), str(shm_pool_mb)])
@@ -93,7 +88,7 @@ def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_m
         "received": len(seqs), "sent": sent, "lost": sent - len(seqs),
         "rate_hz": len(seqs) / max(1e-9, seconds - WARMUP_S),
         "latency_p50_ms": float(np.percentile(lat, 50)), "latency_p95_ms": float(np.percentile(lat, 95)),
-        "bytes_per_frame": int(np.median(sizes)) if sizes else 0,
+        "bytes_per_frame": len(synthetic_frame(0).encode(compress=compress)),  # what the publisher puts
         "cpu_publisher_pct": 100 * publisher_cpu / wall, "cpu_subscriber_pct": 100 * (me1 - me0) / wall,
     }
 

@@ -229,7 +229,9 @@ class Bus:
         pub = self.session.declare_publisher(
             self.key(name), encoding=zenoh.Encoding.APPLICATION_OCTET_STREAM,
             congestion_control=zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP,
-            priority=_PRIORITY[t.qos], express=reliable,
+            # express: sent at once, never held back to batch; a frame is a batch of its own anyway
+            # (p50 3.0 -> 2.4 ms in `hairbot bench bus`, docs/benchmarks.md).
+            priority=_PRIORITY[t.qos], express=True,
             reliability=zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
         )
         self._keep.append(pub)

@@ -16,7 +16,7 @@ from common.topics import QoS, TOPICS
 
 REPO = Path(__file__).resolve().parents[1]
 QOS_TEXT = {
-    QoS.STREAM: "latest-only: best effort, dropped under congestion, subscribers keep the newest (priority data)",
+    QoS.STREAM: "latest-only: best effort, express, dropped under congestion, subscribers keep the newest (priority data)",
     QoS.COMMAND: "reliable, blocks under congestion, express, in order (priority interactive-high)",
     QoS.STOP: "reliable, express, highest priority (real-time)",
 }

@@ -16,7 +16,7 @@ from common.wire import Message
 class QoS(Enum):
     """How a topic is delivered.
 
-    STREAM: latest-only. Publishers drop under congestion; subscribers keep only the newest message
+    STREAM: latest-only, express. Publishers drop under congestion; subscribers keep only the newest message
     (a slow subscriber skips frames, never queues them).
     COMMAND: reliable, high priority, express; subscribers queue every message in order.
     STOP: as COMMAND, at the highest priority.
