@@ -21,6 +21,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("bench", "common.bench", "benchmarks that print a table (or --json)"),
     ("sim", "services.sim_world.cli", "the simulated head, hair and Kinect"),
     ("plan", "services.planner.cli", "plan a combing path on one image (offline)"),
+    ("eval-paths", "services.planner.path_study", "score the path planners on the paper-style simulated set"),
     ("kinematics", "services.trajectory.kinematics_cli", "JACO 2 forward kinematics"),
     ("stroke", "services.arm_jaco.stroke_client", "plan a stroke from a start pixel; with --accept run it and wait"),
     ("segment", "services.segmenter.cli", "segment the hair in one image (offline)"),
