@@ -1,6 +1,7 @@
 """`hairbot eval-segmenter`: IoU/F1 per style, colour and view on a held-out simulated split, the
-network's raw mask (probability > 0.5) beside the refined one (smoothing off: one image each), and
-a picture of masks overlaid. Writes a markdown table and a JSON file.
+network's raw mask (probability > 0.5) beside the refined one (smoothing off: one image each), the
+temporal smoothing's effect on noisy still streams (smoothing_study.py), and a picture of masks
+overlaid. Writes a markdown table and a JSON file.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import numpy as np
 
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
+from services.segmenter.smoothing_study import smoothing_effect
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -22,6 +24,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--split", default="test", help="split to score (default test)")
     p.add_argument("--weights", type=Path, default=None, help="weights file (default: the shipped one)")
     p.add_argument("--out", required=True, type=Path, help="folder for eval.md, eval.json, overlays.png")
+    p.add_argument("--stream-frames", type=int, default=10, help="frames per noisy still stream for the smoothing study (0: skip it)")
+    p.add_argument("--streams", type=int, default=20, help="held-out images turned into noisy streams")
     p.add_argument("--photos", nargs="*", type=Path, default=[], help="real photos (no labels) to segment into photos.png")
     p.set_defaults(func=run)
 
@@ -61,6 +65,14 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
     return table, tiles
 
 
+def _samples(data, count: int):
+    """(rgb, depth, K, truth) of the first `count` images of a split."""
+    for files in data.files[:count]:
+        rgb = read_rgb(files.rgb)
+        depth, K = _depth(files.rgb.parent)
+        yield rgb, depth, K, read_mask(files.mask, rgb.shape[:2])
+
+
 def markdown(table: dict, split: str, weights: str) -> str:
     lines = [f"Held-out split `{split}`, weights `{weights}`: mean IoU / F1 per image, raw network mask "
              "(probability > 0.5) and refined mask.", "", "| group | value | n | raw IoU | raw F1 | refined IoU | refined F1 |",
@@ -69,6 +81,12 @@ def markdown(table: dict, split: str, weights: str) -> str:
     for group, value, s in rows:
         lines.append(f"| {group} | {value} | {s['refined']['count']} | {s['raw']['iou']:.3f} | {s['raw']['f1']:.3f} | "
                      f"{s['refined']['iou']:.3f} | {s['refined']['f1']:.3f} |")
+    if "smoothing" in table:
+        sm = table["smoothing"]
+        lines += ["", f"Temporal smoothing under frame-to-frame noise ({sm['streams']} still streams of {sm['frames']} noisy "
+                  "frames; refined masks after the first 3 frames; flicker = share of pixels changing between frames):", "",
+                  "| smoothing | IoU | flicker |", "|---|---|---|"]
+        lines += [f"| {mode} | {sm[mode]['iou']:.3f} | {sm[mode]['flicker']:.4f} |" for mode in ("off", "on")]
     return "\n".join(lines) + "\n"
 
 
@@ -81,13 +99,15 @@ def run(args: argparse.Namespace) -> int:
     if len(data) == 0:
         print(f"hairbot eval-segmenter: no samples in split {args.split!r} of {args.sim_dir}")
         return 1
-    table, tiles = evaluate(Segmenter.from_weights(weights), data)
+    segmenter = Segmenter.from_weights(weights)
+    table, tiles = evaluate(segmenter, data)
+    if args.stream_frames > 1 and args.streams > 0:
+        table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "eval.json").write_text(json.dumps(table, indent=1))
     (args.out / "eval.md").write_text(markdown(table, args.split, str(weights)))
     _write_grid(args.out / "overlays.png", tiles)
     if args.photos:
-        segmenter = Segmenter.from_weights(weights)
         shots = []
         for path in args.photos:
             rgb = read_rgb(path)

@@ -85,6 +85,10 @@ class Segmenter:
         size = input_size or (model.config.input_width, model.config.input_height)
         return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing)
 
+    def reset_stream(self) -> None:
+        """Forget the stream: the next `segment_frame` starts the temporal filter afresh."""
+        self._smoother.reset()
+
     def network_probability(self, rgb: np.ndarray) -> np.ndarray:
         """Hair probability, float32 (h, w) at the network's input size."""
         small = cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA)

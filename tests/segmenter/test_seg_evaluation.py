@@ -17,10 +17,12 @@ def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path)
     out = tmp_path / "eval"
     photo = next(data.glob("test/*/rgb.png"))
     assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--weights", str(weights), "--out", str(out),
-                    "--photos", str(photo)]) == 0
+                    "--photos", str(photo), "--stream-frames", "5", "--streams", "2"]) == 0
     assert (out / "photos.png").stat().st_size > 1000
     table = json.loads((out / "eval.json").read_text())
     assert table["all"]["refined"]["count"] == 5
+    assert table["smoothing"]["streams"] == 2 and set(table["smoothing"]) >= {"on", "off"}
+    assert "Temporal smoothing under frame-to-frame noise (2 still streams of 5" in (out / "eval.md").read_text()
     assert set(table["style"]) == {"curly", "straight"} and set(table["view"]) == {"left"}
     for scores in (table["all"]["raw"], table["all"]["refined"]):
         assert 0.0 <= scores["iou"] <= scores["f1"] <= 1.0
