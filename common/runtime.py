@@ -72,8 +72,14 @@ class ServiceContext:
     bus: Bus
     log: logging.Logger
     stop_event: threading.Event
+    announced: bool = False
 
     def running(self) -> bool:
+        """Whether to go on. The first call means the service's loop has begun, after its subscriptions
+        and its model: only then does it declare its liveliness token, so "up" means ready to serve."""
+        if not self.announced and not self.stop_event.is_set():
+            self.bus.declare_alive()
+            self.announced = True
         return not self.stop_event.is_set()
 
     def sleep(self, seconds: float) -> bool:
@@ -138,7 +144,7 @@ def serve(name: str, config: Config) -> int:
     stop = threading.Event()
     _install_signals(stop, log)
     try:
-        with open_bus(bus_settings, name) as bus:
+        with open_bus(bus_settings, name, alive=False) as bus:  # alive once its loop runs: ctx.running()
             from common import observe  # rerun is heavy: only imported by processes that run
 
             observe.attach(bus, config.section("rerun", observe.RerunSettings))
