@@ -8,9 +8,8 @@ objectively (path_metrics.py):
 - set: for each length, `styles_per_length` styles; curl cycles straight/wavy/curly, colour cycles
   black/brown/auburn/blond/grey, parting, flow and teasing are drawn from a generator seeded with
   (seed, length, i); studio look, person still; every style is seen from every view in `views`.
-- per frame: `starts` start pixels drawn (seeded) on the ground-truth hair mask eroded by 4 px
-  (sim_world/clicks.py, as the click study draws them); each start planned by every method
-  through `FramePlanner`, as the planner service does: the frame's RGB,
+- per frame: `starts` start pixels drawn (seeded) on the ground-truth hair mask eroded by 4 px; each
+  start planned by every method through `FramePlanner`, as the planner service does: the frame's RGB,
   the ground-truth mask (the study isolates planning from segmentation), default parameters,
   default direction. The mesh baseline meshes the exact depth by default, as the paper's study
   did (its hairstyles were rendered 3D models); `--mesh-depth kinect` gives it the simulated
@@ -37,10 +36,10 @@ import math
 import os
 import sys
 import time
-from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from services.planner.frame_planner import METHODS, DepthView, FramePlanner
@@ -62,11 +61,11 @@ from services.planner.path_report import (
 )
 from services.planner.plan_result import PlanError
 from services.sim_world.camera import VIEWS
-from services.sim_world.clicks import sample_clicks
 from services.sim_world.sim_frame import SimFrame
 from services.sim_world.style import COLORS, CURLS, FLOWS, LENGTHS, PARTINGS, HairStyle
 from services.sim_world.world import World
 
+EDGE_MARGIN_PX = 4  # starts are drawn away from the mask's outline, where a user would not aim
 FIGURE_STYLES_PER_LENGTH = 2  # example frames in the figure: the first styles of each length
 MESH_DEPTHS = ("exact", "kinect")
 
@@ -115,6 +114,15 @@ def paper_styles(styles_per_length: int, seed: int = 0) -> list[StudyStyle]:
     return out
 
 
+def sample_starts(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+    """(count, 2) pixel (x, y) starts drawn uniformly on the mask eroded by EDGE_MARGIN_PX."""
+    size = 2 * EDGE_MARGIN_PX + 1
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
+    rows, cols = np.nonzero(inner if inner.any() else mask)
+    pick = rng.choice(len(rows), size=count, replace=len(rows) < count)
+    return np.column_stack([cols[pick], rows[pick]]).astype(np.float64)
+
+
 @dataclass
 class FrameResult:
     """One frame of the study; per method its FrameScore and the paths (None = failed start)."""
@@ -128,11 +136,9 @@ class FrameResult:
     world_seed: int
     hair_px: int
     half_width_px: float
-    field_ms: float  # shock filter + orientation field + its averaging (FramePlanner's per-frame work)
+    field_ms: float  # shock filter + orientation field (FramePlanner's per-frame work)
     field_error_deg: float  # median error of the estimated orientation on the hair
-    flow_error_deg: float  # the same for the flow the strokes follow (the field averaged at step k)
     mesh_ms: float  # mesh build (per frame, on the mesh method's first use); NaN if it failed
-    mesh_pieces: int  # connected pieces of the hair mesh (0 if it failed)
     scores: dict[str, FrameScore]
     reasons: dict[str, dict[str, int]]  # per method: failure reasons
     paths: dict[str, list[np.ndarray | None]] = field(repr=False)
@@ -152,12 +158,11 @@ def study_frame(
     planner = FramePlanner(frame.rgb, hair, depth)
     field_ms = (time.perf_counter() - began) * 1e3
     field_error = float(np.nanmedian(orientation_error_deg(planner.orientation.theta, frame.orientation)[hair]))
-    flow_error = float(np.nanmedian(orientation_error_deg(planner.flow.theta(), frame.orientation)[hair]))
     surface = hair_surface(truth_depth, hair)
-    mesh_ms, mesh_pieces = math.nan, 0
+    mesh_ms = math.nan
     began = time.perf_counter()
     try:
-        mesh_pieces = int(planner.mesh().piece.max()) + 1
+        planner.mesh()
         mesh_ms = (time.perf_counter() - began) * 1e3
     except PlanError:
         pass  # every mesh start then fails with this reason below
@@ -182,8 +187,7 @@ def study_frame(
     return FrameResult(
         style=style.name, length=style.length, curl=style.curl, color=style.color, flow=style.flow,
         view=frame.view, world_seed=world_seed, hair_px=int(hair.sum()), half_width_px=half_width_px,
-        field_ms=field_ms, field_error_deg=field_error, flow_error_deg=flow_error, mesh_ms=mesh_ms,
-        mesh_pieces=mesh_pieces, scores=scores, reasons=reasons, paths=paths,
+        field_ms=field_ms, field_error_deg=field_error, mesh_ms=mesh_ms, scores=scores, reasons=reasons, paths=paths,
     )  # fmt: skip
 
 
@@ -196,7 +200,7 @@ def run_study(config: StudyConfig, log=None) -> tuple[list[FrameResult], list[Fi
             began = time.perf_counter()
             frame = world.render(view, 0.0)
             rng = np.random.default_rng([config.seed, n, v])
-            starts = sample_clicks(frame.hair_mask, config.starts, rng)
+            starts = sample_starts(frame.hair_mask, config.starts, rng)
             result = study_frame(frame, starts, config, item.style, item.world_seed)
             results.append(result)
             if item.index < FIGURE_STYLES_PER_LENGTH and v == n % len(config.views):
@@ -224,8 +228,6 @@ def summarise(results: list[FrameResult], method: str) -> dict[str, float]:
     strokes = [s for f in scores for s in f.strokes]
     starts, failed = sum(f.starts for f in scores), sum(f.failed for f in scores)
     prep = [r.mesh_ms for r in results] if method == "mesh" else [r.field_ms for r in results]
-    stops = Counter(s.stop_reason for s in strokes)
-    failures = sum((Counter(r.reasons[method]) for r in results), Counter())
     return {
         "frames": len(results),
         "starts": starts,
@@ -237,8 +239,6 @@ def summarise(results: list[FrameResult], method: str) -> dict[str, float]:
         "coverage": _mean([f.coverage for f in scores]),
         "path_ms_median": _median([s.time_ms for s in strokes]),
         "frame_ms_median": _median(prep),
-        "stop_reasons": dict(stops.most_common()),
-        "failure_reasons": dict(failures.most_common()),
     }
 
 
@@ -258,7 +258,7 @@ def frame_json(r: FrameResult) -> dict:
             "stop_reasons": stops, "failure_reasons": r.reasons[m],
         }  # fmt: skip
     keys = ("style", "length", "curl", "color", "flow", "view", "world_seed", "hair_px", "half_width_px", "field_ms",
-            "field_error_deg", "flow_error_deg", "mesh_ms", "mesh_pieces")
+            "field_error_deg", "mesh_ms")
     return {**{k: getattr(r, k) for k in keys}, "methods": methods}
 
 
@@ -287,8 +287,6 @@ def study_report(config: StudyConfig, results: list[FrameResult], wall_s: float)
             for view in config.views if (mine := [r for r in results if r.view == view])
         },
         "field_error_deg_median": _median([r.field_error_deg for r in results]),
-        "flow_error_deg_median": _median([r.flow_error_deg for r in results]),
-        "mesh_pieces_median": _median([float(r.mesh_pieces) for r in results if r.mesh_pieces]),
         "frames": [frame_json(r) for r in results],
         "wall_s": wall_s,
         "loadavg": list(os.getloadavg()),
