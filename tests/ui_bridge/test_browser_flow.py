@@ -80,7 +80,10 @@ def system(tmp_path_factory):
     from services.ui_bridge.page_driver import SystemUnderTest
 
     tmp = tmp_path_factory.mktemp("system")
-    with SystemUnderTest(tmp / "logs", tmp / "ui.json") as sut, BusWatch(sut.endpoint) as watch:
+    # A still person (sim.motion=0): with the default sway of a few mm, strokes planned on one frame
+    # often end on the 5 N force stop (issue 6; up to 3 in a row on a loaded CI machine). These
+    # tests are about the page's flow; the force stop is tested in tests/arm_jaco.
+    with SystemUnderTest(tmp / "logs", tmp / "ui.json", extra_sets=("sim.motion=0",)) as sut, BusWatch(sut.endpoint) as watch:
         deadline = time.monotonic() + 30
         while watch.mask is None or not watch.mask.any():
             assert time.monotonic() < deadline, "no hair mask on the bus within 30 s"
