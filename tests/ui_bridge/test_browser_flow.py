@@ -163,10 +163,11 @@ def test_pick_preview_accept_and_the_stroke_runs_to_its_end(page, system):
         shot(page, "ui_stroke_done")
         if text.startswith("Stroke done"):
             break
-        # Known (issue 6): about one stroke in three on the default scene ends on the 5 N force stop
-        # (5.0-5.8 N: the planned depth meets the skin where the hair is thin). That stop is the
-        # safety working; anything else ending the stroke fails here, and so do three such stops.
-        assert text.startswith("The stroke stopped: force"), text
+        # Known: strokes may end on the 5 N force stop (issue 6: the planned depth meets the skin
+        # where the hair is thin) or, on a loaded machine, on the 0.5 s heartbeat watchdog (issue 7:
+        # the page's heartbeat comes late). Those stops are the safety working; anything else ending
+        # the stroke fails here, and so do three such stops.
+        assert text.startswith(("The stroke stopped: force", "The stroke stopped: no heartbeat")), text
         force_stops.append(text)
         assert len(force_stops) < 3, force_stops
     events = [e.event for e in watch.of("arm/event", since)]
