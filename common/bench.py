@@ -49,6 +49,17 @@ def format_table(result: dict) -> str:
     return "\n".join(lines + [""] + result.get("notes", []))
 
 
+def percentiles_ms(values: list[float]) -> dict:
+    """n, p50, p95 and max of timings in ms, for a table row (NaN when there are none)."""
+    import numpy as np
+
+    if not values:
+        return {"n": 0, "p50_ms": float("nan"), "p95_ms": float("nan"), "max_ms": float("nan")}
+    v = np.asarray(values, dtype=float)
+    return {"n": len(v), "p50_ms": float(np.percentile(v, 50)), "p95_ms": float(np.percentile(v, 95)),
+            "max_ms": float(v.max())}
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

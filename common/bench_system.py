@@ -18,21 +18,12 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
+from common.bench import percentiles_ms
 from common.bus import BusSettings, open_bus
 from common.messages import HairMask
 from common.topics import TOPICS, QoS
 
 WARMUP_S = 10.0  # the segmenter's first inferences and the camera's first frames are slow
-
-
-def _percentiles(values: list[float]) -> dict:
-    if not values:
-        return {"n": 0}
-    v = np.asarray(values)
-    return {"n": len(v), "p50_ms": float(np.percentile(v, 50)), "p95_ms": float(np.percentile(v, 95)),
-            "max_ms": float(v.max())}
 
 
 def listen(endpoint: str, seconds: float) -> dict:
@@ -74,8 +65,8 @@ def bench_command(args: argparse.Namespace) -> dict:
         got = listen(sut.endpoint, seconds)
     load = os.getloadavg()
     rows = [{"measure": f"{name} rate (Hz)", "value": hz} for name, hz in got["rates_hz"].items() if hz > 0]
-    rows += [{"measure": "hair/mask: camera frame to mask here", **_percentiles(got["latency_ms"])},
-             {"measure": "hair/mask: frame stamp to mask stamp (segmenter)", **_percentiles(got["own_ms"])}]
+    rows += [{"measure": "hair/mask: camera frame to mask here", **percentiles_ms(got["latency_ms"])},
+             {"measure": "hair/mask: frame stamp to mask stamp (segmenter)", **percentiles_ms(got["own_ms"])}]
     notes = [f"`hairbot up` on the simulated default, every service on this machine; {WARMUP_S:.0f} s warm-up, "
              f"{got['seconds']:.1f} s measured; no page open and no stroke running",
              "targets: hair/mask >= 20 Hz beside the 30 Hz camera; frame to mask p95 <= 100 ms",

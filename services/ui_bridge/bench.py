@@ -17,8 +17,8 @@ import time
 from pathlib import Path
 from typing import Self
 
-import numpy as np
 
+from common.bench import percentiles_ms
 from common.bus import BusSettings, open_bus
 from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 from services.ui_bridge.page_driver import (
@@ -62,12 +62,6 @@ class _BusTap:
         self._stop.set()
         self._thread.join(2)
         self._cm.__exit__(*exc)
-
-
-def _percentiles(values: list[float]) -> dict:
-    if not values:
-        return {"n": 0, "p50_ms": float("nan"), "p95_ms": float("nan")}
-    return {"n": len(values), "p50_ms": float(np.percentile(values, 50)), "p95_ms": float(np.percentile(values, 95))}
 
 
 def _compose_cost(frame, mask, repeats: int = 60) -> list[float]:
@@ -150,14 +144,14 @@ def bench_command(args: argparse.Namespace) -> dict:
     alone = _bridge_alone_fps(seconds)
     load = os.getloadavg()
     rows = [
-        {"measure": "click off the hair to its message drawn", **_percentiles(off["t_answer"])},
-        {"measure": "click on the hair to path drawn", **_percentiles(on["t_path"])},
-        {"measure": "click on the hair to the arm's answer drawn", **_percentiles(on["t_verdict"])},
-        {"measure": "click on the hair to preview drawn", **_percentiles(on["t_preview"])},
+        {"measure": "click off the hair to its message drawn", **percentiles_ms(off["t_answer"])},
+        {"measure": "click on the hair to path drawn", **percentiles_ms(on["t_path"])},
+        {"measure": "click on the hair to the arm's answer drawn", **percentiles_ms(on["t_verdict"])},
+        {"measure": "click on the hair to preview drawn", **percentiles_ms(on["t_preview"])},
         {"measure": "browser frames/s", "n": f1 - f0, "value": (f1 - f0) / (t1 - t0)},
         {"measure": "camera frames/s on the bus", "n": c1 - c0, "value": (c1 - c0) / (t1 - t0)},
         {"measure": "browser frames/s, bridge alone, 30 Hz synthetic camera", "n": alone[0], "value": alone[1]},
-        {"measure": "compose + jpeg 640x480 (ms)", **_percentiles(compose)},
+        {"measure": "compose + jpeg 640x480 (ms)", **percentiles_ms(compose)},
     ]
     notes = [
         f"{CLICKS} clicks on the hair; what the page said: " + "; ".join(f"{v} x {k!r}" for k, v in outcomes.items()),
