@@ -152,6 +152,7 @@ class ArmState(Message):
     trajectory_id: str = _id(default="")
     progress: float = spec(0.0, lo=0, hi=1)
     stop_reason: str = spec("")
+    yield_m: float = spec(0.0, lo=0, hi=0.1, doc="how far the comb has given way out of the hair to keep the force down")
 
 
 @dataclass(kw_only=True)

@@ -9,7 +9,9 @@ What it guarantees:
 - nothing moves until a Decision names exactly a held preview (`preview_gate.py`), the arm is free,
   and the trajectory passes the driver's own check from the arm's current joints
   (`trajectory_check.py`); otherwise an ArmEvent "rejected" says why;
-- a run streams the preview's joint samples, one per cycle, sample 0 first;
+- a run streams the preview's joint samples, one per cycle, sample 0 first; while the force is
+  above half the limit the comb gives way out of the hair, never towards the person
+  (`force_yield.py`);
 - a stop (any `arm/stop`), a force above the limit, or heartbeat silence starts the stop ramp
   (`stop_ramp.py`) on the very next command; after a force stop the comb then backs out
   (`retract.py`). Every stop ends with an ArmEvent "stopped" and its reason, and is logged;
@@ -38,6 +40,7 @@ from common.messages import (
     UserSettings,
 )
 from services.arm_jaco.backend import ArmBackend, JointReading
+from services.arm_jaco.force_yield import ForceYield, YieldSettings, yielded_joints
 from services.arm_jaco.preview_gate import PreviewGate, Refused
 from services.arm_jaco.retract import plan_retract, retract_direction
 from services.arm_jaco.stop_ramp import stop_ramp
@@ -60,6 +63,7 @@ class DriverSettings:
     max_preview_age_s: float = 60.0
     retract_m: float = 0.05
     retract_speed_m_s: float = 0.02
+    force_yield: YieldSettings = field(default_factory=YieldSettings)
     control_rate_hz: float = CONTROL_RATE_HZ
     tool: jm.Tool = field(default_factory=jm.comb_tool)
     joints: jm.JointLimits = field(default_factory=jm.JointLimits)
@@ -82,6 +86,7 @@ class Cycle:
 class _Run:
     preview: TrajectoryPreview
     force_limit_n: float
+    force_yield: ForceYield
     k: int = -1  # the sample commanded last
 
 
@@ -138,7 +143,7 @@ class ArmDriver:
             self._fault(str(exc))
             return
         force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
-        self._run = _Run(preview, force_limit)
+        self._run = _Run(preview, force_limit, ForceYield(self.settings.force_yield, force_limit, self.dt))
         self.status, self.stop_reason, self.progress = "moving", "", 0.0
         self.watchdog.arm(preview.trajectory_id, now_s)
         self.log.info("running %s (%.1f s, accepted by %s, force limit %.1f N)", preview.trajectory_id,
@@ -178,6 +183,7 @@ class ArmDriver:
 
     def _watch(self, now_s: float) -> None:
         run, force = self._run, self.reading.force_n
+        run.force_yield.update(force)
         if force > run.force_limit_n:
             self._begin_stop(f"force {force:.1f} N over the {run.force_limit_n:.1f} N limit", retract=True)
         elif self.watchdog.expired(now_s):
@@ -190,7 +196,7 @@ class ArmDriver:
             run.k += 1
             last = len(run.preview.q) - 1
             self.progress = run.k / last if last else 1.0
-            target = run.preview.q[run.k]
+            target = self._yielded(run.preview.q[run.k])
             if run.k == last:
                 self._ending = ("done", "")
             return target
@@ -202,6 +208,17 @@ class ArmDriver:
                 return self._queue[self._queued - 1]
             self._ending = ("stopped", self.stop_reason)
         return self._q_cmd  # hold
+
+    def _yielded(self, planned: np.ndarray) -> np.ndarray:
+        """The planned joints with the comb moved back by the run's yield offset, each joint's step
+        from the last command kept within its speed limit and its range (the offset changes at a
+        few cm/s, so the step limit only ever smooths, it never jumps towards the person)."""
+        offset = self._run.force_yield.offset_m
+        if offset <= 0.0 and not self._run.force_yield.peak_offset_m:
+            return planned
+        joints, step = self.settings.joints, self.settings.joints.velocity * self.dt
+        q = yielded_joints(planned, offset, self.settings.tool)
+        return np.clip(self._q_cmd + np.clip(q - self._q_cmd, -step, step), joints.lower, joints.upper)
 
     def _command(self, q: np.ndarray) -> None:
         v = (q - self._q_cmd) / self.dt
@@ -237,6 +254,9 @@ class ArmDriver:
         if executed is not None:
             self._stroke = SimStroke(trajectory_id=run.preview.trajectory_id, poses=executed.poses,
                                      times_s=executed.times_s, width_m=executed.width_m, depth_m=executed.depth_m)
+        yielded_cm = run.force_yield.peak_offset_m * 100
+        if yielded_cm >= 0.1:
+            reason += ("; " if reason else "") + f"the comb gave way up to {yielded_cm:.1f} cm to keep the force down"
         if event == "done":
             self.log.info("trajectory %s done", run.preview.trajectory_id)
         else:
@@ -257,4 +277,5 @@ class ArmDriver:
         r = self.reading
         return ArmState(backend=self.backend.name, q=r.q, dq=r.dq, force_n=float(np.clip(r.force_n, 0.0, 1000.0)),
                         status=self.status, trajectory_id=self._run.preview.trajectory_id if self._run else "",
-                        progress=float(self.progress), stop_reason=self.stop_reason)
+                        progress=float(self.progress), stop_reason=self.stop_reason,
+                        yield_m=self._run.force_yield.offset_m if self._run else 0.0)

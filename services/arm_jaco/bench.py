@@ -6,7 +6,7 @@ meets the scalp where planned) as processes, and from this process measures, by 
 - stop: `arm/stop` sent -> the first `arm/state` with status "stopping" (reaction) and the first
   with zero joint velocity (at rest), during a slow joint move at the comb speed limit;
 - force limit: the first `arm/state` reporting a force over the 5 N limit -> at rest, while the
-  comb is pressed into the simulated head (`bench_strokes.press`), with the peak force reached;
+  comb is pressed into the simulated head (`bench_strokes.press`, force yield off), with the peak force reached;
 - watchdog: the last `ui/heartbeat` sent -> the first `arm/state` with status "stopping"
   (0.5 s of silence is the rule; the rest is the driver's reaction).
 Each as p50 / p95 over `2 x --seconds` runs (10 by default).
@@ -162,7 +162,9 @@ def bench_command(args: argparse.Namespace) -> dict:
     connect = f'bus.connect=["{endpoint}"]'
     cli = [sys.executable, "-m", "common.cli", "run"]
     router = subprocess.Popen([*cli, "router", "--set", f'router.listen=["{endpoint}"]'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    arm = subprocess.Popen([*cli, "arm_jaco", "--set", connect, "--set", "sim.motion=0"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Force yield off: the presses measure the force stop itself, which yield would mostly avoid.
+    arm = subprocess.Popen([*cli, "arm_jaco", "--set", connect, "--set", "sim.motion=0", "--set", "arm_jaco.force_yield=false"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(1.0)
         with open_bus(BusSettings(connect=[endpoint]), "bench", alive=False) as bus:
@@ -187,6 +189,6 @@ def bench_command(args: argparse.Namespace) -> dict:
     notes = [(f"joint speed when stopped: {np.median([s[2] for s in stops]):.3f} rad/s median (a joint move at the 0.05 m/s "
               "comb limit); the ramp to rest takes |v| / 0.6 rad/s^2 on joints 1-3"),
              "stamps: the sender's message stamp to the stamp of arm_jaco's arm/state (publish time); 100 Hz control loop",
-             f"force: {len(tripped)} of {runs} presses tripped the 5 N limit (sim head still: sim.motion = 0)",
+             f"force: {len(tripped)} of {runs} presses tripped the 5 N limit (sim head still: sim.motion = 0; force yield off)",
              "watchdog rule: 500 ms of silence; heartbeats every 100 ms"]
     return {"rows": rows, "notes": notes}

@@ -15,6 +15,7 @@ from services.arm_jaco.arm_driver import (
     ArmDriver,
     DriverSettings,
 )
+from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.backend import ArmBackend
 from services.trajectory.safety_settings import SafetySettings
 
@@ -29,6 +30,8 @@ class Settings:
     max_preview_age_s: float = spec(60.0, lo=1, hi=600, doc="an accept for an older preview is refused")
     retract_m: float = spec(0.05, lo=0.0, hi=0.15, doc="how far the comb backs out of the hair after a force stop")
     retract_speed_m_s: float = spec(0.02, lo=0.005, hi=0.05, doc="comb speed of that retract")
+    force_yield: bool = spec(True, doc="above half the force limit the comb gives way out of the hair (force_yield.py); false: position control and the force stop alone")
+    force_yield_max_m: float = spec(0.02, lo=0.001, hi=0.03, doc="how far the comb may give way")
     jaco_sdk_path: str = spec("", doc="jaco: path of Kinova.API.USBCommandLayerUbuntu.so (Kinova SDK 5.x)")
     jaco_serial: str = spec("", max_len=20, doc="jaco: serial number of the arm to use; empty: the first one found")
     jaco_position_gain: float = spec(2.0, lo=0.0, hi=10.0, doc="jaco: velocity correction per rad of tracking error, 1/s")
@@ -53,7 +56,8 @@ def run(ctx: ServiceContext) -> None:
     driver_settings = DriverSettings(
         safety=ctx.config.section("safety", SafetySettings), force_limit_n=s.force_limit_n,
         heartbeat_timeout_s=s.heartbeat_timeout_s, max_preview_age_s=s.max_preview_age_s,
-        retract_m=s.retract_m, retract_speed_m_s=s.retract_speed_m_s)
+        retract_m=s.retract_m, retract_speed_m_s=s.retract_speed_m_s,
+        force_yield=YieldSettings(enabled=s.force_yield, max_offset_m=s.force_yield_max_m))
     inbox = ctx.bus.inbox("arm/stop", "arm/trajectory", "arm/decision", "ui/heartbeat", "ui/settings")
     state_out, events_out = ctx.bus.publisher("arm/state"), ctx.bus.publisher("arm/event")
     strokes_out = ctx.bus.publisher("sim/stroke")

@@ -12,6 +12,7 @@ from common.errors import HardwareUnavailable
 from common.messages import Decision, Heartbeat, Stop, UserSettings
 from services.arm_jaco import bench_strokes
 from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
+from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
 from services.arm_jaco.stop_ramp import stop_cycles
 from services.trajectory import jaco_model as jm
@@ -146,8 +147,11 @@ def test_heartbeat_silence_stops_the_arm_half_a_second_after_the_last_beat():
     assert re.fullmatch(r"no heartbeat for 0\.5\d s \(limit 0\.50 s\)", h.events[1].reason), h.events[1].reason
 
 
+NO_YIELD = YieldSettings(enabled=False)
+
+
 def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world):
-    h = Harness(contact=WorldContact(world))
+    h = Harness(contact=WorldContact(world), force_yield=NO_YIELD)
     poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
     preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
     h.accept(preview)
@@ -165,6 +169,39 @@ def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world)
     out = -preview.comb_poses[0][:3, 2]  # against the teeth of the approach
     assert (end - start) @ out > 0.045, "the comb backed out along the approach"
     assert forces[-1] < 0.5 and np.max(np.abs(h.states[-1].dq)) == 0.0
+
+
+def test_the_comb_gives_way_instead_of_pressing_on_past_half_the_limit(world):
+    """The same press 5 mm past the scalp, with force yield on (the default): the comb backs out
+    as the force rises, the press ends without a stop and the force stays under the limit."""
+    h = Harness(contact=WorldContact(world))
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
+    h.accept(preview)
+    h.run(len(preview.q) + 1, beat_for=preview.trajectory_id)
+    forces = np.array([s.force_n for s in h.states])
+    assert h.kinds() == ["started", "done"], h.events
+    assert 2.5 < forces.max() < 5.0
+    yielded = max(s.yield_m for s in h.states)
+    assert 0.002 < yielded < 0.02
+    assert h.events[1].reason == f"the comb gave way up to {yielded * 100:.1f} cm to keep the force down"
+    last_offset = [s.yield_m for s in h.states if s.status == "moving"][-1]
+    assert h.states[-1].status == "idle"  # holding: this state reads where the last command put the arm
+    planned = jm.forward_kinematics(preview.q[-1], TOOL)
+    reached = jm.forward_kinematics(h.states[-1].q, TOOL)
+    back = (planned[:3, 3] - reached[:3, 3]) @ planned[:3, 2]
+    assert last_offset > 0.001 and back == pytest.approx(last_offset, abs=5e-4), "backed out along the teeth by the offset"
+    assert np.allclose(planned[:3, :3], reached[:3, :3], atol=2e-3), "the comb's orientation is kept"
+
+
+def test_a_press_deeper_than_the_comb_can_give_way_still_stops_on_force(world):
+    h = Harness(contact=WorldContact(world), force_yield=YieldSettings(max_offset_m=0.001))
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
+    h.accept(preview)
+    h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
+    assert h.kinds() == ["started", "stopped"]
+    assert h.events[1].reason.startswith("force ") and "the comb gave way up to 0.1 cm" in h.events[1].reason
 
 
 def test_the_users_force_limit_applies_from_the_next_run():

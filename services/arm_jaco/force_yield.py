@@ -1,0 +1,88 @@
+"""Force yield: the comb gives way, out of the hair, when it presses harder than it should.
+
+The camera sees the top of the hair, never the scalp, and the person moves: where hair is thin
+(the hairline, short hair) or the head sways towards the comb, a trajectory planned at a fixed
+depth below the measured surface presses on skin. Rather than let the force climb to the stop
+limit and abort the stroke, the driver moves the comb back along its teeth (tool -z, out of the
+hair) while the force is above a share of the limit, and lets it return to the planned depth once
+the force has dropped well below that. This is the hybrid position/force idea the paper leaves to
+future work, reduced to the one direction that is always safe: away from the person.
+
+    rate = min(gain * (F - start), max_speed)     when F > start = start_fraction * limit
+    rate = -return_speed                          when F < release_fraction * limit
+    offset = clip(offset + rate * dt, 0, max_offset)
+
+The offset becomes a joint correction by damped least squares on the arm's Jacobian, from the
+planned joints (a pure translation of the comb; its orientation is kept). The force stop at the
+limit stays: yield keeps ordinary strokes below it, the stop still catches what yield cannot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.trajectory import jaco_model as jm
+
+_DAMPING = 0.01  # damped least squares: bounded joint steps near singular poses
+
+
+@dataclass(frozen=True, kw_only=True)
+class YieldSettings:
+    """Fractions of the run's force limit; metres, seconds. enabled False: plain position control."""
+
+    enabled: bool = True
+    start_fraction: float = 0.5
+    release_fraction: float = 0.3
+    gain_m_per_n_s: float = 0.02
+    max_speed_m_s: float = 0.04
+    return_speed_m_s: float = 0.005
+    max_offset_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.release_fraction < self.start_fraction < 1.0:
+            raise ValueError("force yield: need 0 < release_fraction < start_fraction < 1")
+        if min(self.gain_m_per_n_s, self.max_speed_m_s, self.return_speed_m_s, self.max_offset_m) <= 0.0:
+            raise ValueError("force yield: gain, speeds and max_offset_m must be positive")
+
+
+class ForceYield:
+    """The comb's yield offset over one run (m, >= 0), updated once per control cycle."""
+
+    def __init__(self, settings: YieldSettings, limit_n: float, dt: float) -> None:
+        self.settings, self.limit_n, self.dt = settings, limit_n, dt
+        self.offset_m = 0.0
+        self.peak_offset_m = 0.0
+
+    def update(self, force_n: float) -> float:
+        """Feed this cycle's force (N); returns the new offset (m)."""
+        s = self.settings
+        if not s.enabled:
+            return 0.0
+        start = s.start_fraction * self.limit_n
+        if force_n > start:
+            rate = min(s.gain_m_per_n_s * (force_n - start), s.max_speed_m_s)
+        elif force_n < s.release_fraction * self.limit_n:
+            rate = -s.return_speed_m_s
+        else:
+            rate = 0.0
+        self.offset_m = float(np.clip(self.offset_m + rate * self.dt, 0.0, s.max_offset_m))
+        self.peak_offset_m = max(self.peak_offset_m, self.offset_m)
+        return self.offset_m
+
+
+def yielded_joints(q: np.ndarray, offset_m: float, tool: jm.Tool, iterations: int = 2) -> np.ndarray:
+    """Joints that put the comb `offset_m` back along its teeth (tool -z) from where q puts it, in
+    the same orientation: a few damped Gauss-Newton steps from q (within 0.1 mm for 2 cm)."""
+    q = np.asarray(q, dtype=np.float64)
+    if offset_m <= 0.0:
+        return q
+    target = jm.forward_kinematics(q, tool)
+    target[:3, 3] -= offset_m * target[:3, 2]
+    out = q.copy()
+    for _ in range(iterations):
+        J, pose = jm.jacobian(out, tool)
+        error = np.concatenate([target[:3, 3] - pose[:3, 3], jm.rotation_error(target[:3, :3], pose[:3, :3])])
+        out += J.T @ np.linalg.solve(J @ J.T + _DAMPING**2 * np.eye(6), error)
+    return out
