@@ -1,7 +1,8 @@
 """Training-time augmentation of (image, mask) pairs, producing the network's input size.
 
-Geometry first (one affine warp: scale to cover the output, random zoom, shift, horizontal
-flip; the image and its mask move together), then colour on the small result, which is cheap:
+Geometry first (one affine warp: scale the whole image, or a box of it around the hair
+(hair_roi.py), to cover the output, random zoom, shift, horizontal flip; the image and its mask
+move together), then colour on the small result, which is cheap:
 brightness and contrast, saturation, hue (hair colour varies; hue shifts teach the network
 that colour alone is not hair), Gaussian blur (Kinect v1 images are soft) and sensor noise.
 
@@ -14,6 +15,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+
+from services.segmenter.hair_roi import RoiBox
 
 Size = tuple[int, int]  # (width, height)
 
@@ -46,22 +49,24 @@ class AugmentationConfig:
                 raise ValueError(f"{name} must be in [0, 1], got {getattr(self, name)}")
 
 
-def fit_to_input(rgb: np.ndarray, mask: np.ndarray, size: Size) -> tuple[np.ndarray, np.ndarray]:
-    """Deterministic: the whole image resized to `size` (as at inference), mask likewise."""
-    image = cv2.resize(rgb, size, interpolation=cv2.INTER_AREA)
-    labels = cv2.resize(mask.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
+def fit_to_input(
+    rgb: np.ndarray, mask: np.ndarray, size: Size, box: RoiBox | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Deterministic: the whole image, or its `box`, resized to `size` (as at inference), mask likewise."""
+    box = box or RoiBox.whole(rgb.shape)
+    image = cv2.resize(rgb[box.slices], size, interpolation=cv2.INTER_AREA)
+    labels = cv2.resize(mask[box.slices].astype(np.uint8), size, interpolation=cv2.INTER_NEAREST)
     return image, labels.astype(bool)
 
 
-def _geometry(shape: tuple[int, int], size: Size, rng: np.random.Generator, config: AugmentationConfig) -> np.ndarray:
+def _geometry(box: RoiBox, size: Size, rng: np.random.Generator, config: AugmentationConfig) -> np.ndarray:
     """2x3 affine map from input pixels to output pixels."""
-    height, width = shape
     out_w, out_h = size
-    scale = max(out_w / width, out_h / height) * rng.uniform(*config.zoom_range)
+    scale = max(out_w / box.width, out_h / box.height) * rng.uniform(*config.zoom_range)
     shift = rng.uniform(-config.max_shift, config.max_shift, size=2) * np.array([out_w, out_h])
     sign = -1.0 if rng.random() < config.flip_probability else 1.0
-    # Centre of the input onto the centre of the output (pixel centres: (n - 1) / 2), then shift.
-    centre_in = np.array([(width - 1) / 2, (height - 1) / 2])
+    # Centre of the box onto the centre of the output (pixel centres: (n - 1) / 2), then shift.
+    centre_in = np.array([box.x + (box.width - 1) / 2, box.y + (box.height - 1) / 2])
     centre_out = np.array([(out_w - 1) / 2, (out_h - 1) / 2]) + shift
     linear = np.diag([sign * scale, scale])
     return np.hstack([linear, (centre_out - linear @ centre_in)[:, None]])
@@ -85,10 +90,15 @@ def _colour(image: np.ndarray, rng: np.random.Generator, config: AugmentationCon
 
 
 def augment(
-    rgb: np.ndarray, mask: np.ndarray, size: Size, rng: np.random.Generator, config: AugmentationConfig
+    rgb: np.ndarray,
+    mask: np.ndarray,
+    size: Size,
+    rng: np.random.Generator,
+    config: AugmentationConfig,
+    box: RoiBox | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A random variant of (rgb, mask) at `size`; the mask stays aligned with the image."""
-    affine = _geometry(rgb.shape[:2], size, rng, config)
+    """A random variant of (rgb, mask), or of its `box`, at `size`; the mask stays aligned with the image."""
+    affine = _geometry(box or RoiBox.whole(rgb.shape), size, rng, config)
     # Reflecting at the border keeps zoomed-out images free of black frames the network could learn.
     image = cv2.warpAffine(rgb, affine, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     labels = cv2.warpAffine(

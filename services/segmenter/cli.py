@@ -60,6 +60,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--lr", type=float, default=1e-3)
     train.add_argument("--weight-decay", type=float, default=1e-4)
     train.add_argument("--dice-weight", type=float, default=0.0, help="loss = BCE + this x (1 - Dice)")
+    train.add_argument("--roi-margin", type=float, default=TrainConfig.roi_margin,
+                       help="train on boxes around the hair with this margin, as the segmenter crops (0: whole images)")
     train.add_argument("--no-augment", action="store_true")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
@@ -130,7 +132,7 @@ def run_train(args: argparse.Namespace) -> int:
         config = TrainConfig(
             input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
-            dice_weight=args.dice_weight, seed=args.seed, augment=not args.no_augment,
+            dice_weight=args.dice_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,

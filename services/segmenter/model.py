@@ -7,7 +7,8 @@ resolution (sigmoid gives the hair probability).
 
 Input: float32 RGB in [0, 1], (N, 3, H, W); ImageNet normalisation happens inside the model so
 every caller feeds the same thing. The network's input size is a setting saved with the weights
-(`input_width` x `input_height`); the full-resolution frame is resized to it by the caller.
+(`input_width` x `input_height`); the caller resizes the frame, or with `roi_margin` > 0 a box
+around the hair (hair_roi.py), to it.
 """
 
 from __future__ import annotations
@@ -37,15 +38,20 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 
 @dataclass(frozen=True, kw_only=True)
 class ModelConfig:
-    """Settings saved with the weights. Input size in pixels (width, height) of the network."""
+    """Settings saved with the weights. Input size in pixels (width, height) of the network.
+    roi_margin: 0, the network sees whole frames; > 0, it was trained on boxes around the hair
+    with about this margin (hair_roi.py), and the segmenter crops the frame likewise."""
 
     input_width: int = DEFAULT_INPUT_SIZE[0]
     input_height: int = DEFAULT_INPUT_SIZE[1]
     decoder_channels: tuple[int, int, int, int] = (128, 64, 32, 16)  # at 1/16, 1/8, 1/4, 1/2
+    roi_margin: float = 0.0
 
     def __post_init__(self) -> None:
         if self.input_width < 32 or self.input_height < 32:
             raise ValueError(f"input size {self.input_width}x{self.input_height} is below 32x32")
+        if self.roi_margin < 0.0:
+            raise ValueError(f"roi_margin must be >= 0, got {self.roi_margin}")
         object.__setattr__(self, "decoder_channels", tuple(self.decoder_channels))
 
 

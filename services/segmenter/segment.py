@@ -1,11 +1,11 @@
 """The segmenter: network at its small input size, probability back at full resolution, then
 the paper's refinement and the hair plane.
 
-Per frame: resize the colour image to the network's input (hair is a large region: a small
-input is enough and keeps the network inside the frame budget), hair probability, temporal
-smoothing (stream mode only; at the network's resolution, which is equivalent and cheaper, see
-temporal_smoothing.py), bilinear upsampling to the frame, spatial refinement at full
-resolution (refinement.py) and, with depth and intrinsics, the hair plane (hair_plane.py).
+Per frame: the colour image, or with weights trained on boxes around the hair (`roi_margin` > 0)
+the box around the previous frame's hair or, failing that, around a first coarse pass over the
+whole frame (hair_roi.py), resized to the network's input; hair probability, bilinear upsampling
+into the frame, temporal smoothing (stream mode only), spatial refinement at full resolution
+(refinement.py) and, with depth and intrinsics, the hair plane (hair_plane.py).
 
 Images: colour uint8 RGB (H, W, 3); depth uint16 (H, W) registered to the colour image, 0 = no
 depth, `depth_scale` metres per unit (Kinect: 0.001); K 3x3 intrinsics in pixels.
@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
+from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, load_weights, prepare_for_inference
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
@@ -41,13 +42,15 @@ class SegmentTiming:
 class SegmentationResult:
     """mask: bool (H, W), refined. probability: float32 (H, W) in [0, 1], the network's (smoothed
     in stream mode) before refinement. plane: camera frame, None without depth and K or hair.
-    smoothing_reset: the temporal filter restarted at this frame (always True for one image)."""
+    smoothing_reset: the temporal filter restarted at this frame (always True for one image).
+    roi: the box of the frame the network looked at."""
 
     mask: np.ndarray
     probability: np.ndarray
     plane: HairPlane | None
     smoothing_reset: bool
     timing: SegmentTiming
+    roi: RoiBox
 
 
 class Segmenter:
@@ -62,12 +65,16 @@ class Segmenter:
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
     ) -> None:
-        """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels."""
+        """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels.
+        The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes."""
         self.input_size = input_size
         self.device = device or default_device()
         self.refinement = refinement
+        config = getattr(model, "config", None)
+        self.roi_margin = float(getattr(config, "roi_margin", 0.0))
         self._network = prepare_for_inference(model, input_size, self.device)
         self._smoother = ExponentialMaskSmoother(smoothing)
+        self._last_mask: np.ndarray | None = None  # stream mode: where the next box comes from
 
     @classmethod
     def from_weights(
@@ -86,12 +93,32 @@ class Segmenter:
         return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing)
 
     def reset_stream(self) -> None:
-        """Forget the stream: the next `segment_frame` starts the temporal filter afresh."""
+        """Forget the stream: the next `segment_frame` starts the temporal filter (and the box) afresh."""
         self._smoother.reset()
+        self._last_mask = None
 
     def network_probability(self, rgb: np.ndarray) -> np.ndarray:
-        """Hair probability, float32 (h, w) at the network's input size."""
-        small = cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA)
+        """Hair probability, float32 (h, w) at the network's input size, of the whole image."""
+        return self._infer(cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA))
+
+    def frame_probability(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[np.ndarray, RoiBox]:
+        """Hair probability float32 (H, W) of the frame, and the box the network looked at: the
+        whole frame, or (roi_margin > 0) the box around `prior` (a bool mask of where the hair
+        was) or else around a coarse pass; the whole frame when neither finds hair."""
+        whole = RoiBox.whole(rgb.shape)
+        box = None
+        if self.roi_margin > 0.0:
+            if prior is not None:
+                box = box_around(prior, self.input_size, self.roi_margin)
+            if box is None:
+                coarse = (self.network_probability(rgb) > 0.5).astype(np.uint8)
+                coarse = cv2.resize(coarse, (whole.width, whole.height), interpolation=cv2.INTER_NEAREST)
+                box = box_around(coarse.astype(bool), self.input_size, self.roi_margin)
+        if box is None:
+            box = whole
+        return paste_probability(self._infer(crop_to_input(rgb, box, self.input_size)), box, rgb.shape), box
+
+    def _infer(self, small: np.ndarray) -> np.ndarray:
         tensor = torch.from_numpy(small).to(self.device).permute(2, 0, 1)[None].float().div_(255.0)
         with torch.inference_mode():
             logits = self._network(tensor.contiguous(memory_format=torch.channels_last))
@@ -122,15 +149,16 @@ class Segmenter:
         if depth is not None and depth.shape != rgb.shape[:2]:
             raise ValueError(f"depth {depth.shape} is not registered to colour {rgb.shape[:2]}")
         started = time.perf_counter()
-        probability = self.network_probability(rgb)
+        stream = stamp_ns is not None
+        probability, box = self.frame_probability(rgb, self._last_mask if stream else None)
         network_done = time.perf_counter()
         reset = True
-        if stamp_ns is not None:
+        if stream:
             probability = self._smoother.update(probability, stamp_ns)
             reset = self._smoother.last_update_reset
-        height, width = rgb.shape[:2]
-        probability = cv2.resize(probability, (width, height), interpolation=cv2.INTER_LINEAR)
         mask = refine_mask(probability, rgb, depth, depth_scale, self.refinement)
+        if stream:
+            self._last_mask = mask
         refine_done = time.perf_counter()
         plane = None
         if depth is not None and K is not None:
@@ -140,4 +168,7 @@ class Segmenter:
             refine_ms=1e3 * (refine_done - network_done),
             plane_ms=1e3 * (time.perf_counter() - refine_done),
         )
-        return SegmentationResult(mask=mask, probability=probability, plane=plane, smoothing_reset=reset, timing=timing)
+        return SegmentationResult(
+            mask=mask, probability=probability, plane=plane, smoothing_reset=reset, timing=timing, roi=box
+        )
+

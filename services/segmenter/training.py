@@ -27,6 +27,7 @@ from torch.utils.data import DataLoader
 
 from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
 from services.segmenter.datasets import SampleSource
+from services.segmenter.hair_roi import box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.model import (
     CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, save_weights, weights_payload,
@@ -39,7 +40,9 @@ from services.segmenter.squeezenet import load_imagenet_weights
 class TrainConfig:
     """Everything that shapes the result (saved in checkpoints; a resumed run must match).
     Input size in pixels; learning_rate: AdamW's, decayed to 0 by a cosine over all steps;
-    dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone."""
+    dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone.
+    roi_margin: > 0, most samples show a box around the true hair with about this margin, as the
+    segmenter crops at inference (hair_roi.py); 0, whole images only."""
 
     input_width: int = DEFAULT_INPUT_SIZE[0]
     input_height: int = DEFAULT_INPUT_SIZE[1]
@@ -50,18 +53,30 @@ class TrainConfig:
     dice_weight: float = 0.0
     seed: int = 0
     augment: bool = True
+    roi_margin: float = 0.25
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0 or self.dice_weight < 0.0:
             raise ValueError("epochs and batch_size must be >= 1, learning_rate > 0, dice_weight >= 0")
+        if self.roi_margin < 0.0:
+            raise ValueError(f"roi_margin must be >= 0, got {self.roi_margin}")
+
+
+# With boxes on, this share of training samples still shows the whole image: the segmenter's
+# coarse pass, which finds the first box, runs the same network on whole frames.
+WHOLE_IMAGE_SHARE = 0.25
+# Training boxes take a margin of the configured one times a factor from this range, so the
+# network also copes with a box from a mask that was too small or too large.
+MARGIN_JITTER = (0.5, 1.8)
 
 
 class NetworkSamples(torch.utils.data.Dataset):
     """Samples as network tensors: image float32 (3, h, w) in [0, 1], mask float32 (1, h, w)."""
 
     def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None,
-                 seed: int) -> None:
+                 seed: int, roi_margin: float = 0.0) -> None:
         self.samples, self.size, self.augmentation, self.seed = samples, size, augmentation, seed
+        self.roi_margin = roi_margin
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -70,10 +85,14 @@ class NetworkSamples(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
         sample = self.samples[index]
         if self.augmentation is None:
-            rgb, mask = fit_to_input(sample.rgb, sample.mask, self.size)
+            box = box_around(sample.mask, self.size, self.roi_margin) if self.roi_margin > 0.0 else None
+            rgb, mask = fit_to_input(sample.rgb, sample.mask, self.size, box)
         else:
             rng = np.random.default_rng((self.seed, self.epoch, index))
-            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation)
+            box = None
+            if self.roi_margin > 0.0 and rng.random() >= WHOLE_IMAGE_SHARE:
+                box = box_around(sample.mask, self.size, self.roi_margin * rng.uniform(*MARGIN_JITTER))
+            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation, box)
         image = torch.from_numpy(rgb).permute(2, 0, 1).float().div_(255.0)
         return image, torch.from_numpy(mask).float()[None]
 
@@ -102,7 +121,9 @@ class EpochReport:
 @torch.no_grad()
 def evaluate(model: HairSegNet, samples: NetworkSamples, metas: Sequence[Mapping[str, str]], device: torch.device,
              batch_size: int) -> tuple[float, float, dict[str, tuple[float, float, int]]]:
-    """Mean held-out IoU and F1 at the network's resolution (threshold 0.5), and per style."""
+    """Mean held-out IoU and F1 at the network's resolution (threshold 0.5), and per style. With
+    boxes on, each image's box comes from its true mask: this scores the network, not the box
+    finding (`hairbot eval-segmenter` scores the whole pipeline)."""
     model.eval()
     scores = []
     for images, masks in DataLoader(samples, batch_size=batch_size):
@@ -134,7 +155,8 @@ def train(
     device = device or default_device()
     torch.manual_seed(config.seed)
     size = (config.input_width, config.input_height)
-    model = HairSegNet(ModelConfig(input_width=config.input_width, input_height=config.input_height))
+    model = HairSegNet(ModelConfig(input_width=config.input_width, input_height=config.input_height,
+                                   roi_margin=config.roi_margin))
     if imagenet_weights is not None and resume is None:
         load_imagenet_weights(model.encoder, imagenet_weights)
     model.to(device)
@@ -144,7 +166,7 @@ def train(
     history: list[EpochReport] = []
     if resume is not None:
         state = _load_checkpoint(resume)
-        if state["train_config"] != asdict(config):
+        if TrainConfig(**state["train_config"]) != config:
             raise ValueError(f"{resume} was trained with {state['train_config']}, not {asdict(config)}")
         model.load_state_dict(state["weights"]["state_dict"])
         optimizer.load_state_dict(state["optimizer"])
@@ -152,8 +174,8 @@ def train(
         history = [EpochReport(**report) for report in state["history"]]
         log(f"resumed from {resume} after epoch {len(history)}")
     augmentation = AugmentationConfig() if config.augment else None
-    train_samples = NetworkSamples(train_set, size, augmentation, config.seed)
-    val_samples = NetworkSamples(val_set, size, None, config.seed)
+    train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin)
+    val_samples = NetworkSamples(val_set, size, None, config.seed, config.roi_margin)
     val_metas = [val_set.meta(i) for i in range(len(val_set))]
     out_dir.mkdir(parents=True, exist_ok=True)
     for epoch in range(len(history) + 1, config.epochs + 1):
@@ -197,6 +219,7 @@ def _load_checkpoint(path: Path) -> dict:
     state = torch.load(path, map_location="cpu", weights_only=True)
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not a training checkpoint (a last.pt written by train-segmenter)")
+    state["train_config"].setdefault("roi_margin", 0.0)  # runs from before boxes saw whole images
     return state
 
 
