@@ -51,6 +51,9 @@ from services.trajectory.limits import SafetyLimits
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.timing import TimingSettings
 
+# An accept may overtake its own preview on the way here (the preview is large and comes from
+# another publisher): it waits this long for the preview before it is refused.
+DECISION_WAIT_S = 1.0
 CONTROL_RATE_HZ = 100.0  # the rate the trajectory service samples at (TimingSettings.control_rate_hz)
 FORCE_HARD_CAP_N = 15.0  # the seed paper's measured maximum; no setting goes above it
 
@@ -107,11 +110,15 @@ class ArmDriver:
         self._ending: tuple[str, str] | None = None  # the run ends with this event after this cycle's command
         self._events: list[ArmEvent] = []
         self._stroke: SimStroke | None = None
+        self._waiting: tuple[Decision, float] | None = None  # an accept whose preview has not arrived
 
     # ---- inputs, between cycles ----
 
     def preview(self, preview: TrajectoryPreview, now_s: float) -> None:
         self.gate.offer(preview, now_s)
+        if self._waiting is not None and self._waiting[0].trajectory_id == preview.trajectory_id:
+            decision, self._waiting = self._waiting[0], None
+            self.decide(decision, now_s)
 
     def user_settings(self, settings: UserSettings) -> None:
         self.user = settings
@@ -119,10 +126,13 @@ class ArmDriver:
     def heartbeat(self, heartbeat: Heartbeat, now_s: float) -> None:
         self.watchdog.beat(heartbeat, now_s)
 
-    def decide(self, decision: Decision, now_s: float) -> None:
+    def decide(self, decision: Decision, now_s: float, waited: bool = False) -> None:
         if not decision.accept:
             self.gate.forget(decision.trajectory_id)
             self.log.info("trajectory %s rejected by %s", decision.trajectory_id, decision.source or "the user")
+            return
+        if not waited and not self.gate.holds(decision.trajectory_id):
+            self._waiting = (decision, now_s)  # refused in `step` if its preview does not come
             return
         try:
             if self.status in ("moving", "stopping"):
@@ -151,6 +161,7 @@ class ArmDriver:
         self._event(preview.trajectory_id, "started", f"accepted by {decision.source or 'an unnamed sender'}")
 
     def stop(self, stop: Stop) -> None:
+        self._waiting = None  # a stop also cancels an accept still waiting for its preview
         why = f"stop from {stop.source or 'an unnamed sender'}" + (f": {stop.reason}" if stop.reason else "")
         if self.status in ("moving", "stopping"):
             self._begin_stop(why if self.status == "moving" else f"{self.stop_reason}; then {why}", retract=False)
@@ -167,6 +178,9 @@ class ArmDriver:
     # ---- the control cycle ----
 
     def step(self, now_s: float) -> Cycle:
+        if self._waiting is not None and now_s - self._waiting[1] > DECISION_WAIT_S:
+            decision, self._waiting = self._waiting[0], None
+            self.decide(decision, now_s, waited=True)
         if self.status != "fault":
             try:
                 self.reading = self.backend.read()

@@ -38,6 +38,9 @@ class PreviewGate:
         while len(self._held) > self.capacity:
             self._held.popitem(last=False)
 
+    def holds(self, trajectory_id: str) -> bool:
+        return trajectory_id in self._held
+
     def forget(self, trajectory_id: str) -> None:
         self._held.pop(trajectory_id, None)
 

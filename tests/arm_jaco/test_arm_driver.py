@@ -70,7 +70,7 @@ def test_nothing_moves_without_the_exact_accept_of_a_valid_trajectory(case):
     else:
         # Correctly hashed but unsafe: the driver checks again and refuses.
         h.accept(crafted(preview.q[::4]) if case == "too fast" else out_of_the_box())  # too fast: 4x the comb speed
-    h.run(50, beat_for=preview.trajectory_id)
+    h.run(120, beat_for=preview.trajectory_id)  # past the 1 s an unknown id waits for its preview
     assert h.kinds() == ["rejected"]
     words = {"wrong hash": "content hash does not match", "unknown id": "no preview 'someone-else'",
              "not ok": "not ok: unreachable", "stale": "old", "too fast": "over the 0.050 m/s limit",
@@ -95,6 +95,27 @@ def test_an_accepted_run_plays_every_sample_then_reports_done_and_the_stroke():
     (stroke,) = h.strokes
     assert stroke.trajectory_id == preview.trajectory_id
     assert np.allclose(stroke.poses, jm.forward_kinematics(preview.q, TOOL))
+
+
+def test_an_accept_that_overtook_its_preview_runs_when_the_preview_arrives():
+    h = Harness()
+    preview = slow_move()
+    h.driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True), h.now)
+    h.run(30, beat_for=preview.trajectory_id)
+    assert h.kinds() == [] and h.states[-1].status == "idle", "nothing moves before the preview is here"
+    h.driver.preview(preview, h.now)
+    h.run(len(preview.q) + 2, beat_for=preview.trajectory_id)
+    assert h.kinds() == ["started", "done"]
+
+
+def test_a_stop_cancels_an_accept_still_waiting_for_its_preview():
+    h = Harness()
+    preview = slow_move()
+    h.driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True), h.now)
+    h.driver.stop(Stop(reason="changed my mind"))
+    h.driver.preview(preview, h.now)
+    h.run(200, beat_for=preview.trajectory_id)
+    assert h.kinds() == ["stopped"] and np.array_equal(h.states[-1].q, jm.HOME_Q)
 
 
 def test_a_second_accept_while_moving_is_refused():
