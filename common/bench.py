@@ -20,6 +20,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "arm": ("services.arm_jaco.bench", "bench_command"),
     "ui": ("services.ui_bridge.bench", "bench_command"),
     "system": ("common.bench_system", "bench_command"),
+    "strokes": ("services.arm_jaco.stroke_outcomes", "bench_command"),
 }
 
 
@@ -28,6 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("name", choices=sorted(BENCHES))
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--seconds", type=float, default=5.0, help="length of each timed run")
+    p.add_argument("--runs", type=int, default=None, help="strokes: how many strokes to run (default 6)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="strokes: a setting for `hairbot up` (repeatable)")
     p.set_defaults(func=cmd_bench)
 
 

@@ -40,11 +40,13 @@ class FrameHistory:
             store.popitem(last=False)
 
     def frame(self, frame_seq: int = -1) -> RgbdFrame:
-        """Frame `frame_seq` (or the nearest earlier one held, if it was skipped), or the latest for -1."""
+        """Frame `frame_seq` (or the nearest earlier one held, if it was skipped); for -1 the latest
+        frame with a mask (a busy segmenter runs behind the camera), else the latest."""
         if not self._frames:
             raise FrameUnavailable("no_frame", "no camera frame has arrived yet: is camera_kinect running?")
         if frame_seq < 0:
-            frame_seq = next(reversed(self._frames))
+            masked = [seq for seq in reversed(self._masks) if seq in self._frames]
+            frame_seq = masked[0] if masked else next(reversed(self._frames))
         if frame_seq in self._frames:
             return self._frames[frame_seq]
         # Latest-only delivery may have skipped the very frame the user clicked on: the nearest

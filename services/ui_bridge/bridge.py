@@ -249,6 +249,7 @@ class Bridge:
             return base | {"known": False, "age_s": None if a is None else round(age, 1)}
         f = self._frame
         comb = comb_pixel(a.q, f.K, f.T_base_cam) if f is not None else None
-        return base | {"known": True, "status": a.status, "force_n": round(a.force_n, 2), "progress": round(a.progress, 3),
+        return base | {"known": True, "status": a.status, "force_n": round(a.force_n, 2), "yield_mm": round(1000 * a.yield_m, 1),
+                       "progress": round(a.progress, 3),
                        "trajectory_id": a.trajectory_id, "stop_reason": a.stop_reason, "backend": a.backend,
                        "comb_px": None if comb is None else [round(comb[0], 1), round(comb[1], 1)]}

@@ -43,3 +43,13 @@ def test_masks_pair_with_the_same_or_an_earlier_frame_within_the_lag():
     with pytest.raises(FrameUnavailable, match="no hair mask for frame 9"):
         h.mask_for(h.frame(9))
     assert np.array_equal(h.mask_for(h.frame(5)).mask, samples()["hair/mask"].mask)
+
+
+def test_the_latest_frame_is_the_latest_one_with_a_mask_when_the_segmenter_runs_behind():
+    h = FrameHistory(history_s=5.0, max_mask_lag_s=0.5)
+    for seq in range(20, 40):
+        h.add_frame(_frame(seq, seq * 33_000_000))
+    assert h.frame().seq == 39, "no mask at all: the latest frame"
+    h.add_mask(_mask(22, 22 * 33_000_000))
+    frame = h.frame()
+    assert frame.seq == 22 and h.mask_for(frame).frame_seq == 22, "0.56 s behind the camera: still a pair"

@@ -76,8 +76,10 @@ def test_the_clicked_frame_uses_the_newest_mask_before_it(scene):
     desk.add_frame(frame(scene, 10, T0))
     desk.add_mask(mask_of(scene, 10, T0))
     desk.add_frame(frame(scene, 11, T0 + 33_000_000))
-    c = desk.answer(PathRequest(request_id="x", x=320, y=100))
+    c = desk.answer(PathRequest(request_id="x", x=320, y=100, frame_seq=11))
     assert c.ok and c.frame_seq == 11
+    latest = desk.answer(PathRequest(request_id="y", x=320, y=100))
+    assert latest.ok and latest.frame_seq == 10, "no frame named: the latest frame that has its own mask"
 
 
 def test_the_service_answers_on_the_topic_and_as_a_query(router_env, bus_settings, scene):

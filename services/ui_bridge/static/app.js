@@ -139,7 +139,8 @@ function renderArm() {
     bar.style.width = "0";
   } else {
     $("arm-status").textContent = `${arm.status} (${arm.backend === "sim" ? "simulated arm" : "JACO arm"})`;
-    $("arm-force").textContent = `${arm.force_n.toFixed(1)} N (limit ${arm.force_limit_n.toFixed(1)} N)`;
+    const giving = arm.yield_mm >= 1 ? `, comb giving way ${arm.yield_mm.toFixed(0)} mm` : "";
+    $("arm-force").textContent = `${arm.force_n.toFixed(1)} N (limit ${arm.force_limit_n.toFixed(1)} N${giving})`;
     const share = Math.min(arm.force_n / arm.force_limit_n, 1);
     bar.style.width = `${share * 100}%`;
     bar.className = "meter-fill" + (share > 0.8 ? " high" : "");
