@@ -2,7 +2,8 @@
 user clicked on (the planner, the trajectory service), not merely the latest one.
 
 The segmenter may skip frames, so a frame is paired with the newest mask computed from it or from
-an earlier frame no more than `max_mask_lag_s` before it.
+an earlier frame no more than `max_mask_lag_s` before it, or else with the first mask of a later
+frame within that time.
 """
 
 from __future__ import annotations
@@ -58,8 +59,11 @@ class FrameHistory:
                                               f"{self.history_s:g} s are): pick the point again")
 
     def mask_for(self, frame: RgbdFrame) -> HairMask:
-        masks = [m for m in self._masks.values() if m.frame_seq <= frame.seq
-                 and frame.stamp_ns - m.frame_stamp_ns <= self.max_mask_lag_s * 1e9]
-        if not masks:
-            raise FrameUnavailable("no_mask", f"no hair mask for frame {frame.seq} yet: is the segmenter running?")
-        return masks[-1]
+        """The newest mask of this frame or an earlier one within the lag; failing that, the first
+        of a later frame within the lag (latest-only delivery may have skipped the frame's own)."""
+        near = [m for m in self._masks.values() if abs(frame.stamp_ns - m.frame_stamp_ns) <= self.max_mask_lag_s * 1e9]
+        before = [m for m in near if m.frame_seq <= frame.seq]
+        after = [m for m in near if m.frame_seq > frame.seq]
+        if before or after:
+            return before[-1] if before else after[0]
+        raise FrameUnavailable("no_mask", f"no hair mask for frame {frame.seq} yet: is the segmenter running?")

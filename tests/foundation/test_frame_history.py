@@ -53,3 +53,16 @@ def test_the_latest_frame_is_the_latest_one_with_a_mask_when_the_segmenter_runs_
     h.add_mask(_mask(22, 22 * 33_000_000))
     frame = h.frame()
     assert frame.seq == 22 and h.mask_for(frame).frame_seq == 22, "0.56 s behind the camera: still a pair"
+
+
+def test_a_frame_whose_own_mask_was_skipped_pairs_with_the_next_one_within_the_lag():
+    h = FrameHistory(history_s=5.0, max_mask_lag_s=0.5)
+    h.add_frame(_frame(5, 1_000_000_000))
+    h.add_mask(_mask(7, 1_066_000_000))
+    h.add_mask(_mask(9, 1_132_000_000))
+    assert h.mask_for(h.frame(5)).frame_seq == 7
+    h.add_mask(_mask(5, 1_000_000_000))
+    assert h.mask_for(h.frame(5)).frame_seq == 5, "its own mask first"
+    h.add_frame(_frame(60, 3_000_000_000))
+    with pytest.raises(FrameUnavailable, match="no hair mask for frame 60"):
+        h.mask_for(h.frame(60))
