@@ -4,9 +4,9 @@ Direction: back along the stroke's approach (against the teeth of the approach p
 into the hair), provided that leads away from the head; otherwise straight away from the head
 centre. The line keeps the comb's orientation, is sampled every `STEP_M`, solved by the planner's
 IK from the arm's joints at rest, timed at `speed_m_s` within the joint limits and validated
-(joints, speeds, workspace box, start state). The head keep-out sphere is not checked: the comb may
-already be inside it when the force rose, and the line leads out of it. When only part of the line
-is reachable, the arm retracts along that part.
+(joints, speeds, workspace box, torso keep-out, start state). The head keep-out sphere and the
+skull keep-out are not checked: the comb may already be inside them when the force rose, and the
+line leads out. When only part of the line is reachable, the arm retracts along that part.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def plan_retract(
     problem = "" if reached == len(poses) else f"only {reached - 1} of {steps} retract steps are reachable"
     timing = TimingSettings(comb_speed_m_s=speed_m_s, control_rate_hz=limits.control_rate_hz)
     trajectory = time_trajectory([np.vstack([q_now, ik.q[1:reached]])], tool, limits.joints, timing)
-    checks = replace(limits, head=None, comb_speed_m_s=speed_m_s)
+    checks = replace(limits, head=None, skull=None, comb_speed_m_s=speed_m_s)
     violations = validate(trajectory.times, trajectory.q, tool, checks, q_now)
     if violations:
         return RetractPlan(None, 0.0, f"the retract would break a limit ({violations[0]})")

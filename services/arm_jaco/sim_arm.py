@@ -23,9 +23,9 @@ from collections.abc import Callable
 import numpy as np
 
 from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
+from services.sim_world.contact import COMB_WIDTH_M
 from services.trajectory import jaco_model as jm
 
-COMB_WIDTH_M = 0.06  # the comb's row of teeth (services/sim_world/contact.py's default width)
 COMB_TEETH_M = 0.03  # the teeth's length: jaco_model.comb_tool()'s teeth_m
 _LIMIT_SLACK = 1.0 + 1e-6  # the validator's relative tolerance: validated motion is never clamped
 

@@ -3,9 +3,9 @@
 The planner validated the trajectory already; the driver checks again with the same validator
 (`services.trajectory.limits.validate`) against the arm's *current* measured joints, because it
 trusts no sender: joint ranges, velocity, acceleration and jerk by finite differences of the
-samples it would play, comb speed, the workspace box and the head keep-out sphere of [safety], the
-maximum duration, uniform sampling at the driver's control rate, and a first sample close to where
-the arm is now.
+samples it would play, comb speed, the workspace box, the head keep-out sphere, the torso
+keep-out (shoulders and chest) and the keep-out for the comb's teeth (skull and neck) of [safety], the maximum duration,
+uniform sampling at the driver's control rate, and a first sample close to where the arm is now.
 """
 
 from __future__ import annotations
@@ -35,6 +35,10 @@ def describe(v: Violation, dt: float) -> str:
         return f"the comb would leave the workspace box around the head by {v.value * 100:.1f} cm {at}"
     if kind is ViolationKind.HEAD_KEEP_OUT:
         return f"the arm would enter the head's keep-out sphere by {v.value * 100:.1f} cm {at}"
+    if kind is ViolationKind.SKULL_KEEP_OUT:
+        return f"the comb's teeth would go {v.value * 1000:.0f} mm into the head or neck {at} (at most {v.limit * 1000:.0f} mm)"
+    if kind is ViolationKind.BODY_KEEP_OUT:
+        return f"the arm would pass {v.value * 100:.1f} cm into the person's shoulders or chest {at}"
     if kind is ViolationKind.DURATION:
         return f"it lasts {v.value:.1f} s, longer than the {v.limit:.0f} s allowed"
     return f"it starts {np.degrees(v.value):.2f} deg away from where {joint} is now (at most {np.degrees(v.limit):.2f} deg)"

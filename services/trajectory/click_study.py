@@ -7,8 +7,8 @@ click is planned as the system would: `FramePlanner` traces the path ("image" an
 default direction), the hair plane is the segmenter's robust fit to the masked depth, and
 `plan_stroke` plans from Kinova's HOME position under `SafetySettings().limits(0.05)`, or with
 `--start ready` from the view's ready configuration (ready.py: where the arm waits to comb that
-side of the head, reached from HOME by a validated move). `--body` adds the torso keep-out
-(`limits.BodyKeepOut.below_head`), which those limits do not have yet.
+side of the head, reached from HOME by a validated move). Those limits include the torso and
+skull keep-outs; `--no-body` / `--no-skull` leave them out (as before they were in [safety]).
 
 Printed per view, per style and overall: clicks that gave a path, the share of those that gave
 an ok trajectory, the failure reasons (the most frequent IK failure of the plan, or the violated
@@ -17,7 +17,7 @@ takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
         [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready]
-        [--comb-tilt-deg 0] [--body] [--json]
+        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--json]
 """
 
 from __future__ import annotations
@@ -26,27 +26,25 @@ import argparse
 import json
 import time
 from collections import Counter
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 from services.planner.frame_planner import FramePlanner
 from services.planner.plan_result import PlanError
 from services.segmenter.hair_plane import backproject, fit_hair_plane
 from services.sim_world.camera import VIEWS
+from services.sim_world.clicks import EDGE_MARGIN_PX, sample_clicks  # noqa: F401 (the margin: for the docstring and tests)
 from services.sim_world.sim_frame import SimFrame
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.limits import BodyKeepOut
 from services.trajectory.ready import ready_configuration
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, fallback_seeds, plan_stroke
 
 METHODS = ("image", "straight")
-EDGE_MARGIN_PX = 4
 COMB_SPEED_M_S = 0.05
 
 
@@ -70,15 +68,6 @@ def render_views(style: str, seed: int, centre: tuple[float, float, float], view
     return {view: world.render(view, 0.0) for view in views}
 
 
-def sample_clicks(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, 2) pixel (x, y) clicks drawn uniformly on the mask eroded by EDGE_MARGIN_PX."""
-    size = 2 * EDGE_MARGIN_PX + 1
-    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
-    rows, cols = np.nonzero(inner)
-    pick = rng.choice(len(rows), size=count, replace=False)
-    return np.column_stack([cols[pick], rows[pick]]).astype(np.float64)
-
-
 def describe(plan: StrokePlan) -> str:
     """A short reason for a plan: ok, the most frequent IK failure, or the violated checks."""
     if plan.ok:
@@ -91,20 +80,18 @@ def describe(plan: StrokePlan) -> str:
 
 def study_frame(
     frame: SimFrame, style: str, clicks: np.ndarray, safety: SafetySettings, settings: PlannerSettings,
-    start: str = "home", body: bool = False,
+    start: str = "home",
 ) -> list[ClickOutcome]:
     """Plan every click of one frame with both methods; one outcome per (click, method).
 
     start: "home" (Kinova's HOME) or "ready" (the view's ready configuration, reached from HOME;
-    every click fails as "no_ready" when there is none). body: validate with the torso keep-out.
+    every click fails as "no_ready" when there is none).
     """
     found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
     if found is None:
         raise ValueError(f"{frame.view}: too few hair pixels with depth to fit the hair plane")
     plane = HairPlane(found.point, found.normal)
     limits = safety.limits(COMB_SPEED_M_S)
-    if body:
-        limits = replace(limits, body=BodyKeepOut.below_head(safety.head_centre))
     q_start = jm.HOME_Q
     if start == "ready":
         seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
@@ -163,10 +150,12 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
 
 def run_study(
     clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
-    centre: tuple[float, float, float], start: str = "home", comb_tilt_rad: float = 0.0, body: bool = False,
+    centre: tuple[float, float, float], start: str = "home", comb_tilt_rad: float = 0.0, body: bool = True,
+    skull: bool = True,
 ) -> list[ClickOutcome]:
-    """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`."""
-    safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2])
+    """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`,
+    with or without the torso (`body`) and skull keep-outs."""
+    safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2], body_keep_out=body, skull_keep_out=skull)
     settings = PlannerSettings(tool=jm.comb_tool(tilt_rad=comb_tilt_rad), geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
     outcomes = []
     for style in styles:
@@ -174,7 +163,7 @@ def run_study(
             rng = np.random.default_rng(seed)
             for frame in render_views(style, seed, centre, views).values():
                 clicked = sample_clicks(frame.hair_mask, clicks, rng)
-                outcomes += study_frame(frame, style, clicked, safety, settings, start, body)
+                outcomes += study_frame(frame, style, clicked, safety, settings, start)
     return outcomes
 
 
@@ -187,14 +176,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--centre", default=None, help="head centre x,y,z in the base frame, m (default: the sim's)")
     parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
     parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="jaco_model.comb_tool's tilt of the handle")
-    parser.add_argument("--body", action="store_true", help="validate with the torso keep-out too")
+    parser.add_argument("--no-body", action="store_true", help="validate without the torso keep-out")
+    parser.add_argument("--no-skull", action="store_true", help="validate without the comb's skull keep-out")
     parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
     args = parser.parse_args(argv)
     centre = tuple(float(v) for v in args.centre.split(",")) if args.centre else tuple(SafetySettings().head_centre)
     began = time.perf_counter()
     outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
-                         tuple(args.views.split(",")), centre, args.start, np.radians(args.comb_tilt_deg), args.body)
-    result = {"centre_m": list(centre), "start": args.start, "comb_tilt_deg": args.comb_tilt_deg, "body": args.body,
+                         tuple(args.views.split(",")), centre, args.start, np.radians(args.comb_tilt_deg),
+                         not args.no_body, not args.no_skull)
+    result = {"centre_m": list(centre), "start": args.start, "comb_tilt_deg": args.comb_tilt_deg,
+              "body": not args.no_body, "skull": not args.no_skull,
               "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
     if args.json:
         result["outcomes"] = [o.__dict__ for o in outcomes]

@@ -74,7 +74,8 @@ class PoseReport:
 
 @dataclass(frozen=True)
 class PathIK:
-    """Joint solutions q (N, 6) in rad, SDK convention, and one report per pose."""
+    """Joint solutions q (N, 6) in rad, SDK convention, and one report per pose (up to the first
+    failure only, when solved `until_failure`)."""
 
     q: np.ndarray
     reports: tuple[PoseReport, ...]
@@ -163,18 +164,32 @@ def solve_path(
     tool: jm.Tool | None = None,
     limits: jm.JointLimits | None = None,
     settings: IKSettings | None = None,
+    first: tuple[np.ndarray, ...] | None = None,
+    until_failure: bool = False,
 ) -> PathIK:
-    """Joint solutions for tool poses `targets` (N, 4, 4) along a path, from q_seed (6,) in rad."""
+    """Joint solutions for tool poses `targets` (N, 4, 4) along a path, from q_seed (6,) in rad.
+
+    `first`: step 1's result (`solve_batch` of targets[:1] from q_seed, one row of each array) when
+    the caller solved it in one batch with other paths' first poses (numpy costs about the same).
+    `until_failure`: stop at the first pose that fails, which settles that the path is unreachable
+    (the reports then end there; a planner trying many branches needs no more, and most of the
+    time of an unreachable branch went into poses after that one).
+    """
     limits = limits or jm.JointLimits()
     settings = settings or IKSettings()
     targets = np.asarray(targets, dtype=np.float64)
     n = len(targets)
     continuous = ~limits.bounded
-    first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
+    if first is None:
+        first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
+    reports = [PoseReport(0, float(first[1][0]), float(first[2][0]), _failure(first[1][0], first[2][0], first[3][0], settings))]
+    if until_failure and reports[0].failure is not None:
+        return PathIK(np.repeat(first[0], n, axis=0), tuple(reports))
     q, pos_err, rot_err, at_limit = solve_batch(targets, np.repeat(first[0], n, axis=0), tool, limits, settings)
     q[0], pos_err[0], rot_err[0], at_limit[0] = first[0][0], first[1][0], first[2][0], first[3][0]
-    reports = [PoseReport(0, float(pos_err[0]), float(rot_err[0]), _failure(pos_err[0], rot_err[0], at_limit[0], settings))]
     for i in range(1, n):
+        if until_failure and reports[-1].failure is not None:
+            break
         q[i] = _unwrap_to(q[i], q[i - 1], continuous)
         failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
         previous_reached = reports[-1].failure is None

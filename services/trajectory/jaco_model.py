@@ -125,6 +125,8 @@ def forward_kinematics_frames(q: np.ndarray) -> np.ndarray:
     q = np.asarray(q, dtype=np.float64)
     theta = SIGN * q + OFFSET
     ct, st = np.cos(theta), np.sin(theta)
+    if q.size > _BATCH * N_JOINTS:
+        return _frames_batched(ct.reshape(-1, N_JOINTS).T, st.reshape(-1, N_JOINTS).T).reshape(q.shape[:-1] + (N_JOINTS + 1, 4, 4))
     ca, sa = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
     # Classic DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha), built for every joint at once.
     links = np.zeros(q.shape + (4, 4))
@@ -138,6 +140,29 @@ def forward_kinematics_frames(q: np.ndarray) -> np.ndarray:
     for i in range(N_JOINTS):
         frames[..., i + 1, :, :] = frames[..., i, :, :] @ links[..., i, :, :]
     return frames
+
+
+_BATCH = 256  # above this many configurations `_frames_batched` is faster (~3x at 5000 samples, what validation sees)
+
+
+def _frames_batched(ct: np.ndarray, st: np.ndarray) -> np.ndarray:
+    """The same frames for many configurations, cos/sin of the DH angles (6, N): (N, 7, 4, 4).
+
+    One 4x4 product per joint and configuration costs numpy ~0.4 us; here each entry of the product
+    is one vector operation over all N configurations (the link's known zeros skipped).
+    """
+    ca, sa = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
+    out = np.zeros((N_JOINTS + 1, 4, 4, ct.shape[1]))  # frame, row, column, configuration
+    out[0, 0, 0] = out[0, 1, 1] = out[0, 2, 2] = 1.0
+    out[:, 3, 3] = 1.0
+    for i in range(N_JOINTS):
+        r0, r1, r2, p = out[i, :3, 0], out[i, :3, 1], out[i, :3, 2], out[i, :3, 3]
+        x, y = r0 * ct[i] + r1 * st[i], r1 * ct[i] - r0 * st[i]  # the parent's x, y turned by theta
+        out[i + 1, :3, 0] = x
+        out[i + 1, :3, 1] = y * ca[i] + r2 * sa[i]
+        out[i + 1, :3, 2] = r2 * ca[i] - y * sa[i]
+        out[i + 1, :3, 3] = p + DH_A[i] * x + DH_D[i] * r2
+    return np.moveaxis(out, -1, 0)
 
 
 def forward_kinematics(q: np.ndarray, tool: Tool | None = None) -> np.ndarray:
@@ -161,7 +186,9 @@ def jacobian(q: np.ndarray, tool: Tool | None = None) -> tuple[np.ndarray, np.nd
     origins = frames[..., :N_JOINTS, :3, 3]
     lever = pose[..., None, :3, 3] - origins
     J = np.empty(np.shape(q)[:-1] + (6, N_JOINTS))
-    J[..., :3, :] = np.swapaxes(np.cross(axes, lever), -1, -2)
+    (ax, ay, az), (lx, ly, lz) = np.moveaxis(axes, -1, 0), np.moveaxis(lever, -1, 0)
+    # axes x lever, written out: np.cross took 1.5-2.4x as long at the sizes IK uses (100 and 1 poses).
+    J[..., 0, :], J[..., 1, :], J[..., 2, :] = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx
     J[..., 3:, :] = np.swapaxes(axes, -1, -2)
     return J, pose
 

@@ -9,7 +9,8 @@ angles, SDK convention), never by the planner's own velocity or acceleration arr
   before and after a trajectory, so the samples are padded with their first and last state:
   a trajectory that starts or ends moving shows up as a jump;
 - comb speed (finite differences of the tool origin's positions), a workspace box for the tool
-  origin, and optionally a keep-out sphere around the head and a keep-out cylinder for the torso;
+  origin, and optionally a keep-out sphere around the head, a keep-out cylinder for the torso and
+  a keep-out for the comb's teeth (skull and neck);
 - maximum duration; first sample close to the arm's current joint angles.
 
 Finite differences are weighted averages of the true derivative over the window, so a
@@ -36,6 +37,7 @@ class ViolationKind(str, Enum):
     WORKSPACE = "workspace"
     HEAD_KEEP_OUT = "head_keep_out"
     BODY_KEEP_OUT = "body_keep_out"
+    SKULL_KEEP_OUT = "skull_keep_out"
     DURATION = "duration"
     START_STATE = "start_state"
 
@@ -110,6 +112,58 @@ class BodyKeepOut:
         return np.minimum(-d[..., 2], (1.0 - radial) * min(self.half_depth_m, self.half_width_m))
 
 
+@dataclass(frozen=True)
+class SkullKeepOut:
+    """The skull and the neck under the hair, which the comb's teeth may enter by at most `allowance_m`:
+    an adult's cranium (an ellipsoid) and neck (a capsule) as services/sim_world/head.py models them
+    at scale 1, upright, around the head centre `centre` (base frame, m; the person faces +x).
+
+    The comb is checked at its tool origin and at the two ends of its row of teeth (`comb_half_width_m`
+    along tool x): a straight comb meets a curved head with an end first. The head sphere keeps the
+    links away but lies inside the crown (the simulated cranium reaches 0.118 m above the head centre,
+    the sphere 0.09 m): with it alone, transits from HOME on the left view ran the comb 3.6 cm into
+    the simulated scalp, and strokes down onto the neck dug a comb end 1.5 cm into it
+    (KINEMATICS.md). The allowance absorbs the model's error on a real head; a deliberate press
+    past the scalp (the force-stop tests) needs the check off.
+    """
+
+    centre: np.ndarray
+    allowance_m: float = 0.003
+    comb_half_width_m: float = 0.03
+
+    CRANIUM_OFFSET = (-0.012, 0.0, 0.018)  # head.py's cranium ellipsoid, head frame
+    CRANIUM_AXES = (0.098, 0.077, 0.100)
+    NECK = ((-0.018, 0.0, -0.06), (-0.022, 0.0, -0.26), 0.056)  # head.py's neck capsule: ends, radius
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", np.asarray(self.centre, dtype=np.float64).reshape(3))
+        if self.allowance_m < 0 or self.comb_half_width_m < 0:
+            raise ValueError("SkullKeepOut: the allowance and the comb's half width must be >= 0")
+
+    @classmethod
+    def of_head(cls, head_centre: np.ndarray) -> SkullKeepOut:
+        return cls(np.asarray(head_centre, dtype=np.float64))
+
+    def intrusion(self, points: np.ndarray) -> np.ndarray:
+        """About how far (m) each point (..., 3) lies inside the cranium or the neck (exact on their
+        surfaces); <= 0 outside both."""
+        axes = np.asarray(self.CRANIUM_AXES)
+        d = (points - self.centre - self.CRANIUM_OFFSET) / axes
+        k0 = np.linalg.norm(d, axis=-1)
+        cranium = -k0 * (k0 - 1.0) / np.maximum(np.linalg.norm(d / axes, axis=-1), 1e-9)
+        top, bottom, radius = (np.asarray(v, dtype=np.float64) for v in self.NECK)
+        axis = bottom - top
+        along = np.clip(((points - self.centre - top) @ axis) / (axis @ axis), 0.0, 1.0)
+        neck = radius - np.linalg.norm(points - self.centre - top - along[..., None] * axis, axis=-1)
+        return np.maximum(cranium, neck)
+
+    def comb_intrusion(self, tool_poses: np.ndarray) -> np.ndarray:
+        """(M,) the deepest of the tool origin and the two ends of the teeth, for tool poses (M, 4, 4)."""
+        ends = np.array([-1.0, 0.0, 1.0]) * self.comb_half_width_m
+        points = tool_poses[:, None, :3, 3] + ends[None, :, None] * tool_poses[:, None, :3, 0]
+        return np.max(self.intrusion(points), axis=1)
+
+
 @dataclass(frozen=True, kw_only=True)
 class SafetyLimits:
     workspace_min: np.ndarray  # (3,) m, base frame, bounds on the tool origin
@@ -121,6 +175,7 @@ class SafetyLimits:
     control_rate_hz: float = 100.0
     head: HeadKeepOut | None = None
     body: BodyKeepOut | None = None
+    skull: SkullKeepOut | None = None
     relative_tolerance: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -198,21 +253,27 @@ def validate(
         rate = np.abs(np.diff(padded, n=order, axis=0)) / dt**order
         violations += _worst(kind, rate - limit * grow, rate, limit, per_joint=True, offset=3 - order // 2, last=len(q) - 1)
     frames = jm.forward_kinematics_frames(q)
-    tips = (frames[:, -1] if tool is None else frames[:, -1] @ tool.T_ee_tool)[:, :3, 3]
+    tool_poses = frames[:, -1] if tool is None else frames[:, -1] @ tool.T_ee_tool
+    tips = tool_poses[:, :3, 3]
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1)[:, None] / dt
     violations += _worst(ViolationKind.COMB_SPEED, speed - limits.comb_speed_m_s * grow, speed, limits.comb_speed_m_s, per_joint=False)
     # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
     outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
     violations += _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)
+    links = _link_points(frames) if limits.head is not None or limits.body is not None else None
     if limits.head is not None:
         head = limits.head
-        link_gap = np.min(np.linalg.norm(_link_points(frames) - head.centre, axis=2), axis=1) - head.radius_m
+        link_gap = np.min(np.linalg.norm(links - head.centre, axis=2), axis=1) - head.radius_m
         tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
         intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
         violations += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
     if limits.body is not None:
-        inside = np.max(limits.body.intrusion(_link_points(frames)), axis=1)[:, None]
+        inside = np.max(limits.body.intrusion(links), axis=1)[:, None]
         violations += _worst(ViolationKind.BODY_KEEP_OUT, inside, inside, 0.0, per_joint=False)
+    if limits.skull is not None:
+        inside = limits.skull.comb_intrusion(tool_poses)[:, None]
+        violations += _worst(ViolationKind.SKULL_KEEP_OUT, inside - limits.skull.allowance_m, inside,
+                             limits.skull.allowance_m, per_joint=False)
     if times[-1] > limits.max_duration_s:
         violations.append(Violation(ViolationKind.DURATION, len(times) - 1, None, float(times[-1]), limits.max_duration_s))
     if q_current is not None:

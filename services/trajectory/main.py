@@ -3,6 +3,7 @@ the user accepts or rejects (arm/trajectory)."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 from common.runtime import ServiceContext
@@ -31,6 +32,9 @@ def run(ctx: ServiceContext) -> None:
             desk.add_frame(msg)
         elif got.topic == "hair/mask":
             desk.add_mask(msg)
+            began = time.perf_counter()
+            if desk.prepare(msg):  # before the click that needs it
+                ctx.log.info("ready configuration for frame %d's hair plane: %.0f ms", msg.frame_seq, (time.perf_counter() - began) * 1e3)
         elif got.topic == "arm/state":
             desk.arm = msg
         elif got.topic == "ui/settings":
@@ -39,7 +43,11 @@ def run(ctx: ServiceContext) -> None:
             if not msg.accept:
                 ctx.log.info("preview %s rejected by %s", msg.trajectory_id, msg.source or "the user")
         elif msg.ok:
+            began = time.perf_counter()
             preview = desk.preview(msg)
             out.put(preview)
+            if desk.last_profile is not None:  # where the time went: `hairbot bench ui` reads these lines
+                ctx.log.info("path %s: answered in %.0f ms, plan %s", msg.path_id, (time.perf_counter() - began) * 1e3,
+                             desk.last_profile.summary())
             if not preview.ok:
                 ctx.log.info("path %s: %s", msg.path_id, preview.reason)

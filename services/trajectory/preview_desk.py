@@ -2,8 +2,11 @@
 
 The candidate names the frame it was planned on; that frame's depth and its mask's hair plane turn
 the pixel path into comb poses, IK from the arm's latest reported joints, timing at the user's comb
-speed, and the same validation the arm driver repeats. The preview carries a content hash: the arm
-moves only for a Decision naming that exact id and hash.
+speed, and the same validation the arm driver repeats. The ready configuration of the hair's side
+is found when a mask arrives (`prepare`), before the click that needs it, and kept for later
+clicks. The preview's expected force is the peak of `expected_force` along the stroke, on the
+same frame. The preview carries a content hash: the arm moves only for a Decision naming that
+exact id and hash.
 """
 
 from __future__ import annotations
@@ -17,9 +20,12 @@ from common.frame_history import FrameHistory, FrameUnavailable
 from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, TrajectoryPreview, UserSettings, trajectory_hash
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
+from services.trajectory.expected_force import expected_force
 from services.trajectory.hair_plane import HairPlane
+from services.trajectory.limits import SafetyLimits
 from services.trajectory.safety_settings import SafetySettings
-from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
+from services.trajectory.ready import ReadyCache
+from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke
 
 
 class PreviewDesk:
@@ -29,6 +35,8 @@ class PreviewDesk:
         self.history = FrameHistory(history_s)
         self.arm: ArmState | None = None
         self.user = UserSettings()
+        self.ready = ReadyCache()
+        self.last_profile: PlanProfile | None = None  # where the last preview's planning time went
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -36,14 +44,37 @@ class PreviewDesk:
     def add_mask(self, mask: HairMask) -> None:
         self.history.add_mask(mask)
 
+    def prepare(self, mask: HairMask) -> bool:
+        """Find the ready configuration for this mask's hair plane and the arm's joints now, unless
+        known (~0.1-0.3 s once per side of the head and rest position). True if it searched."""
+        if self.arm is None or self.arm.status in ("moving", "stopping") or not mask.plane_ok:
+            return False
+        try:
+            frame = self.history.frame(mask.frame_seq)
+        except FrameUnavailable:
+            return False
+        settings, limits = self._settings()
+        outward = HairPlane(mask.plane_point, mask.plane_normal).in_base(np.asarray(frame.T_base_cam))[1]
+        searched = self.ready.computed
+        self.ready.configuration(outward, self.arm.q, limits, fallback_seeds(settings.fallback_seeds, settings.joints),
+                                 settings.tool, settings.ik, settings.timing)
+        return self.ready.computed > searched
+
+    def _settings(self) -> tuple[PlannerSettings, SafetyLimits]:
+        """The planner settings and limits at the user's comb speed."""
+        speed = self.user.comb_speed_m_s
+        return replace(self.planner, timing=replace(self.planner.timing, comb_speed_m_s=speed)), self.safety.limits(speed)
+
     def preview(self, c: PathCandidate) -> TrajectoryPreview:
         """The preview of what the arm would do along candidate `c`, or ok=False with the reason."""
         base = dict(frame_stamp_ns=c.frame_stamp_ns, frame_seq=c.frame_seq, trajectory_id=uuid.uuid4().hex[:12],
                     path_id=c.path_id, request_id=c.request_id)
+        self.last_profile = None
         try:
             plan = self._plan(c)
         except (FrameUnavailable, MissingDepthError, ValueError) as exc:
             return _refusal(base, str(exc))
+        self.last_profile = plan.profile
         if not plan.ok:
             return _refusal(base, "the arm cannot comb this path: " + _plain_words(plan),
                             unreachable=[f"{r.index}: {r.failure.value}" for r in plan.ik.failures])
@@ -51,10 +82,12 @@ class PreviewDesk:
         dt = 1.0 / self.planner.timing.control_rate_hz
         poses = np.ascontiguousarray(plan.comb.poses, dtype=np.float64)
         q = np.ascontiguousarray(t.q, dtype=np.float64)
+        frame = self.history.frame(c.frame_seq)  # the frame the plan used
+        force = expected_force(plan.comb.poses[plan.comb.stroke], _depth_mm(frame), frame.K, np.asarray(frame.T_base_cam))
         return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q,
                                  comb_poses=poses, duration_s=float(t.duration),
                                  peak_joint_speed=np.asarray(t.peak_joint_speed, float),
-                                 peak_comb_speed=float(t.peak_comb_speed))
+                                 peak_comb_speed=float(t.peak_comb_speed), expected_force_n=min(force.peak_n, 1000.0))
 
     def _plan(self, c: PathCandidate) -> StrokePlan:
         if not c.ok or len(c.points) < 2:
@@ -69,10 +102,13 @@ class PreviewDesk:
             raise ValueError("too few hair pixels had depth to fit the hair plane: move the camera or the head")
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
-        settings = replace(self.planner, timing=replace(self.planner.timing, comb_speed_m_s=self.user.comb_speed_m_s))
-        depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
-        return plan_stroke(np.asarray(c.points, np.float64), depth_mm, frame.K, T_cam, plane, self.arm.q,
-                           self.safety.limits(self.user.comb_speed_m_s), settings)
+        settings, limits = self._settings()
+        return plan_stroke(np.asarray(c.points, np.float64), _depth_mm(frame), frame.K, T_cam, plane, self.arm.q,
+                           limits, settings, self.ready)
+
+
+def _depth_mm(frame: RgbdFrame) -> np.ndarray:
+    return frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
 
 
 # What each IK failure and limit violation means to the person watching (IKFailure / ViolationKind values).
@@ -80,6 +116,8 @@ _IK_WORDS = {"position_error": "out of the arm's reach", "orientation_error": "r
              "joint_limit": "past a joint's limit", "joint_jump": "only by flipping the arm's wrist midway"}
 _LIMIT_WORDS = {"workspace": "the arm would leave its safe box around the head",
                 "head_keep_out": "the arm would pass too close to the head",
+                "body_keep_out": "the arm would pass through the person's shoulders or chest",
+                "skull_keep_out": "the comb would press into the head",
                 "duration": "the stroke would take too long", "start_state": "the arm is not where the stroke starts",
                 "comb_speed": "the comb would move too fast", "joint_range": "a joint would pass its limit"}
 

@@ -15,13 +15,15 @@ current state to the approach would leave the workspace box or cross the head: c
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import turned_half
 from services.trajectory.inverse_kinematics import IKSettings, solve_batch
 from services.trajectory.limits import HeadKeepOut, SafetyLimits, validate
-from services.trajectory.timing import TimingSettings, time_trajectory
+from services.trajectory.timing import TimingSettings, time_piece, time_trajectory
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 _BACK = np.array([-1.0, 0.0, 0.0])  # the person faces +x
@@ -92,3 +94,52 @@ def _ready_at(
         if not validate(move.times, move.q, tool, safety, q_current):
             return candidate
     return None
+
+
+class ReadyCache:
+    """Ready configurations already found, reused across clicks (finding one costs ~0.1-0.3 s).
+
+    A ready configuration depends on the limits, tool, IK and timing settings and the seeds (the key,
+    exact), on the arm's current joints and on the hair plane's normal. Clicks on one view share
+    both: the arm rests between them and the segmenter fits the plane of the same hair on every
+    frame, with a little noise (the simulated person's sway turns it by up to ~2.3 degrees). So an
+    entry is reused for joints within `max_joint_rad` and a normal within `max_angle_rad` of its
+    own: the ready pose is only an IK seed and a via point; the move to it was validated from
+    (nearly) these joints, and every trajectory through it is validated again in full from the
+    exact current state. "None found" is remembered too.
+    """
+
+    def __init__(self, max_angle_rad: float = float(np.radians(3.0)), max_joint_rad: float = 1e-3, size: int = 16):
+        self.max_angle_rad, self.max_joint_rad, self.size = max_angle_rad, max_joint_rad, size
+        self._entries: list[tuple[bytes, np.ndarray, np.ndarray, np.ndarray | None]] = []  # key, q, outward, answer
+        self.computed = 0  # how many lookups had to search (the rest were answered from the cache)
+        self._moves: dict[bytes, tuple[np.ndarray, ...]] = {}
+
+    def configuration(
+        self, outward: np.ndarray, q_current: np.ndarray, safety: SafetyLimits, seeds: np.ndarray, tool: jm.Tool,
+        ik: IKSettings, timing: TimingSettings,
+    ) -> np.ndarray | None:
+        """`ready_configuration` seeded from q_current, then `seeds` (N, 6); cached as above."""
+        q_current = np.asarray(q_current, dtype=np.float64)
+        n = np.asarray(outward, dtype=np.float64) / np.linalg.norm(outward)
+        key = pickle.dumps((safety, np.asarray(seeds, dtype=np.float64), tool, ik, timing))
+        for i, (k, q, normal, answer) in enumerate(self._entries):
+            if k == key and np.max(np.abs(q - q_current)) <= self.max_joint_rad and normal @ n >= np.cos(self.max_angle_rad):
+                self._entries.append(self._entries.pop(i))  # most recently used last
+                return answer
+        answer = ready_configuration(outward, q_current, safety, np.vstack([q_current, seeds]), tool, ik, timing)
+        self.computed += 1
+        self._entries = (self._entries + [(key, q_current.copy(), n, answer)])[-self.size :]
+        return answer
+
+    def move(self, q_current: np.ndarray, ready: np.ndarray, tool: jm.Tool, joints: jm.JointLimits,
+             timing: TimingSettings) -> tuple[np.ndarray, ...]:
+        """`timing.time_piece` of the straight move from q_current to a ready configuration: the
+        same for every click until the arm moves, so it is timed once (exact key)."""
+        waypoints = np.array([q_current, ready], dtype=np.float64)
+        key = waypoints.tobytes() + pickle.dumps((tool, joints, timing))
+        if key not in self._moves:
+            if len(self._moves) >= self.size:
+                self._moves.pop(next(iter(self._moves)))
+            self._moves[key] = time_piece(waypoints, tool, joints, timing)
+        return self._moves[key]

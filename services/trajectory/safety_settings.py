@@ -1,6 +1,11 @@
 """[safety]: where the person's head is and how far the arm may go; read by the trajectory service
 (to plan only what the driver will accept) and by the arm driver (which checks again).
 
+The torso keep-out (`limits.BodyKeepOut.below_head`) and the keep-out for the comb's teeth
+(`limits.SkullKeepOut.of_head`: skull and neck) are placed by the head centre, so moving the head
+moves the person's shoulders, chest, skull and neck with it; they are on unless
+`body_keep_out = false` or `skull_keep_out = false`.
+
 Defaults describe the simulated person (services/sim_world/head.py). On a real robot measure the
 head's position in the base frame and set these; the driver refuses anything outside them.
 """
@@ -13,12 +18,12 @@ import numpy as np
 
 from common.wire import spec
 from services.sim_world.head import DEFAULT_CENTRE_M
-from services.trajectory.limits import HeadKeepOut, SafetyLimits, workspace_around
+from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
 
 
 @dataclass(kw_only=True)
 class SafetySettings:
-    """[safety]: the head's keep-out sphere and the workspace box around it (base frame)."""
+    """[safety]: keep-outs for the head (sphere), torso and skull, and the workspace box around the head (base frame)."""
 
     head_x_m: float = spec(DEFAULT_CENTRE_M[0], lo=-1.5, hi=1.5, doc="head centre, robot base frame")
     head_y_m: float = spec(DEFAULT_CENTRE_M[1], lo=-1.5, hi=1.5)
@@ -26,6 +31,8 @@ class SafetySettings:
     head_radius_m: float = spec(0.09, lo=0.03, hi=0.2, doc="the arm's links stay outside this sphere")
     workspace_half_extent_m: float = spec(0.4, lo=0.1, hi=1.0, doc="the comb stays in a box this far around the head")
     max_duration_s: float = spec(60.0, lo=1, hi=600, doc="longest trajectory accepted")
+    body_keep_out: bool = spec(True, doc="keep the arm's links out of the shoulders and chest below the head")
+    skull_keep_out: bool = spec(True, doc="keep the comb's teeth out of the skull and neck (an adult's, around the head centre)")
     comb_depth_m: float = spec(0.01, lo=0.0, hi=0.03, doc="how deep the teeth go below the hair surface")
 
     @property
@@ -37,5 +44,7 @@ class SafetySettings:
         # The comb may enter the sphere by its depth plus 5 mm: a single hair plane puts the teeth
         # up to ~0.3 mm deeper than planned on a curved head (KINEMATICS.md).
         keep_out = HeadKeepOut(self.head_centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))
+        body = BodyKeepOut.below_head(self.head_centre) if self.body_keep_out else None
+        skull = SkullKeepOut.of_head(self.head_centre) if self.skull_keep_out else None
         return SafetyLimits(workspace_min=low, workspace_max=high, comb_speed_m_s=comb_speed_m_s,
-                            max_duration_s=self.max_duration_s, head=keep_out)
+                            max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull)

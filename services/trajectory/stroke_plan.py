@@ -15,14 +15,26 @@ joint ranges (continuous joints unwrapped toward the current state), and then th
 poorly conditioned branches, best conditioned first. Each reachable branch is timed and
 validated in turn, first with a straight joint move from the current state to the approach, then
 (if that leaves the workspace box or crosses the head) through the ready configuration; the
-first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s).
+first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s)
+and kept in a `ReadyCache` that the caller may share across clicks.
+
+Work is shared where the outcome is known to be the same: each rest-to-rest piece (transit,
+approach, stroke, retreat) is timed once per plan (a branch's approach, stroke and retreat serve
+both of its transits; the move to the ready pose is timed once per cache), and every candidate
+is validated in full by `limits.validate`. When a candidate fails one of the validator's
+per-sample checks (joint range, comb speed, workspace, head, body, skull: they judge each sample or
+pair of neighbouring samples alone) at a sample of the approach, stroke or retreat, every
+trajectory through that branch fails it too, so its other transit is not tried.
+`PlanProfile` records where the time went.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from functools import cache
 
 import numpy as np
 
@@ -30,9 +42,15 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
 from services.trajectory.inverse_kinematics import IKSettings, PathIK, solve_batch, solve_path
-from services.trajectory.limits import SafetyLimits, Violation, validate
-from services.trajectory.ready import ready_configuration
-from services.trajectory.timing import TimedTrajectory, TimingSettings, time_trajectory
+from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, validate
+from services.trajectory.ready import ReadyCache
+from services.trajectory.timing import TimedTrajectory, TimingSettings, join_pieces, time_piece
+
+# The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
+# piece that fails one alone fails it inside any trajectory. (Derivatives are not among them: at a
+# piece's ends they depend on its neighbours; the duration depends on the whole.)
+_PER_SAMPLE = frozenset({ViolationKind.JOINT_RANGE, ViolationKind.COMB_SPEED, ViolationKind.WORKSPACE,
+                         ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT, ViolationKind.SKULL_KEEP_OUT})
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -47,6 +65,44 @@ class PlannerSettings:
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
 
 
+@dataclass
+class PlanProfile:
+    """Where one plan's time went: wall ms and this thread's CPU ms per stage (exclusive: a stage
+    nested inside another counts in its own entry only; on a loaded machine wall exceeds CPU),
+    how often each stage ran, and which candidate won."""
+
+    ms: dict[str, float] = field(default_factory=dict)
+    cpu_ms: dict[str, float] = field(default_factory=dict)
+    calls: dict[str, int] = field(default_factory=dict)
+    branches: int = 0  # IK branches offered to timing and validation
+    ik_log: list[str] = field(default_factory=list)  # each IK solve: where it started, what came of it
+    attempts: list[str] = field(default_factory=list)  # each trajectory validated: branch, transit, verdict
+    won: str = ""  # e.g. "branch 2, via ready"; "" when no plan passed
+    _open: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    @contextlib.contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        began = np.array([time.perf_counter(), time.thread_time()])
+        self._open.append(np.zeros(2))
+        try:
+            yield
+        finally:
+            spent = np.array([time.perf_counter(), time.thread_time()]) - began
+            nested = self._open.pop()
+            if self._open:
+                self._open[-1] += spent
+            wall, cpu = (spent - nested) * 1e3
+            self.ms[name] = self.ms.get(name, 0.0) + wall
+            self.cpu_ms[name] = self.cpu_ms.get(name, 0.0) + cpu
+            self.calls[name] = self.calls.get(name, 0) + 1
+
+    def summary(self) -> str:
+        """One line for a log: total wall ms, then each stage's wall ms and calls; CPU ms; the outcome."""
+        stages = ", ".join(f"{name} {ms:.0f} ms/{self.calls[name]}" for name, ms in self.ms.items())
+        return (f"{sum(self.ms.values()):.0f} ms ({stages}); CPU {sum(self.cpu_ms.values()):.0f} ms; "
+                f"{self.branches} branches; {self.won or 'none passed'}")
+
+
 @dataclass(frozen=True)
 class StrokePlan:
     """What the planner made of one request. `ok` only when the trajectory may be offered."""
@@ -55,6 +111,7 @@ class StrokePlan:
     ik: PathIK
     trajectory: TimedTrajectory | None
     violations: tuple[Violation, ...]
+    profile: PlanProfile = field(default_factory=PlanProfile, compare=False)
 
     @property
     def ok(self) -> bool:
@@ -82,44 +139,59 @@ def branches(
     q_current: np.ndarray,
     settings: PlannerSettings,
     preferred: Callable[[], tuple[np.ndarray, ...]] = tuple,
+    profile: PlanProfile | None = None,
+    unreachable: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]] | None = None,
 ) -> Iterator[tuple[np.ndarray, PathIK]]:
-    """Candidate (targets, IK) pairs, best first; see the module docstring.
+    """Reachable candidate (targets, IK) pairs, best first; see the module docstring.
 
     Yields reachable, well-conditioned branches from the current state, then from the seeds that
     `preferred()` returns (called only once the current state's branches are used up: the ready
     configuration costs ~0.1-0.3 s), then from the fallback seeds (nearest first), then the
-    remaining reachable ones by conditioning, and finally, if nothing was reachable, the attempt
-    with the fewest failures (for its report).
+    remaining reachable ones by conditioning. An unreachable branch's IK stops at its first failed
+    pose; (targets, start, first pose's solve) of each go to `unreachable`, in order, for
+    `closest_unreachable`. `profile` gets the IK time ("ik").
     """
+    profile = profile or PlanProfile()
     frames = (poses, turned_half(poses))
     weak: list[tuple[float, np.ndarray, PathIK]] = []
-    unreachable: list[tuple[int, np.ndarray, PathIK]] = []
+    unreachable = [] if unreachable is None else unreachable
 
-    def sort(targets: np.ndarray, result: PathIK) -> bool:
-        """True if the branch is good enough to offer now; otherwise keep it for later."""
+    def first_poses(start: np.ndarray) -> list[tuple[np.ndarray, ...]]:
+        """Both frames' first pose solved from `start` in one batch: `solve_path`'s step 1 for each."""
+        with profile.stage("ik"):
+            found = solve_batch(np.stack([f[0] for f in frames]), np.repeat(start[None], 2, axis=0), settings.tool,
+                                settings.joints, settings.ik)
+        return [tuple(a[k : k + 1] for a in found) for k in range(2)]
+
+    def solve(targets: np.ndarray, start: np.ndarray, origin: str, first: tuple[np.ndarray, ...] | None = None) -> PathIK | None:
+        """IK from `start`: the result if good enough to offer now; otherwise kept for later."""
+        with profile.stage("ik"):
+            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first, until_failure=True)
         if not result.reachable:
-            unreachable.append((len(result.failures), targets, result))
-            return False
+            unreachable.append((targets, start, first))
+            profile.ik_log.append(f"{origin}: unreachable from pose {result.failures[0].index}")
+            return None
         conditioning = _conditioning(result.q, settings.tool)
         if conditioning >= settings.min_singular_value:
-            return True
+            profile.ik_log.append(f"{origin}: offered")
+            return result
         weak.append((conditioning, targets, result))
-        return False
+        profile.ik_log.append(f"{origin}: weak")
+        return None
 
-    for targets in frames:
-        result = solve_path(targets, q_current, settings.tool, settings.joints, settings.ik)
-        if sort(targets, result):
+    for targets, first in zip(frames, first_poses(q_current)):
+        if result := solve(targets, q_current, "current", first):
             yield targets, result
     for start in preferred():
-        for targets in frames:
-            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik)
-            if sort(targets, result):
+        for targets, first in zip(frames, first_poses(start)):
+            if result := solve(targets, start, "ready", first):
                 yield targets, result
     seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
     continuous = ~settings.joints.bounded
     for targets in frames:
         first = np.repeat(targets[:1], len(seeds), axis=0)
-        q, pos_err, rot_err, _ = solve_batch(first, seeds, settings.tool, settings.joints, settings.ik)
+        with profile.stage("ik"):
+            q, pos_err, rot_err, _ = solve_batch(first, seeds, settings.tool, settings.joints, settings.ik)
         starts = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
         # Unwrap continuous joints toward the current state, then try the nearest distinct ones.
         starts = np.where(continuous, starts - np.round((starts - q_current) / (2 * np.pi)) * 2 * np.pi, starts)
@@ -130,14 +202,27 @@ def branches(
                 break
             if all(np.max(np.abs(start - other)) > 0.2 for other in distinct):
                 distinct.append(start)
-                result = solve_path(targets, start, settings.tool, settings.joints, settings.ik)
-                if sort(targets, result):
+                if result := solve(targets, start, "seed"):
                     yield targets, result
     for _, targets, result in sorted(weak, key=lambda item: -item[0]):
         yield targets, result
-    if unreachable:
-        _, targets, result = min(unreachable, key=lambda item: item[0])
-        yield targets, result
+
+
+def closest_unreachable(
+    attempts: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]], settings: PlannerSettings,
+    profile: PlanProfile | None = None,
+) -> tuple[np.ndarray, PathIK]:
+    """Of `branches`' unreachable attempts, the one with the fewest failed poses (the first among
+    equals), solved to the end: the report of a stroke no branch reaches."""
+    profile = profile or PlanProfile()
+    best: tuple[np.ndarray, PathIK] | None = None
+    for targets, start, first in attempts:
+        with profile.stage("ik"):
+            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first)
+        if best is None or len(result.failures) < len(best[1].failures):
+            best = targets, result
+    assert best is not None, "no attempt to report on"
+    return best
 
 
 def plan_stroke(
@@ -149,50 +234,90 @@ def plan_stroke(
     q_current: np.ndarray,
     safety: SafetyLimits,
     settings: PlannerSettings | None = None,
+    ready: ReadyCache | None = None,
 ) -> StrokePlan:
     """Plan one stroke along `pixels` (N, 2) from the arm's current joint angles q_current (6,).
 
+    `ready`: ready configurations found before (share one across clicks); a fresh one if None.
     Raises `depth_lookup.MissingDepthError` when path pixels have no depth nearby. Otherwise
     always returns a plan: `ok`, or with the IK report / violations that say why not.
     """
     settings = settings or PlannerSettings()
-    comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry)
-    return plan_poses(comb, q_current, safety, settings)
+    profile = PlanProfile()
+    with profile.stage("comb_poses"):
+        comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry)
+    return plan_poses(comb, q_current, safety, settings, ready, profile)
 
 
-def plan_poses(comb: CombPoses, q_current: np.ndarray, safety: SafetyLimits, settings: PlannerSettings | None = None) -> StrokePlan:
+def plan_poses(
+    comb: CombPoses, q_current: np.ndarray, safety: SafetyLimits, settings: PlannerSettings | None = None,
+    ready: ReadyCache | None = None, profile: PlanProfile | None = None,
+) -> StrokePlan:
     """Plan the comb poses of one stroke (approach, stroke, retreat) from joint angles q_current (6,)."""
     settings = settings or PlannerSettings()
     q_current = np.asarray(q_current, dtype=np.float64)
+    ready = ready if ready is not None else ReadyCache()
+    profile = profile or PlanProfile()
+    pieces: dict[bytes, tuple[np.ndarray, ...]] = {}
 
-    @cache
-    def ready() -> tuple[np.ndarray, ...]:
+    @functools.cache
+    def ready_seeds() -> tuple[np.ndarray, ...]:
         """The ready configuration of this side of the head (ready.py), or nothing; on first use."""
-        seeds = np.vstack([q_current, fallback_seeds(settings.fallback_seeds, settings.joints)])
-        found = ready_configuration(-comb.poses[0, :3, 2], q_current, safety, seeds, settings.tool, settings.ik, settings.timing)
+        with profile.stage("ready"):
+            found = ready.configuration(-comb.poses[0, :3, 2], q_current, safety,
+                                        fallback_seeds(settings.fallback_seeds, settings.joints),
+                                        settings.tool, settings.ik, settings.timing)
         return () if found is None else (found,)
+
+    def piece(waypoints: np.ndarray) -> tuple[np.ndarray, ...]:
+        """One rest-to-rest piece, timed once per plan."""
+        key = waypoints.tobytes()
+        if key not in pieces:
+            with profile.stage("timing"):
+                pieces[key] = time_piece(waypoints, settings.tool, settings.joints, settings.timing)
+        return pieces[key]
+
+    def to_ready(via: np.ndarray) -> tuple[np.ndarray, ...]:
+        with profile.stage("timing"):
+            return ready.move(q_current, via, settings.tool, settings.joints, settings.timing)
 
     def vias() -> Iterator[np.ndarray | None]:
         yield None  # straight from the current state to the approach
-        yield from ready()
+        yield from ready_seeds()
 
     best: StrokePlan | None = None
-    for targets, ik in branches(comb.poses, q_current, settings, ready):
+    unreachable: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]] = []
+    for targets, ik in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable):
+        profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)
-        if not ik.reachable:  # only offered once no reachable branch is left
-            return best or StrokePlan(used, ik, None, ())
         q, stroke = ik.q, comb.stroke
         # Rest at every corner: the current state, (the ready pose,) the top of the approach, both
         # ends of the stroke. Straight to the approach first; through the ready pose if that fails.
+        tail = [piece(q[: stroke.start + 1]), piece(q[stroke]), piece(q[stroke.stop - 1 :])]
+        tail_samples = sum(len(part[0]) for part in tail) - len(tail) + 1
         for via in vias():
-            lead = [np.array([q_current, q[0]])] if via is None else [np.array([q_current, via]), np.array([via, q[0]])]
-            pieces = lead + [q[: stroke.start + 1], q[stroke], q[stroke.stop - 1 :]]
-            trajectory = time_trajectory(pieces, settings.tool, settings.joints, settings.timing)
-            plan = StrokePlan(used, ik, trajectory, tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current)))
+            lead = [piece(np.array([q_current, q[0]]))] if via is None else [to_ready(via), piece(np.array([via, q[0]]))]
+            trajectory = join_pieces(lead + tail, settings.timing.control_rate_hz)
+            with profile.stage("validate"):
+                violations = tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current))
+            plan = StrokePlan(used, ik, trajectory, violations, profile)
+            attempt = f"branch {profile.branches}, " + ("straight" if via is None else "via ready")
             if plan.ok:
+                profile.won = attempt
+                profile.attempts.append(attempt + ": ok")
                 return plan
             # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
+            tail_start = len(trajectory.q) - tail_samples
+            in_tail = tuple(v for v in violations if v.kind in _PER_SAMPLE and v.sample >= tail_start)
+            profile.attempts.append(f"{attempt}: " + "+".join(sorted({v.kind.value for v in violations}))
+                                    + (" (in the stroke)" if in_tail else ""))
+            if in_tail:  # e.g. the elbow through the shoulder while combing: no transit can help
+                plan = StrokePlan(used, ik, trajectory, in_tail, profile)  # the report: what no transit avoids
             if best is None or len(plan.violations) < len(best.violations):
                 best = plan
-    assert best is not None, "branches() always yields at least one candidate"
-    return best
+            if in_tail:
+                break
+    if best is not None:
+        return best
+    targets, ik = closest_unreachable(unreachable, settings, profile)  # no branch reaches the whole stroke
+    return StrokePlan(CombPoses(targets, comb.stroke, comb.surface_points, comb.filled), ik, None, (), profile)

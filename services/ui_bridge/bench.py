@@ -5,12 +5,19 @@ rate (beside the camera's own rate on the bus, its ceiling), and the time from a
 to the planned path, then the trajectory preview, drawn on the page (the page's own clock, from
 the click event to the end of the animation frame that drew it; target: preview p95 <= 150 ms).
 Also the bridge's per-frame cost: mask overlay and JPEG of a live frame.
+
+Where a click's time goes, per stage, from the messages' own stamps (`stamp_ns`: when each was
+made, on this machine's clock, as is the page's `performance.timeOrigin`): the page and the bridge
+up to the path request; the planner up to its candidate; the trajectory service up to its preview
+(and, from its log, how long it spent planning and in each stage of `plan_stroke`); the bus, the
+bridge and the page up to the preview drawn.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import tempfile
 import threading
 import time
@@ -30,37 +37,50 @@ from services.ui_bridge.page_driver import (
     off_hair_point,
 )
 
-CLICKS = 12
+CLICKS = 24  # with the body and skull keep-outs about a third of the default view's clicks become a preview
 OUTCOMES = ("Check the preview", "cannot", "No path", "did not answer", "No motion preview", "not on the hair", "has not been found")
 
 
 class _BusTap:
-    """Counts camera frames and keeps the newest frame and hair mask, from a thread."""
+    """Counts camera frames and keeps the newest frame and hair mask; keeps the stamps and ids of
+    every path request, path candidate and trajectory preview (`stamps`: topic -> request_id ->
+    (stamp_ns, path_id, ok)). One thread per inbox, so frames never delay the commands."""
 
     def __init__(self, endpoint: str):
         self.endpoint, self.frames, self.frame, self.mask = endpoint, 0, None, None
+        self.stamps: dict[str, dict[str, tuple[int, str, bool]]] = {"path/request": {}, "path/candidate": {}, "arm/trajectory": {}}
         self._stop = threading.Event()
 
     def __enter__(self) -> Self:
         self._cm = open_bus(BusSettings(connect=[self.endpoint]), "bench_ui", alive=False)
-        inbox = self._cm.__enter__().inbox("camera/rgbd", "hair/mask")
+        bus = self._cm.__enter__()
+        streams, commands = bus.inbox("camera/rgbd", "hair/mask"), bus.inbox(*self.stamps)
 
-        def run() -> None:
+        def watch_streams() -> None:
             while not self._stop.is_set():
-                got = inbox.get(timeout=0.05)
+                got = streams.get(timeout=0.05)
                 if got is None:
                     continue
                 if got.topic == "camera/rgbd":
                     self.frames, self.frame = self.frames + 1, got.message
                 else:
                     self.mask = got.message
-        self._thread = threading.Thread(target=run, daemon=True)
-        self._thread.start()
+
+        def watch_commands() -> None:
+            while not self._stop.is_set():
+                got = commands.get(timeout=0.05)
+                if got is not None:
+                    m = got.message
+                    self.stamps[got.topic].setdefault(m.request_id, (m.stamp_ns, getattr(m, "path_id", ""), getattr(m, "ok", True)))
+        self._threads = [threading.Thread(target=f, daemon=True) for f in (watch_streams, watch_commands)]
+        for thread in self._threads:
+            thread.start()
         return self
 
     def __exit__(self, *exc) -> None:
         self._stop.set()
-        self._thread.join(2)
+        for thread in self._threads:
+            thread.join(2)
         self._cm.__exit__(*exc)
 
 
@@ -79,10 +99,13 @@ def _compose_cost(frame, mask, repeats: int = 60) -> list[float]:
     return out
 
 
-def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]], dict[str, int]]:
-    """Click each point; the page's times to its first answer, the path and the preview, and what it said."""
+def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]], dict[str, int], list[dict]]:
+    """Click each point; the page's times to its first answer, the path and the preview, what it
+    said, and per click its metrics with `click_epoch_ms` (the click on the Unix clock)."""
     times: dict[str, list[float]] = {"t_answer": [], "t_path": [], "t_verdict": [], "t_preview": []}
     outcomes: dict[str, int] = {}
+    picks = []
+    origin_ms = page.evaluate("performance.timeOrigin")
     for x, y in points:
         page.wait_for_function("window.hairbot.metrics.mask === true", timeout=30_000)
         click_id = f"c{page.evaluate('Object.keys(window.hairbot.metrics.picks).length') + 1}"
@@ -95,6 +118,7 @@ def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]]
             text = page.locator("#notice").inner_text()
         page.wait_for_timeout(100)  # the drawing after the message
         m = page.evaluate(f"window.hairbot.metrics.picks['{click_id}'] || {{}}")
+        picks.append({**m, "click_epoch_ms": origin_ms + m.get("t_click", float("nan"))})
         outcomes[text[:90]] = outcomes.get(text[:90], 0) + 1
         for key, values in times.items():
             if key in m:
@@ -102,7 +126,48 @@ def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]]
         if page.get_by_role("button", name="Try another point").is_enabled():
             page.get_by_role("button", name="Try another point").click()
         page.wait_for_timeout(300)
-    return times, outcomes
+    return times, outcomes, picks
+
+
+_PLAN_LINE = re.compile(r"path (\S+): answered in (\d+) ms, plan (\d+) ms \((.*)\); CPU (\d+) ms;")
+
+
+def _plan_log(log_path: Path) -> dict[str, dict[str, float]]:
+    """path_id -> {"answer": ms, "plan": ms, "plan CPU": ms, stage: ms} from the trajectory service's log."""
+    found = {}
+    for match in _PLAN_LINE.finditer(log_path.read_text(errors="replace") if log_path.exists() else ""):
+        stages = {name: float(ms) for name, ms in re.findall(r"(\w+) (\d+) ms/\d+", match.group(4))}
+        found[match.group(1)] = {"answer": float(match.group(2)), "plan": float(match.group(3)),
+                                 "plan CPU": float(match.group(5)), **stages}
+    return found
+
+
+def _breakdown(picks: list[dict], stamps: dict[str, dict], plans: dict[str, dict[str, float]], ok: bool) -> list[dict]:
+    """Rows of per-stage times (ms) of the clicks whose answer from the arm, a preview (`ok`) or a
+    refusal, was drawn on the page."""
+    requests = sorted((stamp, rid) for rid, (stamp, _, _) in stamps["path/request"].items())
+    stages: dict[str, list[float]] = {}
+
+    def add(name: str, value: float) -> None:
+        stages.setdefault(name, []).append(value)
+
+    kind = "preview" if ok else "refusal"
+    for m in picks:
+        if "t_verdict" not in m or ("t_preview" in m) != ok:
+            continue
+        click_ns = m["click_epoch_ms"] * 1e6
+        rid = next((r for stamp, r in requests if stamp >= click_ns - 5e6), None)  # the first after the click (5 ms of clock slack)
+        if rid is None or rid not in stamps["path/candidate"] or rid not in stamps["arm/trajectory"]:
+            continue
+        t_request, t_candidate = stamps["path/request"][rid][0], stamps["path/candidate"][rid][0]
+        t_answer, path_id, _ = stamps["arm/trajectory"][rid]
+        add("page + bridge: click to path/request made", (t_request - click_ns) / 1e6)
+        add("planner: path/request to path/candidate made", (t_candidate - t_request) / 1e6)
+        add(f"trajectory: path/candidate to {kind} made", (t_answer - t_candidate) / 1e6)
+        for name, ms in plans.get(path_id, {}).items():
+            add(f"trajectory: {name} (service log)" if name in ("answer", "plan", "plan CPU") else f"trajectory: {name} (plan stage)", ms)
+        add(f"bus + bridge + page: {kind} made to drawn", (click_ns + m["t_verdict"] * 1e6 - t_answer) / 1e6)
+    return [{"measure": f"{kind}s: {name}", **_percentiles(values)} for name, values in stages.items()]
 
 
 def _bridge_alone_fps(seconds: float) -> tuple[int, float]:
@@ -144,9 +209,14 @@ def bench_command(args: argparse.Namespace) -> dict:
             f0, c0, t0 = page.evaluate("window.hairbot.metrics.frames"), tap.frames, time.monotonic()
             time.sleep(seconds)
             f1, c1, t1 = page.evaluate("window.hairbot.metrics.frames"), tap.frames, time.monotonic()
-            off, _ = _clicks(page, [off_hair_point(tap.mask.mask)] * 5)
-            on, outcomes = _clicks(page, (hair_points(tap.mask.mask, margin_px=20, rows=CLICKS // 3) * 2)[:CLICKS])
+            off, _, _ = _clicks(page, [off_hair_point(tap.mask.mask)] * 5)
+            on, outcomes, picks = _clicks(page, (hair_points(tap.mask.mask, margin_px=20, rows=CLICKS // 3) * 2)[:CLICKS])
             browser.close()
+        time.sleep(0.5)  # the last log lines
+        log = Path(tmp) / "logs" / "trajectory.log"
+        plans = _plan_log(log)
+        stages = _breakdown(picks, tap.stamps, plans, ok=True) + _breakdown(picks, tap.stamps, plans, ok=False)
+        searches = log.read_text(errors="replace").count("ready configuration for frame") if log.exists() else 0
     alone = _bridge_alone_fps(seconds)
     load = os.getloadavg()
     rows = [
@@ -158,12 +228,16 @@ def bench_command(args: argparse.Namespace) -> dict:
         {"measure": "camera frames/s on the bus", "n": c1 - c0, "value": (c1 - c0) / (t1 - t0)},
         {"measure": "browser frames/s, bridge alone, 30 Hz synthetic camera", "n": alone[0], "value": alone[1]},
         {"measure": "compose + jpeg 640x480 (ms)", **_percentiles(compose)},
+        *stages,
     ]
     notes = [
         f"{CLICKS} clicks on the hair; what the page said: " + "; ".join(f"{v} x {k!r}" for k, v in outcomes.items()),
         "off the hair: the page and the bridge alone (nothing is sent on the bus); on the hair: also planner and trajectory",
         "the arm's answer: the trajectory service's preview, or its reason for refusing the path, on the page",
         "click times: the page's performance.now() from the click event to the end of the animation frame that drew it",
+        ("stages, per click answered with a preview and with a refusal: from the messages' stamp_ns and the page's "
+         "clock; 'service log' and 'plan stage' rows are the trajectory service's own (wall) timing of each answer"),
+        f"the trajectory service searched for a ready configuration {searches} times, each when a mask arrived (not on a click)",
         "target: click to preview p95 <= 150 ms; browser frames/s >= 15 (the camera's rate is the ceiling)",
         f"load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs",
     ]

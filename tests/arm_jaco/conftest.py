@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from common.messages import TrajectoryPreview
 from services.arm_jaco import bench_strokes
 from services.trajectory import jaco_model as jm
-from services.trajectory.limits import SafetyLimits
+from services.trajectory.limits import SafetyLimits, validate
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.timing import TimedTrajectory, time_trajectory
 
@@ -41,4 +43,13 @@ def out_of_the_box() -> TrajectoryPreview:
     trajectory = time_trajectory([np.array([jm.HOME_Q, jm.HOME_Q + [0.3, 0, 0, 0, 0, 0]])], TOOL)
     tips = trajectory.comb_poses[:, :3, 3]
     assert np.any(tips < LIMITS.workspace_min) or np.any(tips > LIMITS.workspace_max), "the premise of the tests using it"
+    return bench_strokes.preview_of(trajectory, trajectory.comb_poses[:1])
+
+
+def into_the_chest() -> TrajectoryPreview:
+    """Joints 1 and 2 by -0.8 / +0.8 rad from HOME, within every other limit of [safety]: the elbow
+    swings down into the simulated person's chest (5 cm into the torso keep-out at the end)."""
+    trajectory = time_trajectory([np.array([jm.HOME_Q, jm.HOME_Q + [-0.8, 0.8, 0, 0, 0, 0]])], TOOL)
+    without_body = replace(LIMITS, body=None)
+    assert validate(trajectory.times, trajectory.q, TOOL, without_body, jm.HOME_Q) == [], "the premise of the tests using it"
     return bench_strokes.preview_of(trajectory, trajectory.comb_poses[:1])

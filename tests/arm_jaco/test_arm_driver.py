@@ -15,8 +15,9 @@ from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
 from services.arm_jaco.stop_ramp import stop_cycles
 from services.trajectory import jaco_model as jm
+from services.trajectory.safety_settings import SafetySettings
 
-from .conftest import LIMITS, TOOL, crafted, out_of_the_box, slow_move
+from .conftest import LIMITS, TOOL, crafted, into_the_chest, out_of_the_box, slow_move
 
 DT = 0.01
 
@@ -52,7 +53,7 @@ class Harness:
         return [e.event for e in self.events]
 
 
-@pytest.mark.parametrize("case", ["wrong hash", "unknown id", "not ok", "stale", "too fast", "out of the box"])
+@pytest.mark.parametrize("case", ["wrong hash", "unknown id", "not ok", "stale", "too fast", "out of the box", "through the chest"])
 def test_nothing_moves_without_the_exact_accept_of_a_valid_trajectory(case):
     h = Harness(max_preview_age_s=5.0)
     preview = slow_move()
@@ -68,15 +69,26 @@ def test_nothing_moves_without_the_exact_accept_of_a_valid_trajectory(case):
         h.driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True), h.now)
     else:
         # Correctly hashed but unsafe: the driver checks again and refuses.
-        h.accept(crafted(preview.q[::4]) if case == "too fast" else out_of_the_box())  # too fast: 4x the comb speed
+        unsafe = {"too fast": lambda: crafted(preview.q[::4]), "out of the box": out_of_the_box,  # too fast: 4x the comb speed
+                  "through the chest": into_the_chest}[case]
+        h.accept(unsafe())
     h.run(50, beat_for=preview.trajectory_id)
     assert h.kinds() == ["rejected"]
     words = {"wrong hash": "content hash does not match", "unknown id": "no preview 'someone-else'",
              "not ok": "not ok: unreachable", "stale": "old", "too fast": "over the 0.050 m/s limit",
-             "out of the box": "leave the workspace box"}[case]
+             "out of the box": "leave the workspace box", "through the chest": "into the person's shoulders or chest"}[case]
     assert words in h.events[0].reason, h.events[0].reason
     assert all(s.status == "idle" for s in h.states)
     assert np.array_equal(h.states[-1].q, jm.HOME_Q), "not a single joint moved"
+
+
+def test_the_torso_keep_out_is_the_drivers_own_check_and_follows_the_safety_setting():
+    refused, allowed = Harness(), Harness(safety=SafetySettings(body_keep_out=False))
+    for h in (refused, allowed):
+        preview = into_the_chest()  # hashed and ok, as a planner without the torso check would send it
+        h.accept(preview)
+        h.run(5, beat_for=preview.trajectory_id)
+    assert refused.kinds() == ["rejected"] and allowed.kinds() == ["started"], (refused.events, allowed.events)
 
 
 def test_an_accepted_run_plays_every_sample_then_reports_done_and_the_stroke():
@@ -147,9 +159,10 @@ def test_heartbeat_silence_stops_the_arm_half_a_second_after_the_last_beat():
 
 
 def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world):
-    h = Harness(contact=WorldContact(world))
+    # A press 5 mm past the scalp: the skull keep-out refuses that by design, so it is off here.
+    h = Harness(contact=WorldContact(world), safety=SafetySettings(skull_keep_out=False))
     poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
-    preview = bench_strokes.press(jm.HOME_Q, poses, LIMITS, TOOL)
+    preview = bench_strokes.press(jm.HOME_Q, poses, replace(LIMITS, skull=None), TOOL)
     h.accept(preview)
     h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
     h.run(2)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from services.arm_jaco.trajectory_check import check_trajectory
 from services.trajectory import jaco_model as jm
+from services.trajectory.limits import SkullKeepOut
 
-from .conftest import LIMITS, TOOL, crafted, out_of_the_box, slow_move
+from .conftest import LIMITS, TOOL, crafted, into_the_chest, out_of_the_box, slow_move
 
 
 def test_a_valid_trajectory_from_where_the_arm_is_passes():
@@ -27,6 +30,20 @@ def test_too_fast_is_refused_with_the_joint_and_the_limit():
 def test_leaving_the_box_around_the_head_is_refused():
     reasons = check_trajectory(out_of_the_box(), jm.HOME_Q, LIMITS, TOOL)
     assert reasons and all("leave the workspace box" in r for r in reasons), reasons
+
+
+def test_an_elbow_through_the_chest_is_refused_in_words():
+    reasons = check_trajectory(into_the_chest(), jm.HOME_Q, LIMITS, TOOL)
+    assert len(reasons) == 1 and "cm into the person's shoulders or chest at 8." in reasons[0], reasons
+
+
+def test_a_comb_through_the_head_is_refused_in_words():
+    preview = slow_move()
+    tip = jm.forward_kinematics(preview.q[-1], TOOL)[:3, 3]
+    # A head whose crown is 2 cm above where the move ends: the comb ends up 2 cm inside it.
+    skull = SkullKeepOut(tip - np.array(SkullKeepOut.CRANIUM_OFFSET) - [0.0, 0.0, SkullKeepOut.CRANIUM_AXES[2] - 0.02])
+    reasons = check_trajectory(preview, jm.HOME_Q, replace(LIMITS, skull=skull), TOOL)
+    assert len(reasons) == 1 and "mm into the head or neck" in reasons[0] and "(at most 3 mm)" in reasons[0], reasons
 
 
 def test_a_start_away_from_the_arm_and_a_wrong_sample_period_are_refused():

@@ -56,6 +56,14 @@ def test_numpy_fk_and_jacobian_match_pytorch_kinematics(tool):
     np.testing.assert_allclose(J, chain.jacobian(q).numpy(), atol=2e-6)
 
 
+def test_large_batches_of_fk_give_the_frames_of_small_ones():
+    # Above jm._BATCH configurations FK takes its vectorised path: it must give the same frames.
+    q = np.random.default_rng(3).uniform(-7, 7, (2 * jm._BATCH + 3, 6))
+    small = np.concatenate([jm.forward_kinematics_frames(q[i : i + 50]) for i in range(0, len(q), 50)])
+    np.testing.assert_allclose(jm.forward_kinematics_frames(q), small, atol=1e-12)
+    np.testing.assert_allclose(jm.forward_kinematics_frames(q[:-1].reshape(2, -1, 6)).reshape(small[:-1].shape), small[:-1], atol=1e-12)
+
+
 def test_jacobian_matches_finite_differences_of_fk():
     tool = jm.comb_tool()
     for q in RANDOM_Q[:8]:

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate
+from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind, validate
+from services.trajectory.safety_settings import SafetySettings
 
 DT = 0.01
 TOOL = jm.comb_tool()
@@ -115,6 +116,50 @@ def test_body_keep_out_catches_an_elbow_in_the_chest_and_not_an_arm_above_the_sh
     assert person.intrusion(np.array([0.37, 0.05, 0.30])) == pytest.approx(0.08)  # 8 cm under the shoulders
     assert person.intrusion(np.array([0.37, 0.05, 0.40])) < 0  # above the shoulders: the neck and chin
     assert person.intrusion(np.array([0.37, 0.35, 0.30])) < 0  # beside the shoulder
+
+
+def test_skull_keep_out_checks_the_ends_of_the_comb_and_allows_a_few_mm():
+    times, q = _cycloid(0, 0.2, 2.0)
+    poses = jm.forward_kinematics(q, TOOL)
+    end = poses[:, :3, 3] + 0.03 * poses[:, :3, 0]  # one end of the row of teeth
+    lowest = end[np.argmin(end[:, 2])]
+    crown = np.array(SkullKeepOut.CRANIUM_OFFSET) + [0.0, 0.0, SkullKeepOut.CRANIUM_AXES[2]]
+
+    def head_under(depth_m):  # a head whose crown is `depth_m` above that end at its lowest
+        return SkullKeepOut(lowest - crown + [0.0, 0.0, depth_m])
+
+    assert validate(times, q, TOOL, _loose(skull=head_under(0.002))) == [], "2 mm is within the allowance"
+    found = validate(times, q, TOOL, _loose(skull=head_under(0.02)))
+    assert _kinds(found) == {ViolationKind.SKULL_KEEP_OUT} and found[0].value == pytest.approx(0.02, abs=1e-3)
+    upright = np.eye(4)
+    upright[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]  # tool x (the row of teeth) pointing down
+    upright[:3, 3] = lowest + [0.0, 0.0, 0.01]
+    head = head_under(0.0)
+    assert head.intrusion(upright[:3, 3]) == pytest.approx(-0.01, abs=1e-3), "the origin 1 cm above the crown"
+    assert head.comb_intrusion(upright[None])[0] == pytest.approx(0.02, abs=1e-3), "its lower end 2 cm into it"
+
+
+def test_the_skull_keep_out_is_the_sim_heads_cranium_and_neck():
+    centre = np.array([0.4, 0.05, 0.55])
+    head = SkullKeepOut.of_head(centre)
+    crown = centre + np.array(SkullKeepOut.CRANIUM_OFFSET) + [0.0, 0.0, SkullKeepOut.CRANIUM_AXES[2]]
+    assert head.intrusion(crown) == pytest.approx(0.0, abs=1e-9)
+    assert head.intrusion(crown - [0.0, 0.0, 0.028]) == pytest.approx(0.028, abs=1e-3)
+    neck = centre + [-0.02, 0.0, -0.17]
+    assert head.intrusion(neck + [0.0, 0.05, 0.0]) == pytest.approx(0.006, abs=1e-3)  # 6 mm inside its 5.6 cm radius
+    assert head.intrusion(neck + [0.0, 0.07, 0.0]) < 0 and head.intrusion(centre + [0.0, 0.0, 0.2]) < 0
+
+
+def test_the_safety_settings_keep_the_torso_out_by_default_under_the_configured_head():
+    moved = SafetySettings(head_x_m=0.5, head_y_m=-0.1, head_z_m=0.6)
+    body = moved.limits(0.05).body
+    assert body is not None
+    assert np.allclose(body.top, BodyKeepOut.below_head(moved.head_centre).top)
+    chest = moved.head_centre + [0.0, 0.0, -0.25]  # a point in the chest of that person, not of the default one
+    assert body.intrusion(chest) > 0 and SafetySettings().limits(0.05).body.intrusion(chest) < 0
+    assert SafetySettings(body_keep_out=False).limits(0.05).body is None
+    assert np.allclose(moved.limits(0.05).skull.centre, SkullKeepOut.of_head(moved.head_centre).centre)
+    assert SafetySettings(skull_keep_out=False).limits(0.05).skull is None
 
 
 def test_bad_sampling_and_non_finite_angles():

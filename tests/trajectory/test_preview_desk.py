@@ -62,6 +62,7 @@ def test_an_ok_preview_is_valid_hashed_and_starts_at_the_arm(scene):
     assert validate(times, p.q, desk.planner.tool, SafetySettings().limits(0.05), jm.HOME_Q) == []
     assert np.allclose(p.q[0], jm.HOME_Q, atol=1e-6) and np.allclose(p.q[-1], p.q[-2], atol=1e-6)
     assert p.frame_seq == 3 and p.duration_s == pytest.approx((len(p.q) - 1) * p.dt, abs=p.dt)
+    assert all(0 < g.expected_force_n < 1000 for g in good), "the comb's expected force is estimated"
     for failed in (p for p in previews if not p.ok):
         assert failed.reason.startswith("the arm cannot comb this path: ")
         assert "_" not in failed.reason.split(": ", 1)[1], "plain words, not codes"
@@ -79,3 +80,14 @@ def test_refusals_say_why(scene):
     flat = desk_for(scene)
     flat.history.add_mask(HairMask(**{**scene[2].__dict__, "plane_ok": False}))
     assert "hair plane" in flat.preview(c).reason
+
+
+def test_the_ready_configuration_is_found_when_the_mask_arrives_not_at_the_click(scene):
+    _, _, mask, _ = scene
+    desk = desk_for(scene)
+    assert desk.prepare(mask) and desk.ready.computed == 1  # searched once, before any click
+    assert not desk.prepare(mask)  # known now
+    previews = [desk.preview(c) for c in candidates(scene)]
+    assert any(p.ok for p in previews) and desk.ready.computed == 1  # no click searched again
+    assert desk.last_profile is not None and "ik" in desk.last_profile.ms
+    assert not desk_for(scene, status="moving").prepare(mask)

@@ -9,9 +9,9 @@ from services.trajectory import head_scene as hs
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import turned_half
 from services.trajectory.limits import HeadKeepOut, SafetyLimits, validate, workspace_around
-from services.trajectory.ready import ready_configuration, ready_pose
+from services.trajectory.ready import ReadyCache, ready_configuration, ready_pose
 from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds
-from services.trajectory.timing import time_trajectory
+from services.trajectory.timing import TimingSettings, time_trajectory
 
 HEAD = HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, 0.015)
 SAFETY = SafetyLimits(workspace_min=workspace_around(hs.HEAD_CENTRE_M, 0.4)[0],
@@ -61,3 +61,30 @@ def test_no_ready_configuration_without_a_head_or_out_of_reach():
     box = workspace_around(far.centre, 0.4)
     out_of_reach = SafetyLimits(workspace_min=box[0], workspace_max=box[1], head=far)
     assert ready_configuration(outward, jm.HOME_Q, out_of_reach, SEEDS, SETTINGS.tool, SETTINGS.ik, SETTINGS.timing) is None
+
+
+def test_the_cache_answers_nearby_normals_and_searches_for_new_ones():
+    cache = ReadyCache(max_angle_rad=np.radians(5.0))
+    outward = np.array([0.0, 1.0, 0.15])
+    args = (SAFETY, SEEDS[1:], SETTINGS.tool, SETTINGS.ik, SETTINGS.timing)
+    first = cache.configuration(outward, jm.HOME_Q, *args)
+    np.testing.assert_array_equal(first, ready_configuration(outward, jm.HOME_Q, *args[:1], SEEDS, *args[2:]))
+    tilted = outward + np.array([0.0, 0.0, 0.03])  # ~2 degrees away: the same side of the head
+    assert cache.configuration(tilted, jm.HOME_Q, *args) is first and cache.computed == 1
+    other_side = np.array([0.0, -1.0, 0.15])
+    assert not np.array_equal(cache.configuration(other_side, jm.HOME_Q, *args), first) and cache.computed == 2
+    moved = jm.HOME_Q + 0.01  # the arm elsewhere: its move to the ready pose is another move
+    cache.configuration(outward, moved, *args)
+    assert cache.computed == 3
+    slower = (SAFETY, SEEDS[1:], SETTINGS.tool, SETTINGS.ik, TimingSettings(comb_speed_m_s=0.03))
+    cache.configuration(outward, jm.HOME_Q, *slower)
+    assert cache.computed == 4
+
+
+def test_the_cached_move_to_the_ready_pose_is_the_timed_move():
+    cache = ReadyCache()
+    q = cache.configuration(np.array([0.0, 1.0, 0.15]), jm.HOME_Q, SAFETY, SEEDS[1:], SETTINGS.tool, SETTINGS.ik, SETTINGS.timing)
+    move = cache.move(jm.HOME_Q, q, SETTINGS.tool, SETTINGS.joints, SETTINGS.timing)
+    assert cache.move(jm.HOME_Q, q, SETTINGS.tool, SETTINGS.joints, SETTINGS.timing) is move
+    expected = time_trajectory([np.array([jm.HOME_Q, q])], SETTINGS.tool, SETTINGS.joints, SETTINGS.timing)
+    np.testing.assert_array_equal(move[0], expected.q)

@@ -10,8 +10,8 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.bench import RIGHT_SIDE_STROKE
 from services.trajectory.hair_plane import fit_hair_plane
 from services.trajectory.inverse_kinematics import IKFailure
-from services.trajectory.limits import HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
-from services.trajectory.ready import ready_configuration
+from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
+from services.trajectory.ready import ReadyCache, ready_configuration
 from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
 from services.trajectory.timing import time_trajectory
 
@@ -86,3 +86,42 @@ def test_when_the_straight_transit_is_refused_the_arm_goes_through_the_ready_pos
     at_ready = np.flatnonzero(np.max(np.abs(plan.trajectory.q - ready), axis=1) < 1e-9)
     assert at_ready.size and np.all(np.abs(plan.trajectory.dq[at_ready]) < 1e-12)  # it stops there, on the way
     assert at_ready[0] < np.argmin(np.max(np.abs(plan.trajectory.q - q[0]), axis=1))
+
+
+def _front_request():
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
+    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(depth, depth > 0, hs.KINECT_K)
+
+
+def test_a_shared_ready_cache_gives_the_same_plan_without_searching_again():
+    fresh = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY)
+    cache = ReadyCache()
+    first = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
+    again = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
+    assert fresh.ok and first.ok and again.ok and cache.computed == 1
+    np.testing.assert_array_equal(again.trajectory.q, fresh.trajectory.q)
+    assert again.profile.won == fresh.profile.won == "branch 1, via ready"
+    # Where the time went: every stage that ran is there, nested ones counted once.
+    assert {"comb_poses", "ik", "timing", "validate"} <= set(again.profile.ms)
+    assert again.profile.calls["validate"] == 2  # straight (refused), then through the ready pose
+    assert all(ms >= 0 for ms in again.profile.ms.values()) and all(ms >= 0 for ms in again.profile.cpu_ms.values())
+    assert "via ready" in again.profile.summary()
+
+
+def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit():
+    # Without a torso, branch 1 is tried straight (refused: the transit) and then through the ready
+    # pose (ok). A small torso keep-out that the links cross while combing (not on the way there)
+    # fails every trajectory through that branch, so the planner goes on to the next branch.
+    assert plan_stroke(*_front_request(), jm.HOME_Q, SAFETY).profile.attempts[:2] == [
+        "branch 1, straight: head_keep_out+workspace", "branch 1, via ready: ok"]
+    body = BodyKeepOut(np.array([0.35, 0.214, 0.289]), 0.02, 0.02)
+    with_body = SafetyLimits(workspace_min=SAFETY.workspace_min, workspace_max=SAFETY.workspace_max, head=SAFETY.head, body=body)
+    plan = plan_stroke(*_front_request(), jm.HOME_Q, with_body)
+    first = [a for a in plan.profile.attempts if a.startswith("branch 1,")]
+    assert len(first) == 1 and "body_keep_out" in first[0] and first[0].endswith("(in the stroke)")
+    if plan.ok:
+        assert validate(plan.trajectory.times, plan.trajectory.q, PlannerSettings().tool, with_body, jm.HOME_Q) == []
+    else:
+        assert ViolationKind.BODY_KEEP_OUT in {v.kind for v in plan.violations}

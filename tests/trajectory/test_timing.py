@@ -9,7 +9,7 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.bspline import CubicBSpline
 from services.trajectory.inverse_kinematics import solve_path
 from services.trajectory.limits import SafetyLimits, validate
-from services.trajectory.timing import TimingSettings, time_trajectory
+from services.trajectory.timing import TimingSettings, join_pieces, sample_profile, time_piece, time_trajectory
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()
@@ -109,3 +109,26 @@ def test_a_transit_is_not_held_back_by_the_spot_where_the_comb_barely_moves():
     assert lower <= trajectory.duration < 2.5 * lower
     loose = SafetyLimits(workspace_min=np.full(3, -5.0), workspace_max=np.full(3, 5.0), comb_speed_m_s=0.05)
     assert validate(trajectory.times, trajectory.q, TOOL, loose) == []
+
+
+def test_profiles_sampled_in_numpy_agree_with_ruckig():
+    import ruckig
+
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        params = ruckig.InputParameter(1)
+        params.current_position, params.target_position = [0.0], [rng.uniform(0.001, 2.0)]
+        params.max_velocity, params.max_acceleration, params.max_jerk = [rng.uniform(0.01, 1)], [rng.uniform(0.01, 2)], [rng.uniform(0.01, 5)]
+        profile = ruckig.Trajectory(1)
+        ruckig.Ruckig(1).calculate(params, profile)
+        times = np.minimum(np.arange(int(np.ceil(profile.duration / 0.01)) + 1) * 0.01, profile.duration)
+        expected = np.array([[state[0] for state in profile.at_time(t)] for t in times]).T
+        np.testing.assert_allclose(np.array(sample_profile(profile, times)), expected, atol=1e-12)
+
+
+def test_pieces_timed_apart_and_joined_are_the_trajectory(stroke):
+    _, q_path, lift, settings, trajectory = stroke
+    joined = join_pieces([time_piece(lift, TOOL, LIMITS, settings), time_piece(q_path, TOOL, LIMITS, settings)], settings.control_rate_hz)
+    for name in ("times", "q", "dq", "ddq", "comb_poses", "peak_joint_speed"):
+        np.testing.assert_array_equal(getattr(joined, name), getattr(trajectory, name))
+    assert joined.duration == trajectory.duration and joined.peak_comb_speed == trajectory.peak_comb_speed

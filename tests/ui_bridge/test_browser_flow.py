@@ -100,11 +100,20 @@ def page(chromium, system):  # noqa: F811
 
 
 def _fast_strokes(page):
-    """The user's comb speed at its maximum, with the page's own slider (End key), so strokes are short."""
+    """The user's comb speed at its maximum, with the page's own slider (End key), so strokes are short;
+    and their force limit at 10 N: on the default scene about one stroke in three ends on the 5 N
+    force stop at 5.0-5.5 N (issue 6, `hairbot stroke --accept` on `hairbot up`), and these tests are
+    about the page's flow. The force stop itself is tested in tests/arm_jaco and `hairbot bench arm`."""
     slider = page.get_by_label("Comb speed")
     slider.focus()
     page.keyboard.press("End")
     page.wait_for_function("document.getElementById('comb_speed_m_s-out').textContent.startsWith('0.15')")
+    force = page.get_by_label("Force limit")
+    force.focus()
+    page.keyboard.press("End")  # 15 N, the cap; then down in 0.5 N steps
+    for _ in range(10):
+        page.keyboard.press("ArrowLeft")
+    page.wait_for_function("document.getElementById('force_limit_n-out').textContent.startsWith('10')")
 
 
 def _preview(page, watch, name):
