@@ -91,6 +91,7 @@ class _Run:
     force_limit_n: float
     force_yield: ForceYield
     k: int = -1  # the sample commanded last
+    yield_base_m: float = 0.0  # offset already in the stop ramp's (or retract's) start joints
 
 
 class ArmDriver:
@@ -186,6 +187,8 @@ class ArmDriver:
                 self.reading = self.backend.read()
                 if self.status == "moving":
                     self._watch(now_s)
+                elif self.status == "stopping":
+                    self._run.force_yield.update(self.reading.force_n, may_return=False)
                 self._command(self._next_target())
                 if self._ending is not None:  # after the last command, so the stroke includes it
                     self._finish(*self._ending)
@@ -219,7 +222,7 @@ class ArmDriver:
                 self._plan_retract()
             if self._queued < len(self._queue):
                 self._queued += 1
-                return self._queue[self._queued - 1]
+                return self._yielded(self._queue[self._queued - 1])
             self._ending = ("stopped", self.stop_reason)
         return self._q_cmd  # hold
 
@@ -227,8 +230,9 @@ class ArmDriver:
         """The planned joints with the comb moved back by the run's yield offset, each joint's step
         from the last command kept within its speed limit and its range (the offset changes at a
         few cm/s, so the step limit only ever smooths, it never jumps towards the person)."""
-        offset = self._run.force_yield.offset_m
-        if offset <= 0.0 and not self._run.force_yield.peak_offset_m:
+        run = self._run
+        offset = max(run.force_yield.offset_m - run.yield_base_m, 0.0)
+        if offset <= 0.0 and not run.force_yield.peak_offset_m:
             return planned
         joints, step = self.settings.joints, self.settings.joints.velocity * self.dt
         q = yielded_joints(planned, offset, self.settings.tool)
@@ -242,6 +246,7 @@ class ArmDriver:
     def _begin_stop(self, reason: str, retract: bool) -> None:
         self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
         self._retract_pending = retract and self.settings.retract_m > 0
+        self._run.yield_base_m = self._run.force_yield.offset_m  # the ramp starts from yielded joints
         self.status, self.stop_reason = "stopping", reason
         self.watchdog.disarm()
         self.log.warning("stopping %s: %s", self._run.preview.trajectory_id, reason)
@@ -254,6 +259,7 @@ class ArmDriver:
         comb = jm.forward_kinematics(self._q_cmd, s.tool)[:3, 3]
         direction = retract_direction(approach, comb, s.safety.head_centre)
         plan = plan_retract(self._q_cmd, direction, s.retract_m, s.retract_speed_m_s, s.tool, self.limits())
+        run.yield_base_m = run.force_yield.offset_m  # the retract starts from yielded joints
         if plan.q is None:
             self.stop_reason += f"; not retracted: {plan.problem}"
             return

@@ -5,7 +5,9 @@ The camera sees the top of the hair, never the scalp, and the person moves: wher
 depth below the measured surface presses on skin. Rather than let the force climb to the stop
 limit and abort the stroke, the driver moves the comb back along its teeth (tool -z, out of the
 hair) while the force is above a share of the limit, and lets it return to the planned depth once
-the force has dropped well below that. This is the hybrid position/force idea the paper leaves to
+the force has dropped well below that. It keeps giving way (never returning) while the arm
+stops: a stop ramp runs on along the path for a few tenths of a second, and on the sim's swaying
+head a force stop's ramp alone took the force from 5.4 to 40 N before yield did this. This is the hybrid position/force idea the paper leaves to
 future work, reduced to the one direction that is always safe: away from the person.
 
     rate = min(gain * (F - start), max_speed)     when F > start = start_fraction * limit
@@ -35,8 +37,8 @@ class YieldSettings:
     enabled: bool = True
     start_fraction: float = 0.5
     release_fraction: float = 0.3
-    gain_m_per_n_s: float = 0.02
-    max_speed_m_s: float = 0.04
+    gain_m_per_n_s: float = 0.05
+    max_speed_m_s: float = 0.1
     return_speed_m_s: float = 0.005
     max_offset_m: float = 0.02
 
@@ -55,15 +57,16 @@ class ForceYield:
         self.offset_m = 0.0
         self.peak_offset_m = 0.0
 
-    def update(self, force_n: float) -> float:
-        """Feed this cycle's force (N); returns the new offset (m)."""
+    def update(self, force_n: float, may_return: bool = True) -> float:
+        """Feed this cycle's force (N); returns the new offset (m). may_return False: the offset
+        only grows (while the arm stops, nothing moves back towards the person)."""
         s = self.settings
         if not s.enabled:
             return 0.0
         start = s.start_fraction * self.limit_n
         if force_n > start:
             rate = min(s.gain_m_per_n_s * (force_n - start), s.max_speed_m_s)
-        elif force_n < s.release_fraction * self.limit_n:
+        elif force_n < s.release_fraction * self.limit_n and may_return:
             rate = -s.return_speed_m_s
         else:
             rate = 0.0

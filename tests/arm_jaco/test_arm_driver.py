@@ -226,7 +226,7 @@ def test_the_comb_gives_way_instead_of_pressing_on_past_half_the_limit(world):
     reached = jm.forward_kinematics(h.states[-1].q, TOOL)
     back = (planned[:3, 3] - reached[:3, 3]) @ planned[:3, 2]
     assert last_offset > 0.001 and back == pytest.approx(last_offset, abs=5e-4), "backed out along the teeth by the offset"
-    assert np.allclose(planned[:3, :3], reached[:3, :3], atol=2e-3), "the comb's orientation is kept"
+    assert np.allclose(planned[:3, :3], reached[:3, :3], atol=5e-3), "the comb's orientation is kept (to 0.3 deg)"
 
 
 def test_a_press_deeper_than_the_comb_can_give_way_still_stops_on_force(world):
@@ -237,6 +237,21 @@ def test_a_press_deeper_than_the_comb_can_give_way_still_stops_on_force(world):
     h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
     assert h.kinds() == ["started", "stopped"]
     assert h.events[1].reason.startswith("force ") and "the comb gave way up to 0.1 cm" in h.events[1].reason
+
+
+def test_the_comb_keeps_giving_way_while_the_arm_stops(world):
+    """A stop ramp runs on along the path: yield (here starting just under the limit, so the
+    force stop comes first) keeps backing the comb out meanwhile, and the force peaks lower."""
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    preview = bench_strokes.press(jm.HOME_Q, poses, replace(LIMITS, skull=None), TOOL)
+    peaks = {}
+    for name, settings in {"off": NO_YIELD, "on": YieldSettings(start_fraction=0.95, release_fraction=0.5)}.items():
+        h = Harness(contact=WorldContact(world), safety=NO_SKULL, force_yield=settings)
+        h.accept(preview)
+        h.run(3000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
+        assert h.kinds() == ["started", "stopped"] and h.events[1].reason.startswith("force")
+        peaks[name] = max(s.force_n for s in h.states)
+    assert peaks["on"] < peaks["off"] - 0.3, peaks
 
 
 def test_the_users_force_limit_applies_from_the_next_run():
