@@ -40,7 +40,7 @@ from common.messages import (
     UserSettings,
 )
 from services.arm_jaco.backend import ArmBackend, JointReading
-from services.arm_jaco.force_yield import ForceYield, YieldSettings, yielded_joints
+from services.arm_jaco.force_yield import ForceYield, YieldSettings
 from services.arm_jaco.preview_gate import PreviewGate, Refused
 from services.arm_jaco.retract import plan_retract, retract_direction
 from services.arm_jaco.stop_ramp import stop_ramp
@@ -51,6 +51,11 @@ from services.trajectory.limits import SafetyLimits
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.timing import TimingSettings
 
+# Damped least squares for the yield's small Cartesian moves, and the share of each joint's
+# speed limit the yield may use: near a singular pose a small move of the comb needs large joint
+# motions, and those (then carried on by a stop ramp) once swung the comb 2.5 cm into the head.
+_YIELD_DAMPING = 0.03
+_YIELD_SPEED_SHARE = 0.25
 # An accept may overtake its own preview on the way here (the preview is large and comes from
 # another publisher): it waits this long for the preview before it is refused.
 DECISION_WAIT_S = 1.0
@@ -91,7 +96,9 @@ class _Run:
     force_limit_n: float
     force_yield: ForceYield
     k: int = -1  # the sample commanded last
-    yield_base_m: float = 0.0  # offset already in the stop ramp's (or retract's) start joints
+    planned_prev: np.ndarray | None = None  # the last planned (unyielded) target
+    achieved_m: float = 0.0  # yield achieved over the run (what arm/state reports)
+    peak_achieved_m: float = 0.0
 
 
 class ArmDriver:
@@ -154,7 +161,8 @@ class ArmDriver:
             self._fault(str(exc))
             return
         force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
-        self._run = _Run(preview, force_limit, ForceYield(self.settings.force_yield, force_limit, self.dt))
+        self._run = _Run(preview, force_limit, ForceYield(self.settings.force_yield, force_limit, self.dt),
+                         planned_prev=self._q_cmd.copy())
         self.status, self.stop_reason, self.progress = "moving", "", 0.0
         self.watchdog.arm(preview.trajectory_id, now_s)
         self.log.info("running %s (%.1f s, accepted by %s, force limit %.1f N)", preview.trajectory_id,
@@ -187,8 +195,6 @@ class ArmDriver:
                 self.reading = self.backend.read()
                 if self.status == "moving":
                     self._watch(now_s)
-                elif self.status == "stopping":
-                    self._run.force_yield.update(self.reading.force_n, may_return=False)
                 self._command(self._next_target())
                 if self._ending is not None:  # after the last command, so the stroke includes it
                     self._finish(*self._ending)
@@ -222,21 +228,42 @@ class ArmDriver:
                 self._plan_retract()
             if self._queued < len(self._queue):
                 self._queued += 1
-                return self._yielded(self._queue[self._queued - 1])
+                return self._queue[self._queued - 1]
             self._ending = ("stopped", self.stop_reason)
         return self._q_cmd  # hold
 
     def _yielded(self, planned: np.ndarray) -> np.ndarray:
-        """The planned joints with the comb moved back by the run's yield offset, each joint's step
-        from the last command kept within its speed limit and its range (the offset changes at a
-        few cm/s, so the step limit only ever smooths, it never jumps towards the person)."""
+        """The next command: the planned step taken from the last command, plus this cycle's
+        change of the yield offset as a small move of the comb along its teeth (damped least
+        squares at that pose, scaled down as a whole to keep every joint within its speed limit,
+        and dropped if it would leave a joint's range or not move the comb the asked way).
+        `yield_m` counts what was achieved."""
         run = self._run
-        offset = max(run.force_yield.offset_m - run.yield_base_m, 0.0)
-        if offset <= 0.0 and not run.force_yield.peak_offset_m:
-            return planned
-        joints, step = self.settings.joints, self.settings.joints.velocity * self.dt
-        q = yielded_joints(planned, offset, self.settings.tool)
-        return np.clip(self._q_cmd + np.clip(q - self._q_cmd, -step, step), joints.lower, joints.upper)
+        step_planned = planned - run.planned_prev
+        run.planned_prev = np.array(planned, dtype=np.float64)
+        change = run.force_yield.offset_m - run.achieved_m
+        if run.achieved_m == 0.0 and change <= 0.0:
+            return planned  # never yielded (or all given back): exactly the plan
+        base = self._q_cmd + step_planned
+        if change == 0.0:
+            return base
+        tool, joints = self.settings.tool, self.settings.joints
+        J, pose = jm.jacobian(base, tool)
+        twist = np.concatenate([-change * pose[:3, 2], np.zeros(3)])
+        dq = J.T @ np.linalg.solve(J @ J.T + _YIELD_DAMPING**2 * np.eye(6), twist)
+        # Scale the correction as a whole (a joint-by-joint clip would turn the comb) so that no
+        # joint steps faster than its limit or leaves its range.
+        room = np.minimum(joints.velocity * self.dt - np.abs(step_planned), _YIELD_SPEED_SHARE * joints.velocity * self.dt)
+        scale = min(1.0, float(np.min(np.where(np.abs(dq) > 1e-12, np.maximum(room, 0.0) / np.maximum(np.abs(dq), 1e-12), np.inf))))
+        q = base + scale * dq
+        if np.any(q < joints.lower) or np.any(q > joints.upper):
+            return base
+        achieved = float((pose[:3, 3] - jm.forward_kinematics(q, tool)[:3, 3]) @ pose[:3, 2])
+        if achieved * change <= 0.0:  # it would not move the comb the way the yield asks
+            return base
+        run.achieved_m = max(run.achieved_m + achieved, 0.0)
+        run.peak_achieved_m = max(run.peak_achieved_m, run.achieved_m)
+        return q
 
     def _command(self, q: np.ndarray) -> None:
         v = (q - self._q_cmd) / self.dt
@@ -246,7 +273,6 @@ class ArmDriver:
     def _begin_stop(self, reason: str, retract: bool) -> None:
         self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
         self._retract_pending = retract and self.settings.retract_m > 0
-        self._run.yield_base_m = self._run.force_yield.offset_m  # the ramp starts from yielded joints
         self.status, self.stop_reason = "stopping", reason
         self.watchdog.disarm()
         self.log.warning("stopping %s: %s", self._run.preview.trajectory_id, reason)
@@ -259,7 +285,6 @@ class ArmDriver:
         comb = jm.forward_kinematics(self._q_cmd, s.tool)[:3, 3]
         direction = retract_direction(approach, comb, s.safety.head_centre)
         plan = plan_retract(self._q_cmd, direction, s.retract_m, s.retract_speed_m_s, s.tool, self.limits())
-        run.yield_base_m = run.force_yield.offset_m  # the retract starts from yielded joints
         if plan.q is None:
             self.stop_reason += f"; not retracted: {plan.problem}"
             return
@@ -274,9 +299,9 @@ class ArmDriver:
         if executed is not None:
             self._stroke = SimStroke(trajectory_id=run.preview.trajectory_id, poses=executed.poses,
                                      times_s=executed.times_s, width_m=executed.width_m, depth_m=executed.depth_m)
-        yielded_cm = run.force_yield.peak_offset_m * 100
-        if yielded_cm >= 0.1:
-            reason += ("; " if reason else "") + f"the comb gave way up to {yielded_cm:.1f} cm to keep the force down"
+        yielded_mm = run.peak_achieved_m * 1000
+        if yielded_mm >= 0.5:
+            reason += ("; " if reason else "") + f"the comb gave way up to {yielded_mm:.0f} mm to keep the force down"
         if event == "done":
             self.log.info("trajectory %s done", run.preview.trajectory_id)
         else:
@@ -298,4 +323,5 @@ class ArmDriver:
         return ArmState(backend=self.backend.name, q=r.q, dq=r.dq, force_n=float(np.clip(r.force_n, 0.0, 1000.0)),
                         status=self.status, trajectory_id=self._run.preview.trajectory_id if self._run else "",
                         progress=float(self.progress), stop_reason=self.stop_reason,
-                        yield_m=self._run.force_yield.offset_m if self._run else 0.0)
+                        yield_m=min(self._run.achieved_m, 0.1) if self._run else 0.0)
+

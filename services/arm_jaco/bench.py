@@ -164,7 +164,7 @@ def bench_command(args: argparse.Namespace) -> dict:
     connect = f'bus.connect=["{endpoint}"]'
     cli = [sys.executable, "-m", "common.cli", "run"]
     router = subprocess.Popen([*cli, "router", "--set", f'router.listen=["{endpoint}"]'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    # Force yield off: the presses measure the force stop itself, which yield would mostly avoid.
+    # Force yield off (its default too): the presses measure the force stop itself.
     arm = subprocess.Popen([*cli, "arm_jaco", "--set", connect, "--set", "sim.motion=0", "--set", "arm_jaco.force_yield=false",
                             "--set", "safety.skull_keep_out=false"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

@@ -5,17 +5,18 @@ The camera sees the top of the hair, never the scalp, and the person moves: wher
 depth below the measured surface presses on skin. Rather than let the force climb to the stop
 limit and abort the stroke, the driver moves the comb back along its teeth (tool -z, out of the
 hair) while the force is above a share of the limit, and lets it return to the planned depth once
-the force has dropped well below that. It keeps giving way (never returning) while the arm
-stops: a stop ramp runs on along the path for a few tenths of a second, and on the sim's swaying
-head a force stop's ramp alone took the force from 5.4 to 40 N before yield did this. This is the hybrid position/force idea the paper leaves to
+the force has dropped well below that. Only while the stroke runs: once a stop begins, the stop
+ramp and the retract run as planned (yield on top of a stop ramp, tried near a singular pose of
+the sim's swaying-head study, made the force worse, not better: sway_study.py). This is the hybrid position/force idea the paper leaves to
 future work, reduced to the one direction that is always safe: away from the person.
 
     rate = min(gain * (F - start), max_speed)     when F > start = start_fraction * limit
     rate = -return_speed                          when F < release_fraction * limit
     offset = clip(offset + rate * dt, 0, max_offset)
 
-The offset becomes a joint correction by damped least squares on the arm's Jacobian, from the
-planned joints (a pure translation of the comb; its orientation is kept). The force stop at the
+The driver turns each cycle's change of the offset into a small move of the comb along its teeth
+(damped least squares on the Jacobian at the commanded pose, within the joints' speeds), on top
+of the planned step (`ArmDriver._yielded`). The force stop at the
 limit stays: yield keeps ordinary strokes below it, the stop still catches what yield cannot.
 """
 
@@ -25,16 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
-
-_DAMPING = 0.01  # damped least squares: bounded joint steps near singular poses
 
 
 @dataclass(frozen=True, kw_only=True)
 class YieldSettings:
-    """Fractions of the run's force limit; metres, seconds. enabled False: plain position control."""
+    """Fractions of the run's force limit; metres, seconds. enabled False (the default, see the
+    arm_jaco README's measurements): plain position control and the force stop."""
 
-    enabled: bool = True
+    enabled: bool = False
     start_fraction: float = 0.5
     release_fraction: float = 0.3
     gain_m_per_n_s: float = 0.05
@@ -57,16 +56,15 @@ class ForceYield:
         self.offset_m = 0.0
         self.peak_offset_m = 0.0
 
-    def update(self, force_n: float, may_return: bool = True) -> float:
-        """Feed this cycle's force (N); returns the new offset (m). may_return False: the offset
-        only grows (while the arm stops, nothing moves back towards the person)."""
+    def update(self, force_n: float) -> float:
+        """Feed this cycle's force (N); returns the new offset (m)."""
         s = self.settings
         if not s.enabled:
             return 0.0
         start = s.start_fraction * self.limit_n
         if force_n > start:
             rate = min(s.gain_m_per_n_s * (force_n - start), s.max_speed_m_s)
-        elif force_n < s.release_fraction * self.limit_n and may_return:
+        elif force_n < s.release_fraction * self.limit_n:
             rate = -s.return_speed_m_s
         else:
             rate = 0.0
@@ -74,18 +72,3 @@ class ForceYield:
         self.peak_offset_m = max(self.peak_offset_m, self.offset_m)
         return self.offset_m
 
-
-def yielded_joints(q: np.ndarray, offset_m: float, tool: jm.Tool, iterations: int = 2) -> np.ndarray:
-    """Joints that put the comb `offset_m` back along its teeth (tool -z) from where q puts it, in
-    the same orientation: a few damped Gauss-Newton steps from q (within 0.1 mm for 2 cm)."""
-    q = np.asarray(q, dtype=np.float64)
-    if offset_m <= 0.0:
-        return q
-    target = jm.forward_kinematics(q, tool)
-    target[:3, 3] -= offset_m * target[:3, 2]
-    out = q.copy()
-    for _ in range(iterations):
-        J, pose = jm.jacobian(out, tool)
-        error = np.concatenate([target[:3, 3] - pose[:3, 3], jm.rotation_error(target[:3, :3], pose[:3, :3])])
-        out += J.T @ np.linalg.solve(J @ J.T + _DAMPING**2 * np.eye(6), error)
-    return out

@@ -30,7 +30,7 @@ class Settings:
     max_preview_age_s: float = spec(60.0, lo=1, hi=600, doc="an accept for an older preview is refused")
     retract_m: float = spec(0.05, lo=0.0, hi=0.15, doc="how far the comb backs out of the hair after a force stop")
     retract_speed_m_s: float = spec(0.02, lo=0.005, hi=0.05, doc="comb speed of that retract")
-    force_yield: bool = spec(True, doc="above half the force limit the comb gives way out of the hair (force_yield.py); false: position control and the force stop alone")
+    force_yield: bool = spec(False, doc="experimental: above half the force limit the comb gives way out of the hair (force_yield.py); off by default: in sway_study it cut the p90 force but worsened the worst stop")
     force_yield_max_m: float = spec(0.02, lo=0.001, hi=0.03, doc="how far the comb may give way")
     jaco_sdk_path: str = spec("", doc="jaco: path of Kinova.API.USBCommandLayerUbuntu.so (Kinova SDK 5.x)")
     jaco_serial: str = spec("", max_len=20, doc="jaco: serial number of the arm to use; empty: the first one found")

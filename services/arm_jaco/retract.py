@@ -21,6 +21,8 @@ from services.trajectory.limits import SafetyLimits, validate
 from services.trajectory.timing import TimingSettings, time_trajectory
 
 STEP_M = 0.005
+MAX_JOINT_STEP_RAD = 0.1  # per 5 mm step of the comb; more is a jump to another configuration
+LINE_TOLERANCE_M = 0.005
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,10 @@ def plan_retract(
     poses[:, :3, 3] += np.linspace(0.0, distance_m, steps + 1)[:, None] * np.asarray(direction, dtype=np.float64)
     ik = solve_path(poses, q_now, tool, limits.joints)
     reached = next((i for i, r in enumerate(ik.reports) if r.failure is not None), len(poses))
+    # A solution far from its neighbour in joint space is another arm configuration: moving
+    # there swings the comb off the line (seen near a singular pose: through the head). Stop before it.
+    jumps = np.max(np.abs(np.diff(np.vstack([q_now, ik.q[1:reached]]), axis=0)), axis=1) if reached > 1 else np.zeros(0)
+    reached = min(reached, 1 + int(np.argmax(jumps > MAX_JOINT_STEP_RAD)) if np.any(jumps > MAX_JOINT_STEP_RAD) else reached)
     if reached < 2:
         return RetractPlan(None, 0.0, "the arm cannot move the comb back along the retract line")
     problem = "" if reached == len(poses) else f"only {reached - 1} of {steps} retract steps are reachable"
@@ -66,4 +72,9 @@ def plan_retract(
     violations = validate(trajectory.times, trajectory.q, tool, checks, q_now)
     if violations:
         return RetractPlan(None, 0.0, f"the retract would break a limit ({violations[0]})")
+    tips = jm.forward_kinematics(trajectory.q, tool)[:, :3, 3] - start[:3, 3]
+    along = tips @ np.asarray(direction, dtype=np.float64)
+    off_line = np.linalg.norm(tips - along[:, None] * np.asarray(direction, dtype=np.float64), axis=1)
+    if off_line.max() > LINE_TOLERANCE_M or along.min() < -LINE_TOLERANCE_M:
+        return RetractPlan(None, 0.0, f"the retract would leave its line by {1000 * off_line.max():.0f} mm")
     return RetractPlan(trajectory.q, (reached - 1) * STEP_M, problem)

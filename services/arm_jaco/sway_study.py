@@ -29,7 +29,7 @@ from services.arm_jaco.sim_arm import SimArm, WorldContact
 from services.trajectory import jaco_model as jm
 
 DT = 0.01
-SETTINGS = {"yield": YieldSettings(), "no yield": YieldSettings(enabled=False)}
+SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enabled=False)}
 
 
 def plans_for(world, clicks: int, seed: int = 1) -> list:
@@ -95,10 +95,10 @@ def study(styles: list[str], clicks: int, delays: list[float]) -> dict:
         world = build_world(SimSettings(style=style, motion=1.0))
         plans = plans_for(world, clicks)
         planned += len(plans)
-        for plan in plans:
+        for index, plan in enumerate(plans):
             for delay in delays:
                 for name, settings in SETTINGS.items():
-                    runs[name].append(run_once(world, plan, delay, settings) | {"style": style, "delay_s": delay})
+                    runs[name].append(run_once(world, plan, delay, settings) | {"style": style, "plan": index, "delay_s": delay})
     summary = {}
     for name, rs in runs.items():
         peaks = np.array([r["peak_force_n"] for r in rs]) if rs else np.zeros(1)
@@ -110,6 +110,7 @@ def study(styles: list[str], clicks: int, delays: list[float]) -> dict:
             "peak_force_n": {"median": round(float(np.median(peaks)), 2), "p90": round(float(np.percentile(peaks, 90)), 2),
                              "max": round(float(peaks.max()), 2)},
             "max_yield_mm": round(1000 * max((r["max_yield_m"] for r in rs), default=0.0), 1),
+            "worst": sorted(rs, key=lambda r: -r["peak_force_n"])[:3],
         }
     return {"styles": styles, "clicks_per_view": clicks, "delays_s": delays, "ok_plans": planned, "summary": summary}
 

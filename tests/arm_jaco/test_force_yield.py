@@ -1,16 +1,15 @@
-"""Force yield on numbers: how the offset follows the force, and the joint correction's accuracy."""
+"""Force yield on numbers: how the offset follows the force."""
 
 import numpy as np
 import pytest
 
-from services.arm_jaco.force_yield import ForceYield, YieldSettings, yielded_joints
-from services.trajectory import jaco_model as jm
+from services.arm_jaco.force_yield import ForceYield, YieldSettings
 
 DT = 0.01
 
 
 def test_the_offset_grows_above_half_the_limit_holds_between_and_returns_below():
-    y = ForceYield(YieldSettings(), limit_n=5.0, dt=DT)
+    y = ForceYield(YieldSettings(enabled=True), limit_n=5.0, dt=DT)
     assert y.update(2.0) == 0.0  # under the start (2.5 N): nothing to give
     y.update(3.5)  # 1 N over: 5 cm/s
     assert y.offset_m == pytest.approx(0.05 * 1.0 * DT)
@@ -20,7 +19,6 @@ def test_the_offset_grows_above_half_the_limit_holds_between_and_returns_below()
         y.update(10.0)  # then at the 2 cm the comb may give
     assert y.offset_m == pytest.approx(0.02)
     assert y.update(2.0) == pytest.approx(0.02)  # between release (1.5 N) and start: hold
-    assert y.update(1.0, may_return=False) == pytest.approx(0.02), "while stopping it never comes back"
     assert y.update(1.0) == pytest.approx(0.02 - 0.005 * DT)  # under release: back at 5 mm/s
     for _ in range(1000):
         y.update(0.0)
@@ -35,16 +33,5 @@ def test_disabled_never_yields():
 @pytest.mark.parametrize("bad", [dict(start_fraction=0.2), dict(max_offset_m=0.0), dict(release_fraction=0.0)])
 def test_inconsistent_settings_are_refused(bad):
     with pytest.raises(ValueError):
-        YieldSettings(**bad)
+        YieldSettings(enabled=True, **bad)
 
-
-@pytest.mark.parametrize("offset_m", [0.005, 0.02])
-def test_the_joint_correction_moves_the_comb_back_along_its_teeth(offset_m):
-    tool = jm.comb_tool()
-    q = jm.HOME_Q + np.array([0.1, -0.2, 0.15, 0.3, -0.2, 0.4])
-    before = jm.forward_kinematics(q, tool)
-    after = jm.forward_kinematics(yielded_joints(q, offset_m, tool), tool)
-    expected = before[:3, 3] - offset_m * before[:3, 2]
-    assert np.linalg.norm(after[:3, 3] - expected) < 1e-4
-    assert np.allclose(after[:3, :3], before[:3, :3], atol=5e-4)
-    assert np.array_equal(yielded_joints(q, 0.0, tool), q)
