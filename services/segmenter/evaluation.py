@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
+from services.segmenter.hair_roi import RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.smoothing_study import smoothing_effect
 
@@ -44,13 +45,26 @@ def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return out
 
 
+def resolution_ceiling(truth: np.ndarray, input_size: tuple[int, int], box: RoiBox) -> float:
+    """IoU of the true mask after a round trip through the network's input size (area down,
+    bilinear up, > 0.5) over `box`: the most a network at that input could score on this image."""
+    small = cv2.resize(truth[box.slices].astype(np.float32), input_size, interpolation=cv2.INTER_AREA)
+    back = np.zeros_like(truth)
+    back[box.slices] = cv2.resize(small, (box.width, box.height), interpolation=cv2.INTER_LINEAR) > 0.5
+    return mask_score(back, truth).iou
+
+
 def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
     raw, refined, metas, tiles = [], [], [], []
+    ceilings: dict[str, list[float]] = {"whole frame": [], "hair box": []}
     for i, files in enumerate(data.files):
         rgb = read_rgb(files.rgb)
         truth = read_mask(files.mask, rgb.shape[:2])
         depth, K = _depth(files.rgb.parent)
         result = segmenter.segment_image(rgb, depth, K)
+        ceilings["whole frame"].append(resolution_ceiling(truth, segmenter.input_size, RoiBox.whole(truth.shape)))
+        box = box_around(truth, segmenter.input_size, segmenter.roi_margin or 0.25)
+        ceilings["hair box"].append(resolution_ceiling(truth, segmenter.input_size, box or RoiBox.whole(truth.shape)))
         raw.append(mask_score(result.probability > 0.5, truth))
         refined.append(mask_score(result.mask, truth))
         metas.append(data.meta(i))
@@ -58,7 +72,8 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
             tile = overlay(rgb, result.mask)
             cv2.drawContours(tile, cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0], -1, (255, 200, 0), 2)
             tiles.append(cv2.resize(tile, (320, 240)))
-    table = {"all": {"raw": mean_score(raw).__dict__, "refined": mean_score(refined).__dict__}}
+    table = {"all": {"raw": mean_score(raw).__dict__, "refined": mean_score(refined).__dict__},
+             "ceiling": {k: float(np.mean(v)) for k, v in ceilings.items()}}
     for key in ("style", "color", "view"):
         r, f = grouped_scores(raw, metas, key), grouped_scores(refined, metas, key)
         table[key] = {v: {"raw": r[v].__dict__, "refined": f[v].__dict__} for v in f}
@@ -81,6 +96,11 @@ def markdown(table: dict, split: str, weights: str) -> str:
     for group, value, s in rows:
         lines.append(f"| {group} | {value} | {s['refined']['count']} | {s['raw']['iou']:.3f} | {s['raw']['f1']:.3f} | "
                      f"{s['refined']['iou']:.3f} | {s['refined']['f1']:.3f} |")
+    if "ceiling" in table:
+        c = table["ceiling"]
+        lines += ["", "Resolution ceiling (the true masks through the network's input size and back, mean IoU: the most "
+                  f"a perfect network could score): whole frame {c['whole frame']:.3f}, box around the hair "
+                  f"{c['hair box']:.3f}."]
     if "smoothing" in table:
         sm = table["smoothing"]
         lines += ["", f"Temporal smoothing under frame-to-frame noise ({sm['streams']} still streams of {sm['frames']} noisy "

@@ -29,3 +29,17 @@ def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path)
     assert "| all | all | 5 |" in (out / "eval.md").read_text() and (out / "overlays.png").stat().st_size > 1000
     assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--split", "nope", "--weights", str(weights),
                     "--out", str(out)]) == 1
+
+
+def test_the_resolution_ceiling_of_a_thin_strand_is_higher_in_a_box_around_it():
+    import numpy as np
+
+    from services.segmenter.evaluation import resolution_ceiling
+    from services.segmenter.hair_roi import RoiBox, box_around
+
+    truth = np.zeros((480, 640), dtype=bool)
+    truth[200:260, 300:340] = True
+    truth[260:300, 318:320] = True  # a strand 2 px wide: lost at 3.3x below, kept at ~1x
+    whole = resolution_ceiling(truth, (192, 144), RoiBox.whole(truth.shape))
+    boxed = resolution_ceiling(truth, (192, 144), box_around(truth, (192, 144), 0.25))
+    assert whole < boxed <= 1.0 and boxed > 0.97
