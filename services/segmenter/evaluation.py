@@ -16,6 +16,7 @@ import numpy as np
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
 from services.segmenter.hair_roi import RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
+from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
 
 
@@ -28,6 +29,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--stream-frames", type=int, default=10, help="frames per noisy still stream for the smoothing study (0: skip it)")
     p.add_argument("--streams", type=int, default=20, help="held-out images turned into noisy streams")
     p.add_argument("--photos", nargs="*", type=Path, default=[], help="real photos (no labels) to segment into photos.png")
+    p.add_argument("--addback-floor", type=float, default=None, metavar="P",
+                   help="the refinement's least network probability for the depth/hue add-back (default %.2f; 0: the paper's rule)"
+                   % RefinementConfig().addback_min_probability)
     p.set_defaults(func=run)
 
 
@@ -119,7 +123,8 @@ def run(args: argparse.Namespace) -> int:
     if len(data) == 0:
         print(f"hairbot eval-segmenter: no samples in split {args.split!r} of {args.sim_dir}")
         return 1
-    segmenter = Segmenter.from_weights(weights)
+    refinement = RefinementConfig() if args.addback_floor is None else RefinementConfig(addback_min_probability=args.addback_floor)
+    segmenter = Segmenter.from_weights(weights, refinement=refinement)
     table, tiles = evaluate(segmenter, data)
     if args.stream_frames > 1 and args.streams > 0:
         table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)

@@ -13,7 +13,9 @@ region"), given the network's probability, the colour image and the registered d
    but only near the component (within a square of side 2 `grow_radius_px` + 1 around each of its
    pixels; a square because its dilation is separable and 20x faster than a disc's): the face and
    shoulders share the hair's depth and often its hue, and the paper's rule alone would swallow
-   them.
+   them. And only where the network's probability is at least `addback_min_probability` (0:
+   the paper's rule): without that floor the add-back took in so much face, neck and clothing
+   that it lowered the held-out IoU (the model card has the figures).
 
 Without depth only step 1 runs. Depth is uint16 in the sensor's units (0 = no depth), colour is
 uint8 RGB; both (H, W) aligned pixel for pixel.
@@ -36,7 +38,8 @@ class RefinementConfig:
     """threshold: probability above which a pixel is hair. depth_sigmas: half-width of the depth
     band in sigmas (paper: 2). min_depth_sigma_m: floor on sigma, metres. hue_coverage: fraction
     of the component's hues the hue arc holds. grow_radius_px: how far (pixels, full resolution)
-    from the component pixels may be added. min_depth_pixels: fewer valid depths skip the add-back."""
+    from the component pixels may be added. min_depth_pixels: fewer valid depths skip the add-back.
+    addback_min_probability: the network's least probability for a pixel to be added back."""
 
     threshold: float = 0.5
     depth_sigmas: float = 2.0
@@ -44,8 +47,11 @@ class RefinementConfig:
     hue_coverage: float = 0.9
     grow_radius_px: int = 24
     min_depth_pixels: int = 50
+    addback_min_probability: float = 0.25
 
     def __post_init__(self) -> None:
+        if not 0.0 <= self.addback_min_probability <= 1.0:
+            raise ValueError(f"addback_min_probability must be in [0, 1], got {self.addback_min_probability}")
         if not 0.0 < self.threshold < 1.0:
             raise ValueError(f"threshold must be in (0, 1), got {self.threshold}")
         if not 0.0 < self.hue_coverage <= 1.0:
@@ -122,5 +128,5 @@ def refine_mask(
     near = cv2.dilate(local.astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8)).view(bool)
     in_depth = (local_depth > 0) & (local_depth >= low) & (local_depth <= high)
     refined = component.copy()
-    refined[roi] |= near & in_depth & in_hue
+    refined[roi] |= near & in_depth & in_hue & (probability[roi] >= config.addback_min_probability)
     return refined

@@ -43,7 +43,7 @@ def scene() -> dict[str, np.ndarray]:
         rgb[region] = np.clip(np.array(colour) + rng.normal(0, 6, (region.sum(), 3)), 0, 255)
         depth[region] = mm + rng.integers(-15, 15, region.sum())
     probability = hair.astype(np.float32) * 0.9
-    probability[disc(320, 220, 150) & ~disc(336, 220, 150)] = 0.1
+    probability[disc(320, 220, 150) & ~disc(336, 220, 150)] = 0.3  # seen, but under the threshold
     probability[far] = 0.3  # below threshold: only the add-back could take it
     return {"rgb": rgb, "depth": depth, "probability": probability, "hair": hair, "shirt": shirt,
             "wall": wall, "far": far}
@@ -90,6 +90,15 @@ def test_add_back_recovers_the_missed_rim_and_nothing_else(scene: dict[str, np.n
     assert not (refined & scene["shirt"]).any(), "same depth, other hue"
     assert not (refined & scene["wall"]).any(), "same hue, other depth"
     assert not (refined & scene["far"]).any(), "same hue and depth, far from the hair"
+
+
+def test_add_back_needs_some_probability_from_the_network(scene: dict[str, np.ndarray]) -> None:
+    rim = scene["hair"] & (scene["probability"] < 0.5)
+    unseen = scene["probability"].copy()
+    unseen[rim] = 0.1  # near the hair, in its depth band and hue, but the network saw nothing
+    assert not (refine_mask(unseen, scene["rgb"], scene["depth"], 0.001) & rim).any()
+    paper = RefinementConfig(addback_min_probability=0.0)  # the paper's rule
+    assert (refine_mask(unseen, scene["rgb"], scene["depth"], 0.001, paper) & rim).sum() / rim.sum() > 0.85
 
 
 def test_without_depth_only_the_largest_component_is_kept(scene: dict[str, np.ndarray]) -> None:
