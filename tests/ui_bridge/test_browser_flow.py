@@ -139,6 +139,20 @@ def _preview(page, watch, name, first: int = 0) -> int:
     pytest.fail(f"no start point gave a preview: {tried}")
 
 
+def _accept(page, timeout_s: float = 30.0) -> None:
+    """Press Accept; if it stays disabled, fail with what the page says instead (a CI run once saw
+    it go disabled right after the preview, under heavy load, without saying why)."""
+    button = page.get_by_role("button", name="Accept")
+    deadline = time.monotonic() + timeout_s
+    while button.is_disabled():
+        if time.monotonic() > deadline:
+            shot(page, "accept_disabled")
+            pytest.fail(f"Accept stayed disabled {timeout_s:.0f} s; notice: {page.locator('#notice').inner_text()!r}; "
+                        f"blocked: {page.locator('#blocked').inner_text()!r}; arm: {page.locator('#arm-status').inner_text()!r}")
+        time.sleep(0.1)
+    button.click()
+
+
 def _moved(watch, since):
     qs = np.array([m.q for _, m in watch.states(since)])
     return float(np.abs(qs - qs[0]).max()) if len(qs) else 0.0
@@ -164,7 +178,7 @@ def test_pick_preview_accept_and_the_stroke_runs_to_its_end(page, system):
         first = _preview(page, watch, "ui_stroke", first) + 1
         assert page.locator("#p-duration").inner_text().endswith(" s")
         since = time.monotonic()
-        page.get_by_role("button", name="Accept").click()
+        _accept(page)
         wait_notice(page, "Combing", timeout=10)
         page.wait_for_function("document.getElementById('progress').value > 0.05", timeout=30_000)
         shot(page, "ui_stroke_running")
@@ -189,7 +203,7 @@ def test_stop_mid_stroke_halts_the_arm(page, system):
     _fast_strokes(page)
     _preview(page, watch, "ui_stop")
     since = time.monotonic()
-    page.get_by_role("button", name="Accept").click()
+    _accept(page)
     deadline = time.monotonic() + 30
     while _moved(watch, since) < 0.02:  # moving for real
         assert time.monotonic() < deadline, "the arm did not start moving"
