@@ -8,7 +8,8 @@ objectively (path_metrics.py):
 - set: for each length, `styles_per_length` styles; curl cycles straight/wavy/curly, colour cycles
   black/brown/auburn/blond/grey, parting, flow and teasing are drawn from a generator seeded with
   (seed, length, i); studio look, person still; every style is seen from every view in `views`.
-- per frame: `starts` start pixels drawn (seeded) on the ground-truth hair mask eroded by 4 px; each
+- per frame: `starts` start pixels drawn (seeded) on the ground-truth hair mask eroded by 4 px
+  (`sim_world/clicks.py`, as the click study draws them); each
   start planned by every method through `FramePlanner`, as the planner service does: the frame's RGB,
   the ground-truth mask (the study isolates planning from segmentation), default parameters,
   default direction. The mesh baseline meshes the exact depth by default, as the paper's study
@@ -39,7 +40,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from services.planner.frame_planner import METHODS, DepthView, FramePlanner
@@ -61,11 +61,11 @@ from services.planner.path_report import (
 )
 from services.planner.plan_result import PlanError
 from services.sim_world.camera import VIEWS
+from services.sim_world.clicks import sample_clicks
 from services.sim_world.sim_frame import SimFrame
 from services.sim_world.style import COLORS, CURLS, FLOWS, LENGTHS, PARTINGS, HairStyle
 from services.sim_world.world import World
 
-EDGE_MARGIN_PX = 4  # starts are drawn away from the mask's outline, where a user would not aim
 FIGURE_STYLES_PER_LENGTH = 2  # example frames in the figure: the first styles of each length
 MESH_DEPTHS = ("exact", "kinect")
 
@@ -112,15 +112,6 @@ def paper_styles(styles_per_length: int, seed: int = 0) -> list[StudyStyle]:
             )
             out.append(StudyStyle(style, int(rng.integers(2**31)), i))
     return out
-
-
-def sample_starts(mask: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, 2) pixel (x, y) starts drawn uniformly on the mask eroded by EDGE_MARGIN_PX."""
-    size = 2 * EDGE_MARGIN_PX + 1
-    inner = cv2.erode(mask.astype(np.uint8), np.ones((size, size), np.uint8)) > 0
-    rows, cols = np.nonzero(inner if inner.any() else mask)
-    pick = rng.choice(len(rows), size=count, replace=len(rows) < count)
-    return np.column_stack([cols[pick], rows[pick]]).astype(np.float64)
 
 
 @dataclass
@@ -200,7 +191,7 @@ def run_study(config: StudyConfig, log=None) -> tuple[list[FrameResult], list[Fi
             began = time.perf_counter()
             frame = world.render(view, 0.0)
             rng = np.random.default_rng([config.seed, n, v])
-            starts = sample_starts(frame.hair_mask, config.starts, rng)
+            starts = sample_clicks(frame.hair_mask, config.starts, rng)
             result = study_frame(frame, starts, config, item.style, item.world_seed)
             results.append(result)
             if item.index < FIGURE_STYLES_PER_LENGTH and v == n % len(config.views):

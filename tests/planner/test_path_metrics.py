@@ -10,7 +10,8 @@ import pytest
 
 from services.planner import path_metrics as pm
 from services.planner.path_integrator import PathParams, trace_path
-from services.planner.path_study import paper_styles, sample_starts
+from services.planner.path_study import paper_styles
+from services.sim_world.clicks import sample_clicks
 
 from .conftest import KINECT_K, exact_flow
 from .synthetic_hair import wavy_field
@@ -173,7 +174,7 @@ def test_paper_set_balances_lengths_curls_and_colours() -> None:
 def test_starts_lie_inside_the_eroded_mask() -> None:
     mask = np.zeros((H, W), bool)
     mask[50:150, 100:200] = True
-    starts = sample_starts(mask, 50, np.random.default_rng(3))
+    starts = sample_clicks(mask, 50, np.random.default_rng(3))
     assert starts.shape == (50, 2)
     assert np.all((starts[:, 0] >= 104) & (starts[:, 0] <= 195) & (starts[:, 1] >= 54) & (starts[:, 1] <= 145))
-    assert np.array_equal(starts, sample_starts(mask, 50, np.random.default_rng(3)))
+    assert np.array_equal(starts, sample_clicks(mask, 50, np.random.default_rng(3)))
