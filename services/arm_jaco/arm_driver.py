@@ -9,9 +9,9 @@ What it guarantees:
 - nothing moves until a Decision names exactly a held preview (`preview_gate.py`), the arm is free,
   and the trajectory passes the driver's own check from the arm's current joints
   (`trajectory_check.py`); otherwise an ArmEvent "rejected" says why;
-- a run streams the preview's joint samples, one per cycle, sample 0 first; while the force is
-  above half the limit the comb gives way out of the hair, never towards the person
-  (`force_yield.py`);
+- a run streams the preview's joint samples, one per cycle, sample 0 first; with force yield on
+  (experimental, off by default: `force_yield.py`) the comb gives way along its teeth while the
+  force is above half the limit, and comes back to the plan once it has dropped;
 - a stop (any `arm/stop`), a force above the limit, or heartbeat silence starts the stop ramp
   (`stop_ramp.py`) on the very next command; after a force stop the comb then backs out
   (`retract.py`). Every stop ends with an ArmEvent "stopped" and its reason, and is logged;
@@ -324,4 +324,3 @@ class ArmDriver:
                         status=self.status, trajectory_id=self._run.preview.trajectory_id if self._run else "",
                         progress=float(self.progress), stop_reason=self.stop_reason,
                         yield_m=min(self._run.achieved_m, 0.1) if self._run else 0.0)
-

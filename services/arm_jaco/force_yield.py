@@ -6,9 +6,10 @@ depth below the measured surface presses on skin. Rather than let the force clim
 limit and abort the stroke, the driver moves the comb back along its teeth (tool -z, out of the
 hair) while the force is above a share of the limit, and lets it return to the planned depth once
 the force has dropped well below that. Only while the stroke runs: once a stop begins, the stop
-ramp and the retract run as planned (yield on top of a stop ramp, tried near a singular pose of
-the sim's swaying-head study, made the force worse, not better: sway_study.py). This is the hybrid position/force idea the paper leaves to
-future work, reduced to the one direction that is always safe: away from the person.
+ramp and the retract run as planned (yield on top of a stop ramp, tried near a singular pose in
+the swaying-head study, made the force worse: sway_study.py). This is the hybrid position/force
+idea the paper leaves to future work, in its simplest form. Off by default: the study found it
+cuts the typical force but worsens the worst force stop (the arm_jaco README has the figures).
 
     rate = min(gain * (F - start), max_speed)     when F > start = start_fraction * limit
     rate = -return_speed                          when F < release_fraction * limit
@@ -16,8 +17,7 @@ future work, reduced to the one direction that is always safe: away from the per
 
 The driver turns each cycle's change of the offset into a small move of the comb along its teeth
 (damped least squares on the Jacobian at the commanded pose, within the joints' speeds), on top
-of the planned step (`ArmDriver._yielded`). The force stop at the
-limit stays: yield keeps ordinary strokes below it, the stop still catches what yield cannot.
+of the planned step (`ArmDriver._yielded`). The force stop at the limit stays either way.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -54,7 +53,6 @@ class ForceYield:
     def __init__(self, settings: YieldSettings, limit_n: float, dt: float) -> None:
         self.settings, self.limit_n, self.dt = settings, limit_n, dt
         self.offset_m = 0.0
-        self.peak_offset_m = 0.0
 
     def update(self, force_n: float) -> float:
         """Feed this cycle's force (N); returns the new offset (m)."""
@@ -69,6 +67,4 @@ class ForceYield:
         else:
             rate = 0.0
         self.offset_m = float(np.clip(self.offset_m + rate * self.dt, 0.0, s.max_offset_m))
-        self.peak_offset_m = max(self.peak_offset_m, self.offset_m)
         return self.offset_m
-

@@ -61,8 +61,10 @@ def plan_retract(
     reached = next((i for i, r in enumerate(ik.reports) if r.failure is not None), len(poses))
     # A solution far from its neighbour in joint space is another arm configuration: moving
     # there swings the comb off the line (seen near a singular pose: through the head). Stop before it.
-    jumps = np.max(np.abs(np.diff(np.vstack([q_now, ik.q[1:reached]]), axis=0)), axis=1) if reached > 1 else np.zeros(0)
-    reached = min(reached, 1 + int(np.argmax(jumps > MAX_JOINT_STEP_RAD)) if np.any(jumps > MAX_JOINT_STEP_RAD) else reached)
+    path = np.vstack([q_now, ik.q[1:reached]])
+    jumps = np.flatnonzero(np.max(np.abs(np.diff(path, axis=0)), axis=1) > MAX_JOINT_STEP_RAD)
+    if jumps.size:
+        reached = int(jumps[0]) + 1  # poses 0 .. jumps[0] are continuous
     if reached < 2:
         return RetractPlan(None, 0.0, "the arm cannot move the comb back along the retract line")
     problem = "" if reached == len(poses) else f"only {reached - 1} of {steps} retract steps are reachable"

@@ -56,14 +56,10 @@ def run_strokes(endpoint: str, runs: int, method: str = "image") -> list[dict]:
             trajectory_id = report.get("trajectory", {}).get("trajectory_id", "")
             mine = [s for s in list(states) if trajectory_id and s.trajectory_id == trajectory_id]
             outcome = report["outcome"]
-            t0 = mine[0].stamp_ns if mine else 0
             results.append({
                 "start": [int(x), int(y)], "outcome": outcome["outcome"], "reason": outcome["reason"],
                 "peak_force_n": round(max((s.force_n for s in mine), default=0.0), 2),
                 "max_yield_m": round(max((s.yield_m for s in mine), default=0.0), 4),
-                # Every 5th state (20 Hz): seconds into the run, force (N), status, yield (mm).
-                "timeline": [[round((s.stamp_ns - t0) * 1e-9, 2), round(s.force_n, 2), s.status, round(1000 * s.yield_m, 1)]
-                             for s in mine[::5]],
             })
             states.clear()
             time.sleep(0.5)  # the arm publishes its idle state; the sim hair takes the stroke

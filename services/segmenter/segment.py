@@ -171,4 +171,3 @@ class Segmenter:
         return SegmentationResult(
             mask=mask, probability=probability, plane=plane, smoothing_reset=reset, timing=timing, roi=box
         )
-

@@ -22,12 +22,12 @@ def test_the_offset_grows_above_half_the_limit_holds_between_and_returns_below()
     assert y.update(1.0) == pytest.approx(0.02 - 0.005 * DT)  # under release: back at 5 mm/s
     for _ in range(1000):
         y.update(0.0)
-    assert y.offset_m == 0.0 and y.peak_offset_m == pytest.approx(0.02)
+    assert y.offset_m == 0.0
 
 
 def test_disabled_never_yields():
     y = ForceYield(YieldSettings(enabled=False), limit_n=5.0, dt=DT)
-    assert y.update(100.0) == 0.0 and y.peak_offset_m == 0.0
+    assert y.update(100.0) == 0.0 and y.offset_m == 0.0
 
 
 @pytest.mark.parametrize("bad", [dict(start_fraction=0.2), dict(max_offset_m=0.0), dict(release_fraction=0.0)])

@@ -43,3 +43,23 @@ def test_a_retract_that_would_leave_the_box_is_refused_rather_than_run():
     assert 0 < margin < 0.2
     plan = plan_retract(jm.HOME_Q, np.array([0.0, -1.0, 0.0]), margin + 0.02, 0.02, TOOL, LIMITS)
     assert plan.q is None and "workspace" in plan.problem
+
+
+def test_a_jump_to_another_arm_configuration_ends_the_retract_before_it(monkeypatch):
+    """IK that flips configuration halfway (seen near a singular pose): the arm backs out only
+    along the continuous part instead of swinging the comb across to the other solution."""
+    from services.arm_jaco import retract
+
+    real = retract.solve_path
+
+    def flipping(poses, q0, tool, joints):
+        ik = real(poses, q0, tool, joints)
+        q = ik.q.copy()
+        q[5:, 3] += np.pi  # from the sixth pose on: the wrist turned half round
+        return type(ik)(q, ik.reports)
+
+    monkeypatch.setattr(retract, "solve_path", flipping)
+    plan = plan_retract(jm.HOME_Q, np.array([0.0, 0.6, 0.8]), 0.05, 0.02, TOOL, LIMITS)
+    assert plan.q is not None and plan.distance_m == 4 * retract.STEP_M
+    assert plan.problem == "only 4 of 10 retract steps are reachable"
+    assert np.abs(plan.q - jm.HOME_Q).max() < 0.2, "no half turn of the wrist"
