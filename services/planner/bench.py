@@ -1,4 +1,4 @@
-"""Planner benchmark: per-frame orientation field, per-request paths and mesh baseline, timed.
+"""Planner benchmark: per-frame orientation field and flow field, per-request paths and mesh baseline, timed.
 
 `bench_planner()` returns a dict of rows and notes, the shape common.bench prints (`bench_command`
 is the entry for its BENCHES table). Beside the fast shock filter and structure tensor it times
@@ -22,6 +22,7 @@ import numpy as np
 
 from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.mesh_baseline import build_hair_mesh
+from services.planner.path_integrator import FlowField
 from services.planner.plan_result import PlanError
 from services.planner.row_strips import Scratch, default_workers
 from services.planner.shock_filter import shock_filter, shock_filter_reference
@@ -110,6 +111,7 @@ def bench_planner(
         per_frame["skimage_structure_tensor"] = _time_ms(skimage_run, repeats)
 
     planner = FramePlanner(rgb, mask, depth)
+    per_frame["flow_field"] = _time_ms(lambda: FlowField.from_orientation(planner.orientation, planner.mask), repeats)
     rng = np.random.default_rng(seed)
     rows, cols = np.nonzero(planner.mask)
     picks = rng.choice(len(rows), size=min(n_starts, len(rows)), replace=False)

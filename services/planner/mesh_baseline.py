@@ -8,10 +8,14 @@ pixels on a `stride` lattice: each lattice square gives two triangles, kept only
 corners have depth and no edge is longer than `max_edge_ratio` times the lattice spacing at that
 depth (a depth jump is a hole, not a surface).
 
-Goal set: vertices in the lowest `bottom_band` fraction of the hair, by base-frame z when
-T_base_cam is given, by image row (largest y) otherwise. A* runs to a virtual node joined to every
-goal vertex at zero cost; its heuristic, the straight-line distance to the nearest goal vertex, is
-admissible and consistent, so the path is a shortest one (tested against Dijkstra).
+Depth jumps cut the mesh into pieces (locks standing off the head, hair in front of an ear: a
+median of 11 pieces per frame on the eval-paths set). The goal is the bottom of the start's own
+piece: its vertices in the lowest `bottom_band` fraction of that piece's height, by base-frame z
+when T_base_cam is given, by image row (largest y) otherwise. A goal in the lowest band of the
+whole mesh instead failed 40 % of the study's starts, whose piece did not reach it. A* runs to a
+virtual node joined to every goal vertex at zero cost; its heuristic, the straight-line distance
+to the nearest goal vertex of the start's piece, is admissible and consistent (the only goals the
+start can reach are its piece's), so the path is a shortest one (tested against Dijkstra).
 
 Units: depth in metres, K 3x3 pixels, T_base_cam 4x4 (camera frame -> base frame), points in
 metres; pixel coordinates (x right, y down).
@@ -32,13 +36,15 @@ _GOAL = -1  # the virtual node every goal vertex joins
 @dataclass(frozen=True)
 class HairMesh:
     """pixels (N, 2) float64 (x, y); points (N, 3) float64 metres (base frame if in_base_frame,
-    else camera frame); triangles (M, 3) int vertex ids; goal (G,) int vertex ids of the bottom
-    band; graph: networkx Graph over vertex ids (edge attribute "weight" = length in metres) plus
-    the virtual goal node; vertex_grid (ceil(H/stride), ceil(W/stride)) int, -1 where no vertex."""
+    else camera frame); triangles (M, 3) int vertex ids; piece (N,) int the connected piece of
+    each vertex, -1 for one in no triangle; goal (G,) int vertex ids of every piece's bottom band;
+    graph: networkx Graph over vertex ids (edge attribute "weight" = length in metres) plus the
+    virtual goal node; vertex_grid (ceil(H/stride), ceil(W/stride)) int, -1 where no vertex."""
 
     pixels: np.ndarray
     points: np.ndarray
     triangles: np.ndarray
+    piece: np.ndarray
     goal: np.ndarray
     graph: nx.Graph
     vertex_grid: np.ndarray
@@ -92,21 +98,29 @@ def build_hair_mesh(
         t = np.asarray(t_base_cam, np.float64)
         points = points @ t[:3, :3].T + t[:3, 3]
     pixels = np.stack([xs[valid], ys[valid]], axis=1).astype(np.float64)
-    used = np.unique(triangles)
-    height = points[used, 2] if t_base_cam is not None else -pixels[used, 1]
-    low, high = height.min(), height.max()
-    goal = used[height <= low + bottom_band * (high - low)]
-
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges = np.unique(np.sort(edges, axis=1), axis=0)
     lengths = np.linalg.norm(points[edges[:, 0]] - points[edges[:, 1]], axis=1)
     graph = nx.Graph()
     graph.add_weighted_edges_from(zip(edges[:, 0].tolist(), edges[:, 1].tolist(), lengths.tolist()))
+
+    piece = np.full(len(points), -1, np.int64)
+    for label, ids in enumerate(nx.connected_components(graph)):
+        piece[list(ids)] = label
+    used = np.flatnonzero(piece >= 0)
+    height = points[used, 2] if t_base_cam is not None else -pixels[used, 1]
+    low = np.full(piece.max() + 1, np.inf)
+    high = np.full(piece.max() + 1, -np.inf)
+    np.minimum.at(low, piece[used], height)
+    np.maximum.at(high, piece[used], height)
+    mine = piece[used]
+    goal = used[height <= low[mine] + bottom_band * (high[mine] - low[mine])]
     graph.add_weighted_edges_from((int(g), _GOAL, 0.0) for g in goal)
     return HairMesh(
         pixels=pixels,
         points=points,
         triangles=triangles,
+        piece=piece,
         goal=goal,
         graph=graph,
         vertex_grid=grid_ids,
@@ -127,12 +141,9 @@ def nearest_vertex(mesh: HairMesh, start: tuple[float, float], max_px: float) ->
 
 
 def plan_mesh_path(mesh: HairMesh, start: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """A* from the vertex nearest `start` to the bottom band: (pixels (N, 2), points (N, 3)).
-
-    Raises PlanError("no_path_to_bottom") when the start's part of the mesh has no goal vertex.
-    """
+    """A* from the vertex nearest `start` to the bottom band of its piece: (pixels (N, 2), points (N, 3))."""
     source = nearest_vertex(mesh, start, max_px=2.0 * mesh.stride)
-    goal_points = mesh.points[mesh.goal]
+    goal_points = mesh.points[mesh.goal[mesh.piece[mesh.goal] == mesh.piece[source]]]
     cache: dict[int, float] = {_GOAL: 0.0}
 
     def to_bottom(u: int, _target: int) -> float:
@@ -140,11 +151,6 @@ def plan_mesh_path(mesh: HairMesh, start: tuple[float, float]) -> tuple[np.ndarr
             cache[u] = float(np.sqrt(np.min(np.sum((goal_points - mesh.points[u]) ** 2, axis=1))))
         return cache[u]
 
-    try:
-        route = nx.astar_path(mesh.graph, source, _GOAL, heuristic=to_bottom, weight="weight")
-    except nx.NetworkXNoPath:
-        raise PlanError(
-            "no_path_to_bottom", f"the hair under {start} is not connected to the bottom of the hair"
-        ) from None
+    route = nx.astar_path(mesh.graph, source, _GOAL, heuristic=to_bottom, weight="weight")
     ids = np.array(route[:-1], np.int64)
     return mesh.pixels[ids], mesh.points[ids]

@@ -12,7 +12,12 @@ Beyond the paper:
   and "rk4" sample bilinearly and take higher-order steps, so they follow curved flow closely.
 Sampling interpolates doubled-angle vectors coherence * (cos 2 theta, sin 2 theta), zero outside
 the hair: orientations modulo pi average correctly that way, and the vector's length is the
-field's confidence there.
+field's confidence there. Those vectors are first averaged over the hair with a Gaussian of
+`FLOW_SMOOTHING_PX`, the paper's step k: a step of k pixels cannot follow the field's detail on a
+shorter scale, and reading one pixel per step aliased that detail into turns. On 18 eval-paths
+renders, single-pixel samples stopped 93 of 144 strokes on the 45 deg turn bound, the estimate
+34 deg off the truth at the stop while the true flow turned 15 deg (medians); averaged at k, 12
+did, and the strokes followed the true flow better (ALGORITHMS.md).
 
 Pixel coordinates (x right, y down), a pixel's centre at integer (x, y); angles in radians.
 """
@@ -29,6 +34,7 @@ import numpy as np
 from services.planner.structure_tensor import OrientationField
 
 INTEGRATORS = ("euler", "rk2", "rk4")
+FLOW_SMOOTHING_PX = 6.0  # Gaussian sigma of the flow field's averaging: the paper's step k
 
 
 class StopReason(str, Enum):
@@ -73,11 +79,33 @@ class FlowField:
     mask: np.ndarray
 
     @classmethod
-    def from_orientation(cls, field: OrientationField, mask: np.ndarray) -> FlowField:
+    def from_orientation(
+        cls, field: OrientationField, mask: np.ndarray, smoothing_px: float = FLOW_SMOOTHING_PX
+    ) -> FlowField:
+        """The doubled-angle field on the hair, averaged over the hair with a Gaussian of sigma
+        `smoothing_px` (0: none). The average is normalised by the hair's share of the window, so
+        the background neither turns nor weakens the field at the hair's edge."""
         hair = np.asarray(mask, bool)
-        weight = field.coherence * hair
-        c2, s2 = cv2.polarToCart(weight, 2.0 * field.theta)
+        c2, s2 = np.zeros(hair.shape, np.float32), np.zeros(hair.shape, np.float32)
+        rows, cols = np.flatnonzero(hair.any(axis=1)), np.flatnonzero(hair.any(axis=0))
+        if len(rows) == 0:
+            return cls(c2=c2, s2=s2, mask=hair)
+        # Only the hair's bounding box (and the blur's reach, 4 sigma in OpenCV) is ever non-zero.
+        pad = math.ceil(4 * smoothing_px)
+        box = (slice(max(rows[0] - pad, 0), rows[-1] + pad + 1), slice(max(cols[0] - pad, 0), cols[-1] + pad + 1))
+        inside = hair[box].astype(np.float32)
+        c, s = cv2.polarToCart(field.coherence[box] * inside, 2.0 * field.theta[box])
+        if smoothing_px > 0:
+            share = cv2.GaussianBlur(inside, (0, 0), smoothing_px)
+            norm = np.divide(inside, share, out=np.zeros_like(share), where=share > 1e-6)
+            c = cv2.GaussianBlur(c, (0, 0), smoothing_px) * norm
+            s = cv2.GaussianBlur(s, (0, 0), smoothing_px) * norm
+        c2[box], s2[box] = c, s
         return cls(c2=c2, s2=s2, mask=hair)
+
+    def theta(self) -> np.ndarray:
+        """The orientation the integrator follows, radians in [0, pi); 0 where it has none."""
+        return np.mod(0.5 * np.arctan2(self.s2, self.c2), np.pi)
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -126,6 +126,10 @@ def compare_with_paper(summary: dict[str, dict]) -> list[dict]:
     return out
 
 
+def _counts(counts: dict[str, int]) -> str:
+    return ", ".join(f"{k} {v}" for k, v in counts.items()) or "none"
+
+
 def _paragraph(*parts: str) -> str:
     return "".join(parts)
 
@@ -155,7 +159,8 @@ def write_markdown(report: dict, path: Path) -> str:
             "tangent (every 6 px of arc) and the true orientation; length in px and along the true surface in m; ",
             "straightness = chord / arc. Per frame: coverage = share of hair pixels within half a comb swath of any ",
             "of the frame's strokes (mean over frames); failed starts = share of starts with no stroke. Times: one ",
-            "planning call (median), and the per-frame preparation (shock filter + orientation field; for mesh, ",
+            "planning call (median), and the per-frame preparation (shock filter + orientation field + its ",
+            "averaging; for mesh, ",
             "the mesh build).",
         ),
         "",
@@ -164,8 +169,19 @@ def write_markdown(report: dict, path: Path) -> str:
         _paragraph(
             "The estimated orientation field (shock filter + structure tensor, as the planner computes it) was off ",
             f"the true one by {_cell(report['field_error_deg_median'], '{:.1f}')} deg (median over frames of each ",
-            "frame's median over hair pixels).",
+            "frame's median over hair pixels); the flow the strokes follow (that field averaged over the hair at ",
+            f"the step's scale) by {_cell(report['flow_error_deg_median'], '{:.1f}')} deg. The hair mesh broke into a ",
+            f"median of {_cell(report['mesh_pieces_median'], '{:.1f}')} connected pieces per frame at depth steps; ",
+            "each mesh path runs to the bottom of its own piece.",
         ),
+        "",
+        "Why strokes end (planned strokes), and why starts failed:",
+        "",
+        "| | strokes | stop reasons | failed starts | failure reasons |",
+        "|---|---|---|---|---|",
+        *(f"| {m} | {sum(summary[m]['stop_reasons'].values())} | {_counts(summary[m]['stop_reasons'])} | "
+          f"{sum(summary[m]['failure_reasons'].values())} | {_counts(summary[m]['failure_reasons'])} |"
+          for m in cfg["methods"]),
         "",
         "## By hair length",
         "",

@@ -9,8 +9,8 @@ objectively (path_metrics.py):
   black/brown/auburn/blond/grey, parting, flow and teasing are drawn from a generator seeded with
   (seed, length, i); studio look, person still; every style is seen from every view in `views`.
 - per frame: `starts` start pixels drawn (seeded) on the ground-truth hair mask eroded by 4 px
-  (`sim_world/clicks.py`, as the click study draws them); each
-  start planned by every method through `FramePlanner`, as the planner service does: the frame's RGB,
+  (sim_world/clicks.py, as the click study draws them); each start planned by every method
+  through `FramePlanner`, as the planner service does: the frame's RGB,
   the ground-truth mask (the study isolates planning from segmentation), default parameters,
   default direction. The mesh baseline meshes the exact depth by default, as the paper's study
   did (its hairstyles were rendered 3D models); `--mesh-depth kinect` gives it the simulated
@@ -37,6 +37,7 @@ import math
 import os
 import sys
 import time
+from collections import Counter
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -127,9 +128,11 @@ class FrameResult:
     world_seed: int
     hair_px: int
     half_width_px: float
-    field_ms: float  # shock filter + orientation field (FramePlanner's per-frame work)
+    field_ms: float  # shock filter + orientation field + its averaging (FramePlanner's per-frame work)
     field_error_deg: float  # median error of the estimated orientation on the hair
+    flow_error_deg: float  # the same for the flow the strokes follow (the field averaged at step k)
     mesh_ms: float  # mesh build (per frame, on the mesh method's first use); NaN if it failed
+    mesh_pieces: int  # connected pieces of the hair mesh (0 if it failed)
     scores: dict[str, FrameScore]
     reasons: dict[str, dict[str, int]]  # per method: failure reasons
     paths: dict[str, list[np.ndarray | None]] = field(repr=False)
@@ -149,11 +152,12 @@ def study_frame(
     planner = FramePlanner(frame.rgb, hair, depth)
     field_ms = (time.perf_counter() - began) * 1e3
     field_error = float(np.nanmedian(orientation_error_deg(planner.orientation.theta, frame.orientation)[hair]))
+    flow_error = float(np.nanmedian(orientation_error_deg(planner.flow.theta(), frame.orientation)[hair]))
     surface = hair_surface(truth_depth, hair)
-    mesh_ms = math.nan
+    mesh_ms, mesh_pieces = math.nan, 0
     began = time.perf_counter()
     try:
-        planner.mesh()
+        mesh_pieces = int(planner.mesh().piece.max()) + 1
         mesh_ms = (time.perf_counter() - began) * 1e3
     except PlanError:
         pass  # every mesh start then fails with this reason below
@@ -178,7 +182,8 @@ def study_frame(
     return FrameResult(
         style=style.name, length=style.length, curl=style.curl, color=style.color, flow=style.flow,
         view=frame.view, world_seed=world_seed, hair_px=int(hair.sum()), half_width_px=half_width_px,
-        field_ms=field_ms, field_error_deg=field_error, mesh_ms=mesh_ms, scores=scores, reasons=reasons, paths=paths,
+        field_ms=field_ms, field_error_deg=field_error, flow_error_deg=flow_error, mesh_ms=mesh_ms,
+        mesh_pieces=mesh_pieces, scores=scores, reasons=reasons, paths=paths,
     )  # fmt: skip
 
 
@@ -219,6 +224,8 @@ def summarise(results: list[FrameResult], method: str) -> dict[str, float]:
     strokes = [s for f in scores for s in f.strokes]
     starts, failed = sum(f.starts for f in scores), sum(f.failed for f in scores)
     prep = [r.mesh_ms for r in results] if method == "mesh" else [r.field_ms for r in results]
+    stops = Counter(s.stop_reason for s in strokes)
+    failures = sum((Counter(r.reasons[method]) for r in results), Counter())
     return {
         "frames": len(results),
         "starts": starts,
@@ -230,6 +237,8 @@ def summarise(results: list[FrameResult], method: str) -> dict[str, float]:
         "coverage": _mean([f.coverage for f in scores]),
         "path_ms_median": _median([s.time_ms for s in strokes]),
         "frame_ms_median": _median(prep),
+        "stop_reasons": dict(stops.most_common()),
+        "failure_reasons": dict(failures.most_common()),
     }
 
 
@@ -249,7 +258,7 @@ def frame_json(r: FrameResult) -> dict:
             "stop_reasons": stops, "failure_reasons": r.reasons[m],
         }  # fmt: skip
     keys = ("style", "length", "curl", "color", "flow", "view", "world_seed", "hair_px", "half_width_px", "field_ms",
-            "field_error_deg", "mesh_ms")
+            "field_error_deg", "flow_error_deg", "mesh_ms", "mesh_pieces")
     return {**{k: getattr(r, k) for k in keys}, "methods": methods}
 
 
@@ -278,6 +287,8 @@ def study_report(config: StudyConfig, results: list[FrameResult], wall_s: float)
             for view in config.views if (mine := [r for r in results if r.view == view])
         },
         "field_error_deg_median": _median([r.field_error_deg for r in results]),
+        "flow_error_deg_median": _median([r.flow_error_deg for r in results]),
+        "mesh_pieces_median": _median([float(r.mesh_pieces) for r in results if r.mesh_pieces]),
         "frames": [frame_json(r) for r in results],
         "wall_s": wall_s,
         "loadavg": list(os.getloadavg()),

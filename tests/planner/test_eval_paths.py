@@ -57,8 +57,12 @@ def test_json_totals_agree_with_its_frames(study) -> None:
         for f in mine:  # every planned stroke has a stop reason, every failed start a failure reason
             assert sum(f["stop_reasons"].values()) == f["strokes"]
             assert sum(f["failure_reasons"].values()) == f["failed"]
+        assert sum(s["stop_reasons"].values()) + sum(s["failure_reasons"].values()) == s["starts"]
         per_length = [report["by_length"][length][m] for length in ("short", "medium", "long")]
         assert sum(p["starts"] for p in per_length) == s["starts"]
+    assert set(report["summary"]["mesh"]["stop_reasons"]) <= {"reached_bottom"}
+    assert all(f["mesh_pieces"] >= 1 for f in frames) and report["mesh_pieces_median"] >= 1
+    assert 0.0 <= report["flow_error_deg_median"] <= 90.0
     for v in report["paper_comparison"]:
         image, mesh = v["image"], v["mesh"]
         if v["verdict"] in ("agrees", "disagrees"):

@@ -1,4 +1,4 @@
-"""The mesh baseline (section IV-A) on synthetic depth: connected paths to the bottom band."""
+"""The mesh baseline (section IV-A) on synthetic depth: connected paths to the bottom band of their piece."""
 
 from __future__ import annotations
 
@@ -66,16 +66,22 @@ def test_goal_band_uses_the_base_frame_when_given(head) -> None:
     assert points[-1, 2] <= z.min() + 0.1 * (z.max() - z.min())
 
 
-def test_depth_jump_cuts_the_mesh() -> None:
+def test_depth_jump_cuts_the_mesh_and_each_piece_has_its_own_bottom() -> None:
     depth = np.full((240, 320), 0.6)
     depth[120:] = 0.9  # the lower half is 30 cm further: no surface joins the two
     mask = np.ones((240, 320), bool)
     mesh = build_hair_mesh(depth, mask, KINECT_K, stride=4)
-    with pytest.raises(PlanError) as err:
-        plan_mesh_path(mesh, (160.0, 50.0))
-    assert err.value.reason == "no_path_to_bottom"
-    bottom_rows = 236 - 0.1 * 236  # vertex rows run 0..236 on the stride-4 lattice
-    assert plan_mesh_path(mesh, (160.0, 150.0))[0][-1, 1] >= bottom_rows
+    upper = mesh.pixels[:, 1] < 120
+    # The cut: two pieces, split at the jump, no edge across it.
+    assert len(set(mesh.piece.tolist())) == 2
+    assert len(set(mesh.piece[upper].tolist())) == 1 and not set(mesh.piece[upper]) & set(mesh.piece[~upper])
+    assert not any(upper[a] != upper[b] for a, b in mesh.graph.edges if -1 not in (a, b))
+    # Vertex rows run 0..116 above the jump and 120..236 below it, on the stride-4 lattice.
+    for start, top, bottom in [((160.0, 50.0), 0, 116), ((160.0, 150.0), 120, 236)]:
+        pixels, _ = plan_mesh_path(mesh, start)
+        assert np.all((pixels[:, 1] >= top) & (pixels[:, 1] <= bottom))  # stays in its piece
+        assert pixels[-1, 1] >= bottom - 0.1 * (bottom - top)  # and reaches that piece's bottom
+        assert pixels[-1, 1] > start[1] + 40
 
 
 def test_start_without_depth_and_empty_depth() -> None:

@@ -64,7 +64,7 @@ def test_never_turns_back_on_a_noisy_field() -> None:
     noise = rng.normal(0.0, 0.35, SHAPE)  # radians of per-pixel orientation noise
     theta = np.mod(np.pi / 2 + noise, np.pi).astype(np.float32)
     field = OrientationField(theta=theta, coherence=np.ones(SHAPE, np.float32))
-    flow = FlowField.from_orientation(field, full_mask())
+    flow = FlowField.from_orientation(field, full_mask(), smoothing_px=0.0)  # the noise as it is
     # With the turn bound at 90 deg only the sign rule keeps the path from reversing.
     params = PathParams(max_turn_rad=math.pi / 2, max_length_px=2000.0)
     for start in rng.uniform([50, 10], [590, 100], (20, 2)):
@@ -73,6 +73,34 @@ def test_never_turns_back_on_a_noisy_field() -> None:
         assert path.stop_reason in (StopReason.LEFT_IMAGE, StopReason.LEFT_HAIR)
         assert len(t) > 30
         assert np.all(np.sum(t[1:] * t[:-1], axis=1) >= 0.0)
+
+
+def test_field_averaged_at_the_step_scale_carries_strokes_through_pixel_noise() -> None:
+    # Hair falling straight down with 0.5 rad of per-pixel orientation noise, on a band of hair.
+    rng = np.random.default_rng(7)
+    mask = np.zeros(SHAPE, bool)
+    mask[40:440, 100:540] = True
+    theta = np.mod(np.pi / 2 + rng.normal(0.0, 0.5, SHAPE), np.pi).astype(np.float32)
+    field = OrientationField(theta=theta, coherence=np.ones(SHAPE, np.float32))
+    starts = [tuple(p) for p in rng.uniform([150, 50], [490, 100], (20, 2))]
+    raw = [trace_path(FlowField.from_orientation(field, mask, smoothing_px=0.0), p) for p in starts]
+    smooth = [trace_path(FlowField.from_orientation(field, mask), p) for p in starts]
+    # One pixel per step: a noisy sample turns the heading past 45 deg within a few steps.
+    assert sum(p.stop_reason is StopReason.SHARP_TURN for p in raw) >= 15
+    assert np.median([len(p.points) for p in raw]) < 15
+    # Averaged at k: every stroke runs down to the hair's lower edge, along the true flow.
+    assert all(p.stop_reason is StopReason.LEFT_HAIR and p.points[-1][1] > 440 - 6 - 1 for p in smooth)
+    assert np.mean([flow_alignment(p.points, constant(np.pi / 2)) for p in smooth]) > 0.99
+
+
+def test_averaging_keeps_the_hair_edge_at_full_strength_and_the_background_empty() -> None:
+    mask = np.zeros(SHAPE, bool)
+    mask[100:300, 200:400] = True
+    flow = exact_flow(constant(np.radians(30)), mask)  # averaged by default
+    conf = np.hypot(flow.c2, flow.s2)
+    assert np.allclose(conf[mask], 1.0, atol=1e-5)  # normalised by the hair's share of the window
+    assert np.all(conf[~mask] == 0.0)
+    assert np.allclose(flow.theta()[mask], np.radians(30), atol=1e-5)
 
 
 def test_stops_at_the_mask_edge() -> None:

@@ -177,4 +177,11 @@ def test_starts_lie_inside_the_eroded_mask() -> None:
     starts = sample_clicks(mask, 50, np.random.default_rng(3))
     assert starts.shape == (50, 2)
     assert np.all((starts[:, 0] >= 104) & (starts[:, 0] <= 195) & (starts[:, 1] >= 54) & (starts[:, 1] <= 145))
+    assert len({(x, y) for x, y in starts}) == 50
     assert np.array_equal(starts, sample_clicks(mask, 50, np.random.default_rng(3)))
+    thin = np.zeros((H, W), bool)
+    thin[80:83, 10:300] = True  # 3 px: nothing survives the erosion, the mask itself is used
+    x, y = sample_clicks(thin, 5, np.random.default_rng(0)).astype(int).T
+    assert np.all(thin[y, x])
+    with pytest.raises(ValueError, match="empty"):
+        sample_clicks(np.zeros((H, W), bool), 1, np.random.default_rng(0))
