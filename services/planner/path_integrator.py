@@ -7,7 +7,11 @@ on the spot; here each step's direction is the sign of (cos, sin) that agrees wi
 Beyond the paper:
 - `straightness` s in [0, 1]: the heading is low-passed, h <- normalise(s h + (1 - s) d), d the
   flow direction. 0 is the paper's path; towards 1 the stroke keeps its direction through waves;
-  1 is a straight line along the flow at the start.
+  1 is a straight line along the flow at the start, until the hair's edge turns it. The low-pass
+  lags where the flow bends, and the lag used to carry strokes off the hair's side early (on 18
+  eval-paths renders, s = 0.8 strokes were 4.5 px shorter than the plain ones): where the
+  low-passed step would leave the hair and the flow's own step would not, the flow's step is
+  taken. The hair's edge wins over straightness.
 - `integrator`: "euler" samples theta at the nearest pixel, as the paper does; "rk2" (midpoint)
   and "rk4" sample bilinearly and take higher-order steps, so they follow curved flow closely.
 Sampling interpolates doubled-angle vectors coherence * (cos 2 theta, sin 2 theta), zero outside
@@ -242,6 +246,7 @@ def trace_path(
         if conf < params.min_confidence:
             reason = StopReason.STALLED
             break
+        fx, fy = dx, dy  # the flow's own direction
         if s > 0.0:  # low-pass the heading; the flow only pulls it by (1 - s) per step
             dx, dy = s * hx + (1.0 - s) * dx, s * hy + (1.0 - s) * dy
             norm = math.hypot(dx, dy)
@@ -250,6 +255,13 @@ def trace_path(
             reason = StopReason.SHARP_TURN
             break
         nx, ny = x + k * dx, y + k * dy
+        if s > 0.0 and sampler.inside(nx, ny) and not sampler.in_hair(nx, ny):
+            # The low-passed heading lags the flow where it bends and would carry the stroke off
+            # the hair: the hair's edge wins over straightness, the flow's own step is taken.
+            gx, gy = x + k * fx, y + k * fy
+            turn_ok = len(points) == 1 or fx * hx + fy * hy >= cos_max_turn
+            if turn_ok and sampler.inside(gx, gy) and sampler.in_hair(gx, gy):
+                dx, dy, nx, ny = fx, fy, gx, gy
         if not sampler.inside(nx, ny):
             reason = StopReason.LEFT_IMAGE
             break

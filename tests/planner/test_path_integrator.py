@@ -17,7 +17,7 @@ from services.planner.path_integrator import (
 from services.planner.structure_tensor import OrientationField
 
 from .conftest import exact_flow
-from .synthetic_hair import swirl_field, wavy_field
+from .synthetic_hair import ThetaFn, swirl_field, wavy_field
 
 SHAPE = (480, 640)
 
@@ -158,6 +158,41 @@ def test_straighter_variant_is_straighter_and_less_aligned() -> None:
     assert by_s[0.0][1] > by_s[0.5][1] > by_s[0.8][1] > 0.85
     line = trace_path(flow, starts[0], PathParams(straightness=1.0)).points
     assert straightness(line) == pytest.approx(1.0, abs=1e-12)
+
+
+def bent_band(half_width: float = 15.0) -> tuple[np.ndarray, ThetaFn]:
+    """A band of hair falling straight down to y = 200, then at 45 deg down-right, flow along it."""
+    ys, xs = np.mgrid[0 : SHAPE[0], 0 : SHAPE[1]].astype(np.float64)
+    across = ((xs - 320.0) - (ys - 200.0)) / math.sqrt(2.0)  # distance from the diagonal's axis
+    mask = ((np.abs(xs - 320.0) <= half_width) & (ys <= 200.0)) | ((np.abs(across) <= half_width) & (ys >= 180.0))
+    return mask, lambda x, y: np.where(y < 200.0, np.pi / 2, np.pi / 4)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk2"])
+def test_straighter_stroke_follows_the_hair_round_a_bend(integrator: str) -> None:
+    # The low-passed heading lags the flow round the bend and used to carry the stroke off the
+    # band's outer edge there (37 of the 95 points); the hair edge now wins over straightness.
+    mask, theta_fn = bent_band()
+    flow = exact_flow(theta_fn, mask)
+    plain = trace_path(flow, (320.0, 20.0), PathParams(integrator=integrator))
+    straighter = trace_path(flow, (320.0, 20.0), PathParams(integrator=integrator, straightness=0.8))
+    assert plain.stop_reason is StopReason.LEFT_IMAGE  # the band runs out of the image
+    assert straighter.stop_reason is StopReason.LEFT_IMAGE
+    assert len(straighter.points) >= len(plain.points) - 3
+    cols, rows = np.rint(straighter.points).astype(int).T
+    assert mask[rows, cols].all()
+    u = tangents(straighter.points)
+    assert np.min(np.sum(u[1:] * u[:-1], axis=1)) >= math.cos(math.pi / 4) - 1e-9
+
+
+def test_straighter_stroke_still_stops_where_the_flow_leaves_the_hair() -> None:
+    mask = np.zeros(SHAPE, bool)
+    mask[50:300, 200:400] = True
+    flow = exact_flow(constant(np.pi / 2), mask)  # straight down, off the bottom edge
+    plain = trace_path(flow, (300.0, 60.0))
+    straighter = trace_path(flow, (300.0, 60.0), PathParams(integrator="rk2", straightness=0.8))
+    assert straighter.stop_reason is plain.stop_reason is StopReason.LEFT_HAIR
+    np.testing.assert_allclose(straighter.points, plain.points, atol=1e-9)
 
 
 def test_rk4_keeps_to_a_circle_better_than_euler() -> None:
