@@ -34,7 +34,7 @@ SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enab
 
 def plans_for(world, clicks: int, seed: int = 1) -> list:
     """Ok stroke plans from HOME for clicks on each view's frame at t = 0."""
-    from services.planner.frame_planner import FramePlanner
+    from services.planner.frame_planner import DepthView, FramePlanner
     from services.planner.plan_result import PlanError
     from services.segmenter.hair_plane import backproject, fit_hair_plane
     from services.sim_world.camera import VIEWS
@@ -49,7 +49,7 @@ def plans_for(world, clicks: int, seed: int = 1) -> list:
     for view in VIEWS:
         frame = world.render(view, 0.0)
         found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
-        planner = FramePlanner(frame.rgb, frame.hair_mask)
+        planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
         for x, y in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(seed)):
             try:
                 pixels = planner.plan((float(x), float(y)), "image").points

@@ -16,12 +16,18 @@ import numpy as np
 
 from services.planner.mesh_baseline import HairMesh, build_hair_mesh, plan_mesh_path
 from services.planner.path_integrator import FlowField, PathParams, trace_path
+from services.planner.path_metrics import arc_length_m, hair_surface
 from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
 from services.planner.shock_filter import shock_filter
 from services.planner.structure_tensor import OrientationField, find_orientations
 
 METHODS = ("image", "straight", "mesh")
+
+# One stroke's length on the head. The integrator's 600 px cap is about 0.9 m at the Kinect's
+# 0.8 m, and strokes that long ran out of the arm's reach or into the shoulders (bench strokes).
+DEFAULT_MAX_STROKE_M = 0.25
+MAX_LENGTH_M_STOP = "max_length_m"
 
 # "image" is the paper's Algorithm 3; "straight" trades some flow alignment for straighter strokes
 # (the paper's viewers preferred long straight strokes; ALGORITHMS.md has the measured trade-off).
@@ -59,7 +65,10 @@ class FramePlanner:
         depth: DepthView | None = None,
         mesh_params: MeshParams = MeshParams(),
         scratch: Scratch | None = None,
+        max_stroke_m: float | None = DEFAULT_MAX_STROKE_M,
     ) -> None:
+        """max_stroke_m: image-based strokes end at this length on the hair's surface (needs
+        depth; None: no cap). The mesh baseline is the paper's and is not cut."""
         if rgb.ndim != 3 or rgb.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) RGB image, got shape {rgb.shape}")
         if mask.shape != rgb.shape[:2]:
@@ -69,6 +78,10 @@ class FramePlanner:
         self.mask = np.asarray(mask) != 0
         self.depth = depth
         self.mesh_params = mesh_params
+        if max_stroke_m is not None and max_stroke_m <= 0:
+            raise ValueError(f"max_stroke_m must be positive or None, got {max_stroke_m}")
+        self.max_stroke_m = max_stroke_m
+        self._surface: np.ndarray | None = None
         grey = cv2.cvtColor(np.ascontiguousarray(rgb, np.uint8), cv2.COLOR_RGB2GRAY)
         scratch = Scratch() if scratch is None else scratch
         self.orientation: OrientationField = find_orientations(
@@ -88,6 +101,22 @@ class FramePlanner:
                 stride=p.stride, max_edge_ratio=p.max_edge_ratio, bottom_band=p.bottom_band,
             )  # fmt: skip
         return self._mesh
+
+    def _within_max_length(self, points: np.ndarray) -> np.ndarray | None:
+        """The leading part of `points` that is at most max_stroke_m long; None: already is."""
+        if self.depth is None or self.max_stroke_m is None:
+            return None
+        if self._surface is None:  # strand-scale depth steps would lengthen the stroke
+            self._surface = hair_surface(self.depth.depth_m, self.mask)
+        def length(n: int) -> float:
+            return arc_length_m(points[:n], self._surface, self.depth.k, self.mask)
+        if not length(len(points)) > self.max_stroke_m:  # NaN (no depth under it): keep it
+            return None
+        short, long = 1, len(points)  # points[:short] fits, points[:long] does not
+        while long - short > 1:
+            middle = (short + long) // 2
+            short, long = (middle, long) if not length(middle) > self.max_stroke_m else (short, middle)
+        return points[:max(short, 2)]  # a stroke keeps its first step
 
     def check_start(self, start: tuple[float, float]) -> None:
         """Raise PlanError with the reason a stroke cannot start at pixel `start` (x, y)."""
@@ -137,10 +166,14 @@ class FramePlanner:
                 f"no_step_{traced.stop_reason.value}",
                 f"no stroke from {start}: the first step already stops ({traced.stop_reason.value})",
             )
+        points, stop_reason = traced.points, traced.stop_reason.value
+        capped = self._within_max_length(points)
+        if capped is not None:
+            points, stop_reason = capped, MAX_LENGTH_M_STOP
         return PlanResult(
-            points=traced.points,
+            points=points,
             method=method,
-            params={**asdict(params), "flip": flip},
-            stop_reason=traced.stop_reason.value,
+            params={**asdict(params), "flip": flip, "max_stroke_m": self.max_stroke_m},
+            stop_reason=stop_reason,
             elapsed_s=time.perf_counter() - began,
         )

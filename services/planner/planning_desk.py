@@ -15,7 +15,7 @@ import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
 from common.messages import HairMask, PathCandidate, PathRequest, RgbdFrame
-from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
+from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 from services.planner.row_strips import Scratch
 
@@ -25,6 +25,7 @@ class DeskSettings:
     history_s: float = 2.0  # frames older than this are stale
     field_hz: float = 5.0  # eager refresh of the latest frame's orientation field
     max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
+    max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
 
 
 class PlanningDesk:
@@ -47,7 +48,8 @@ class PlanningDesk:
             rgb, m = frame.rgb, mask.mask
             if m.shape != rgb.shape[:2]:
                 raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
-            self._planner = (frame.seq, mask.frame_seq, FramePlanner(rgb, m, depth, scratch=self._scratch))
+            self._planner = (frame.seq, mask.frame_seq, FramePlanner(
+                rgb, m, depth, scratch=self._scratch, max_stroke_m=self.s.max_stroke_m))
         return self._planner[2]
 
     def refresh(self, now: float | None = None) -> bool:

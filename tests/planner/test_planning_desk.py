@@ -54,6 +54,28 @@ def test_paths_for_each_method_and_the_frame_they_came_from(scene):
         assert np.all(scene[1][c.points[:, 1].astype(int).clip(0, 479), c.points[:, 0].astype(int).clip(0, 639)] == 1)
 
 
+def test_strokes_end_at_their_length_on_the_hair(scene):
+    """The scene's hair is ~0.6 m tall on a 0.5 m sphere at 1.2 m: uncapped strokes run far longer
+    than one stroke of the arm; the cap is measured on the surface, against an independent
+    back-projection of the answer's own points."""
+    rgb, mask, depth = scene
+    lengths = {}
+    for cap in (0.1, 1.0):
+        desk = PlanningDesk(DeskSettings(max_stroke_m=cap))
+        desk.add_frame(frame(scene, 7, T0))
+        desk.add_mask(mask_of(scene, 7, T0))
+        c = desk.answer(PathRequest(request_id="cap", x=320.0, y=60.0))
+        assert c.ok, c.reason
+        x, y = c.points[:, 0], c.points[:, 1]
+        z = depth[y.round().astype(int), x.round().astype(int)] * 0.001
+        xyz = np.column_stack([(x - KINECT_K[0, 2]) * z / KINECT_K[0, 0], (y - KINECT_K[1, 2]) * z / KINECT_K[1, 1], z])
+        lengths[cap] = float(np.sum(np.linalg.norm(np.diff(xyz, axis=0), axis=1)))
+        if cap == 0.1:
+            assert c.stop_reason == "max_length_m" and c.params["max_stroke_m"] == 0.1
+    assert 0.085 < lengths[0.1] <= 0.102, "cut within one 6 px step (~1.4 cm here) of the cap"
+    assert lengths[1.0] > 0.3, "an uncapped stroke on this scene is long: the cut above did something"
+
+
 def test_reasons_instead_of_silence(scene):
     desk = PlanningDesk(DeskSettings(history_s=1.0))
     assert "no camera frame" in desk.answer(PathRequest(request_id="a", x=1, y=1)).reason
