@@ -53,6 +53,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--resume", type=Path, metavar="RUN_DIR/last.pt", help="continue with its settings")
     train.add_argument("--imagenet-weights", type=Path, metavar="squeezenet1_1-b8a52dc0.pth",
                        help="torchvision SqueezeNet 1.1 ImageNet state_dict to start the encoder from")
+    train.add_argument("--init-weights", type=Path, metavar="hair_segmenter.pt",
+                       help="fine-tune a trained segmenter (the shipped weights, a best.pt) instead of "
+                            "starting fresh")
     train.add_argument("--input-size", type=_size, default=DEFAULT_INPUT_SIZE, metavar="WxH",
                        help="network input, 4:3 like the camera (default %dx%d)" % DEFAULT_INPUT_SIZE)
     train.add_argument("--epochs", type=int, default=30)
@@ -136,7 +139,8 @@ def run_train(args: argparse.Namespace) -> int:
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,
-                    imagenet_weights=args.imagenet_weights, device=device, workers=args.workers)
+                    imagenet_weights=args.imagenet_weights, init_weights=args.init_weights,
+                    device=device, workers=args.workers)
     best = max(history, key=lambda r: r.val_iou)
     print(f"best held-out IoU {best.val_iou:.4f} (F1 {best.val_f1:.4f}) at epoch {best.epoch}: {args.out / 'best.pt'}")
     return 0

@@ -30,7 +30,8 @@ from services.segmenter.datasets import SampleSource
 from services.segmenter.hair_roi import box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.model import (
-    CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, save_weights, weights_payload,
+    CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, load_weights, save_weights,
+    weights_payload,
 )
 from services.segmenter.progress import ProgressBar
 from services.segmenter.squeezenet import load_imagenet_weights
@@ -143,12 +144,15 @@ def train(
     *,
     resume: Path | None = None,
     imagenet_weights: Path | None = None,
+    init_weights: Path | None = None,
     device: torch.device | None = None,
     workers: int = 0,
     log: Callable[[str], None] = print,
     progress_stream: TextIO | None = sys.stderr,
 ) -> list[EpochReport]:
     """Train (or resume from a last.pt) and return the history of every epoch so far.
+    init_weights: a trained segmenter (weights file or checkpoint) to fine-tune, e.g. the shipped
+    model on Figaro1k; its input size must be the config's.
     workers: data-loading processes (the result does not depend on them)."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
@@ -159,6 +163,8 @@ def train(
                                    roi_margin=config.roi_margin))
     if imagenet_weights is not None and resume is None:
         load_imagenet_weights(model.encoder, imagenet_weights)
+    if init_weights is not None and resume is None:
+        _load_trained_weights(model, init_weights)
     model.to(device)
     optimizer = torch.optim.AdamW(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
     steps_per_epoch = -(-len(train_set) // config.batch_size)
@@ -213,6 +219,17 @@ def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.O
         bar.step(f"loss {total / seen:.4f}", images=len(images))
     bar.close()
     return total / seen
+
+
+def _load_trained_weights(model: HairSegNet, path: Path) -> None:
+    trained = load_weights(path, torch.device("cpu"))
+    ours, theirs = model.config, trained.config
+    if (theirs.input_width, theirs.input_height, theirs.decoder_channels) != \
+            (ours.input_width, ours.input_height, ours.decoder_channels):
+        raise ValueError(f"{path} is a {theirs.input_width}x{theirs.input_height} network with decoder "
+                         f"{theirs.decoder_channels}; train with --input-size "
+                         f"{theirs.input_width}x{theirs.input_height} to fine-tune it")
+    model.load_state_dict(trained.state_dict())
 
 
 def _load_checkpoint(path: Path) -> dict:

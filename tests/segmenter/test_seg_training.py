@@ -71,6 +71,22 @@ def test_resume_refuses_another_configuration(full_run: tuple[Path, list[EpochRe
         train(blobs.split(TRAIN), blobs.split(TEST), other, tmp_path, resume=out / "last.pt", device=CPU)
 
 
+def test_fine_tuning_starts_from_the_trained_weights(full_run: tuple[Path, list[EpochReport]], blobs: FileDataset,
+                                                     tmp_path: Path) -> None:
+    out, history = full_run
+    one_epoch = TrainConfig(**{**CONFIG.__dict__, "epochs": 1, "learning_rate": 1e-4})
+    tuned = train(blobs.split(TRAIN), blobs.split(TEST), one_epoch, tmp_path / "tuned", init_weights=out / "best.pt",
+                  device=CPU, progress_stream=None)
+    fresh = train(blobs.split(TRAIN), blobs.split(TEST), one_epoch, tmp_path / "fresh", device=CPU,
+                  progress_stream=None)
+    assert tuned[0].train_loss < 0.8 * fresh[0].train_loss, "the first epoch already starts trained"
+    assert tuned[0].train_loss < 1.2 * history[-1].train_loss
+    other = TrainConfig(input_width=96, input_height=72, epochs=1)
+    with pytest.raises(ValueError, match="--input-size 64x48"):
+        train(blobs.split(TRAIN), blobs.split(TEST), other, tmp_path / "other", init_weights=out / "best.pt",
+              device=CPU, progress_stream=None)
+
+
 def test_bce_and_dice_terms_by_hand() -> None:
     logits = torch.zeros(1, 1, 2, 2)  # probability 0.5 everywhere
     target = torch.tensor([[[[1.0, 1.0], [0.0, 0.0]]]])
