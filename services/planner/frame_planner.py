@@ -25,8 +25,9 @@ from services.planner.structure_tensor import OrientationField, find_orientation
 METHODS = ("image", "straight", "mesh")
 
 # One stroke's length on the head. The integrator's 600 px cap is about 0.9 m at the Kinect's
-# 0.8 m, and strokes that long ran out of the arm's reach or into the shoulders (bench strokes).
-DEFAULT_MAX_STROKE_M = 0.25
+# 0.8 m, and long strokes run out of the arm's reach or into the shoulders. 0.15 m made the most
+# clicks into trajectories per metre of hair combed (click study sweep, trajectory/KINEMATICS.md).
+DEFAULT_MAX_STROKE_M = 0.15
 MAX_LENGTH_M_STOP = "max_length_m"
 
 # "image" is the paper's Algorithm 3; "straight" trades some flow alignment for straighter strokes

@@ -17,7 +17,7 @@ takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
         [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready]
-        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--json]
+        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--max-stroke-m 0.25] [--json]
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.planner.frame_planner import FramePlanner
+from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 from services.segmenter.hair_plane import backproject, fit_hair_plane
 from services.sim_world.camera import VIEWS
@@ -80,7 +80,7 @@ def describe(plan: StrokePlan) -> str:
 
 def study_frame(
     frame: SimFrame, style: str, clicks: np.ndarray, safety: SafetySettings, settings: PlannerSettings,
-    start: str = "home",
+    start: str = "home", max_stroke_m: float | None = DEFAULT_MAX_STROKE_M,
 ) -> list[ClickOutcome]:
     """Plan every click of one frame with both methods; one outcome per (click, method).
 
@@ -98,7 +98,8 @@ def study_frame(
         q_start = ready_configuration(plane.in_base(frame.T_base_cam)[1], jm.HOME_Q, limits, seeds, settings.tool, settings.ik, settings.timing)
         if q_start is None:
             return [ClickOutcome(style, frame.view, m, (float(c[0]), float(c[1])), "no_ready", 0.0, 0, 0.0) for c in clicks for m in METHODS]
-    planner = FramePlanner(frame.rgb, frame.hair_mask)
+    depth = DepthView(frame.depth_mm.astype(np.float32) * 0.001, frame.K)
+    planner = FramePlanner(frame.rgb, frame.hair_mask, depth, max_stroke_m=max_stroke_m)
     outcomes = []
     for click in clicks:
         xy = (float(click[0]), float(click[1]))
@@ -151,7 +152,7 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
 def run_study(
     clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
     centre: tuple[float, float, float], start: str = "home", comb_tilt_rad: float = 0.0, body: bool = True,
-    skull: bool = True,
+    skull: bool = True, max_stroke_m: float | None = DEFAULT_MAX_STROKE_M,
 ) -> list[ClickOutcome]:
     """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`,
     with or without the torso (`body`) and skull keep-outs."""
@@ -163,7 +164,7 @@ def run_study(
             rng = np.random.default_rng(seed)
             for frame in render_views(style, seed, centre, views).values():
                 clicked = sample_clicks(frame.hair_mask, clicks, rng)
-                outcomes += study_frame(frame, style, clicked, safety, settings, start)
+                outcomes += study_frame(frame, style, clicked, safety, settings, start, max_stroke_m)
     return outcomes
 
 
@@ -178,15 +179,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="jaco_model.comb_tool's tilt of the handle")
     parser.add_argument("--no-body", action="store_true", help="validate without the torso keep-out")
     parser.add_argument("--no-skull", action="store_true", help="validate without the comb's skull keep-out")
+    parser.add_argument("--max-stroke-m", type=float, default=DEFAULT_MAX_STROKE_M,
+                        help="the planner's stroke length cap on the hair (0: none, as before it existed)")
     parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
     args = parser.parse_args(argv)
     centre = tuple(float(v) for v in args.centre.split(",")) if args.centre else tuple(SafetySettings().head_centre)
     began = time.perf_counter()
     outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
                          tuple(args.views.split(",")), centre, args.start, np.radians(args.comb_tilt_deg),
-                         not args.no_body, not args.no_skull)
+                         not args.no_body, not args.no_skull, args.max_stroke_m or None)
     result = {"centre_m": list(centre), "start": args.start, "comb_tilt_deg": args.comb_tilt_deg,
-              "body": not args.no_body, "skull": not args.no_skull,
+              "body": not args.no_body, "skull": not args.no_skull, "max_stroke_m": args.max_stroke_m,
               "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
     if args.json:
         result["outcomes"] = [o.__dict__ for o in outcomes]
