@@ -16,7 +16,7 @@ import numpy as np
 
 from services.planner.mesh_baseline import HairMesh, build_hair_mesh, plan_mesh_path
 from services.planner.path_integrator import FlowField, PathParams, trace_path
-from services.planner.path_metrics import arc_length_m, hair_surface
+from services.planner.path_metrics import cumulative_arc_length_m, hair_surface
 from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
 from services.planner.shock_filter import shock_filter
@@ -82,7 +82,9 @@ class FramePlanner:
         if max_stroke_m is not None and max_stroke_m <= 0:
             raise ValueError(f"max_stroke_m must be positive or None, got {max_stroke_m}")
         self.max_stroke_m = max_stroke_m
-        self._surface: np.ndarray | None = None
+        # Per-frame work (~5 ms), so that a click does not wait for it. Strokes are measured on
+        # the smoothed surface: strand-scale depth steps would lengthen them.
+        self._surface = None if depth is None or max_stroke_m is None else hair_surface(depth.depth_m, self.mask)
         grey = cv2.cvtColor(np.ascontiguousarray(rgb, np.uint8), cv2.COLOR_RGB2GRAY)
         scratch = Scratch() if scratch is None else scratch
         self.orientation: OrientationField = find_orientations(
@@ -105,19 +107,12 @@ class FramePlanner:
 
     def _within_max_length(self, points: np.ndarray) -> np.ndarray | None:
         """The leading part of `points` that is at most max_stroke_m long; None: already is."""
-        if self.depth is None or self.max_stroke_m is None:
+        if self._surface is None or self.depth is None or self.max_stroke_m is None:
             return None
-        if self._surface is None:  # strand-scale depth steps would lengthen the stroke
-            self._surface = hair_surface(self.depth.depth_m, self.mask)
-        def length(n: int) -> float:
-            return arc_length_m(points[:n], self._surface, self.depth.k, self.mask)
-        if not length(len(points)) > self.max_stroke_m:  # NaN (no depth under it): keep it
+        along = cumulative_arc_length_m(points, self._surface, self.depth.k, self.mask)
+        if not along[-1] > self.max_stroke_m:  # NaN (no depth under it): keep it
             return None
-        short, long = 1, len(points)  # points[:short] fits, points[:long] does not
-        while long - short > 1:
-            middle = (short + long) // 2
-            short, long = (middle, long) if not length(middle) > self.max_stroke_m else (short, middle)
-        return points[:max(short, 2)]  # a stroke keeps its first step
+        return points[: max(int(np.searchsorted(along, self.max_stroke_m, side="right")), 2)]
 
     def check_start(self, start: tuple[float, float]) -> None:
         """Raise PlanError with the reason a stroke cannot start at pixel `start` (x, y)."""

@@ -78,17 +78,30 @@ def arc_length_m(
     `spacing_px`, back-projected through `depth_m`. Samples without depth, or off `mask` (a step
     between two hair pixels may cross a gap onto the room behind), are bridged by the chord between
     their neighbours. NaN with fewer than two samples left."""
+    return float(cumulative_arc_length_m(points, depth_m, k, mask, spacing_px)[-1])
+
+
+def cumulative_arc_length_m(
+    points: np.ndarray, depth_m: np.ndarray, k: np.ndarray, mask: np.ndarray | None = None, spacing_px: float = 2.0
+) -> np.ndarray:
+    """arc_length_m from the first of the (N, 2) `points` up to each of them, (N,) metres; all NaN
+    with fewer than two samples left."""
+    points = np.asarray(points, float)
+    at = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])  # px
     p = resample(points, spacing_px)
-    z = _pixel_values(np.nan_to_num(np.asarray(depth_m, float)), p) if len(p) else np.zeros(0)
+    s = np.concatenate([np.arange(0.0, at[-1], spacing_px), [at[-1]]])[: len(p)]  # p's arc positions
+    # Sample first, convert after: converting the whole image cost ~1 ms per stroke.
+    z = _pixel_values(np.asarray(depth_m), p) if len(p) else np.zeros(0)
     ok = np.isfinite(z) & (z > 0)
     if mask is not None and len(p):
-        ok &= _pixel_values(np.asarray(mask, float), p) == 1.0
+        ok &= _pixel_values(np.asarray(mask), p) == 1.0
     if ok.sum() < 2:
-        return math.nan
+        return np.full(len(points), math.nan)
     fx, fy, cx, cy = k[0][0], k[1][1], k[0][2], k[1][2]
-    p, z = p[ok], z[ok]
+    p, z, s = p[ok], z[ok], s[ok]
     xyz = np.column_stack([(p[:, 0] - cx) * z / fx, (p[:, 1] - cy) * z / fy, z])
-    return float(np.sum(np.linalg.norm(np.diff(xyz, axis=0), axis=1)))
+    along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz, axis=0), axis=1))])
+    return np.interp(at, s, along)
 
 
 def hair_surface(depth_m: np.ndarray, mask: np.ndarray, sigma_px: float = 4.0) -> np.ndarray:

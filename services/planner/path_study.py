@@ -12,7 +12,8 @@ objectively (path_metrics.py):
   (sim_world/clicks.py, as the click study draws them); each start planned by every method
   through `FramePlanner`, as the planner service does: the frame's RGB,
   the ground-truth mask (the study isolates planning from segmentation), default parameters,
-  default direction. The mesh baseline meshes the exact depth by default, as the paper's study
+  default direction, strokes not cut at a length on the head unless `--max-stroke-m` (the
+  service's 0.15 m) asks for it: the paper compared the methods' own paths. The mesh baseline meshes the exact depth by default, as the paper's study
   did (its hairstyles were rendered 3D models); `--mesh-depth kinect` gives it the simulated
   Kinect's depth instead, holes where dark hair returns no infrared included, as the live service
   would.
@@ -79,12 +80,15 @@ class StudyConfig:
     seed: int = 0
     comb_width_m: float = 0.05  # the simulated comb's swath (sim_world's strokes use 5 cm)
     mesh_depth: str = "exact"  # what the mesh baseline meshes (MESH_DEPTHS, see the docstring)
+    # The service ends image-based strokes at 0.15 m, for the arm's reach; the paper compared the
+    # methods' own paths, so the study does by default (0 = no cap).
+    max_stroke_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.styles_per_length < 1 or self.starts < 1 or not self.views:
             raise ValueError("need at least one style per length, one view and one start")
-        if self.comb_width_m <= 0:
-            raise ValueError("comb_width_m must be positive")
+        if self.comb_width_m <= 0 or self.max_stroke_m < 0:
+            raise ValueError("comb_width_m must be positive and max_stroke_m >= 0")
         if self.mesh_depth not in MESH_DEPTHS:
             raise ValueError(f"mesh_depth must be one of {MESH_DEPTHS}, got {self.mesh_depth!r}")
 
@@ -149,7 +153,7 @@ def study_frame(
     median_depth = float(np.median(truth_depth[hair & (truth_depth > 0)]))
     half_width_px = 0.5 * config.comb_width_m * frame.K[0, 0] / median_depth
     began = time.perf_counter()
-    planner = FramePlanner(frame.rgb, hair, depth)
+    planner = FramePlanner(frame.rgb, hair, depth, max_stroke_m=config.max_stroke_m or None)
     field_ms = (time.perf_counter() - began) * 1e3
     field_error = float(np.nanmedian(orientation_error_deg(planner.orientation.theta, frame.orientation)[hair]))
     flow_error = float(np.nanmedian(orientation_error_deg(planner.flow.theta(), frame.orientation)[hair]))
@@ -308,6 +312,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--comb-width-m", type=float, default=0.05, help="the comb's swath for coverage, metres")
     p.add_argument("--mesh-depth", choices=MESH_DEPTHS, default="exact", help="what the mesh baseline meshes")
+    p.add_argument("--max-stroke-m", type=float, default=0.0,
+                   help="end image-based strokes at this length on the hair, as the service does (0.15); 0: no cap")
     p.add_argument("--out", required=True, type=Path, help="folder for paths.md, paths.json, paths.png")
     p.set_defaults(func=run_eval_paths)
 
@@ -315,7 +321,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run_eval_paths(args: argparse.Namespace) -> int:
     try:
         config = StudyConfig(args.styles_per_length, tuple(v.strip() for v in args.views.split(",") if v.strip()),
-                             args.starts, args.seed, args.comb_width_m, args.mesh_depth)  # fmt: skip
+                             args.starts, args.seed, args.comb_width_m, args.mesh_depth,
+                             args.max_stroke_m)  # fmt: skip
         for view in config.views:
             if view not in VIEWS:
                 raise ValueError(f"unknown view {view!r}; allowed: {', '.join(VIEWS)}")

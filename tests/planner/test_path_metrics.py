@@ -111,6 +111,19 @@ def test_length_in_metres_on_planes_and_across_holes() -> None:
     assert math.isnan(pm.arc_length_m(path, np.zeros((H, W)), KINECT_K))
 
 
+def test_cumulative_length_reaches_each_point() -> None:
+    f, z = KINECT_K[0, 0], 0.5
+    flat = np.full((H, W), z)
+    path = np.array([[50.0, 100.0], [53.0, 100.0], [53.0, 100.0], [150.0, 100.0], [150.0, 140.0]])  # one repeat
+    along = pm.cumulative_arc_length_m(path, flat, KINECT_K)
+    assert along == pytest.approx(np.array([0.0, 3.0, 3.0, 100.0, 140.0]) * z / f, abs=1e-9)
+    assert along[-1] == pm.arc_length_m(path, flat, KINECT_K)
+    holed = flat.copy()
+    holed[:, 90:120] = 0.0  # no depth under the second stretch's middle: bridged, still on the plane
+    assert pm.cumulative_arc_length_m(path, holed, KINECT_K) == pytest.approx(along, abs=1e-9)
+    assert np.all(np.isnan(pm.cumulative_arc_length_m(path, np.zeros((H, W)), KINECT_K)))
+
+
 def test_hair_surface_removes_strand_scale_roughness() -> None:
     rng = np.random.default_rng(0)
     rough = 0.6 + rng.uniform(-0.004, 0.004, (H, W))
