@@ -57,7 +57,7 @@ def study_style(style: str, clicks: int, comb_depth_m: float, skull: bool = True
         frame = world.render(view, 0.0)
         found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         plane = HairPlane(found.point, found.normal)
-        planner = FramePlanner(frame.rgb, frame.hair_mask)
+        planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
         for click in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(1)):
             for method in METHODS:
                 try:

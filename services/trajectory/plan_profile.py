@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from services.planner.frame_planner import FramePlanner
+from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 from services.segmenter.hair_plane import backproject, fit_hair_plane
 from services.sim_world.camera import VIEWS
@@ -50,7 +50,8 @@ def profile_clicks(clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...],
                 found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
                 if found is None:
                     continue
-                plane, planner = HairPlane(found.point, found.normal), FramePlanner(frame.rgb, frame.hair_mask)
+                plane, planner = HairPlane(found.point, found.normal), FramePlanner(
+                    frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
                 for click in sample_clicks(frame.hair_mask, clicks, rng):
                     for method in METHODS:
                         try:
