@@ -2,7 +2,10 @@
 
 A request names the frame the user clicked on (or -1 for the latest) and is planned on that frame
 with its mask (common.frame_history). The orientation field of the latest frame is kept ready
-(refreshed at most `field_hz` times a second) so most requests only integrate a path.
+(refreshed at most `field_hz` times a second); a request for a frame within `reuse_field_s` of the
+one whose field is ready is planned on that one instead (the candidate names it), so most requests
+only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms, and the head moves
+a millimetre or two in 0.2 s.
 """
 
 from __future__ import annotations
@@ -26,13 +29,14 @@ class DeskSettings:
     field_hz: float = 5.0  # eager refresh of the latest frame's orientation field
     max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
     max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
+    reuse_field_s: float = 0.2  # plan on the frame whose field is ready if it is this close (0: never)
 
 
 class PlanningDesk:
     def __init__(self, settings: DeskSettings = DeskSettings()):
         self.s = settings
         self.history = FrameHistory(settings.history_s, settings.max_mask_lag_s)
-        self._planner: tuple[int, int, FramePlanner] | None = None  # (frame seq, mask seq, planner)
+        self._planner: tuple[RgbdFrame, int, FramePlanner] | None = None  # (frame, mask's frame seq, planner)
         self._scratch = Scratch()
         self._last_refresh = 0.0
 
@@ -43,14 +47,21 @@ class PlanningDesk:
         self.history.add_mask(mask)
 
     def _planner_for(self, frame: RgbdFrame, mask: HairMask) -> FramePlanner:
-        if self._planner is None or self._planner[:2] != (frame.seq, mask.frame_seq):
+        if self._planner is None or (self._planner[0].seq, self._planner[1]) != (frame.seq, mask.frame_seq):
             depth = DepthView(frame.depth.astype(np.float32) * frame.depth_scale, frame.K, frame.T_base_cam)
             rgb, m = frame.rgb, mask.mask
             if m.shape != rgb.shape[:2]:
                 raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
-            self._planner = (frame.seq, mask.frame_seq, FramePlanner(
+            self._planner = (frame, mask.frame_seq, FramePlanner(
                 rgb, m, depth, scratch=self._scratch, max_stroke_m=self.s.max_stroke_m))
         return self._planner[2]
+
+    def _planner_near(self, frame: RgbdFrame) -> tuple[RgbdFrame, FramePlanner]:
+        """The frame to plan on and its planner: the one ready if it is close enough to `frame`."""
+        ready = self._planner
+        if ready is not None and abs(ready[0].stamp_ns - frame.stamp_ns) <= self.s.reuse_field_s * 1e9:
+            return ready[0], ready[2]
+        return frame, self._planner_for(frame, self.history.mask_for(frame))
 
     def refresh(self, now: float | None = None) -> bool:
         """Compute the latest frame's orientation field if due; returns whether it did."""
@@ -72,7 +83,8 @@ class PlanningDesk:
         try:
             frame = self.history.frame(req.frame_seq)
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
-            planner = self._planner_for(frame, self.history.mask_for(frame))
+            frame, planner = self._planner_near(frame)
+            frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
             result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
         except (FrameUnavailable, PlanError) as exc:

@@ -76,6 +76,20 @@ def test_strokes_end_at_their_length_on_the_hair(scene):
     assert lengths[1.0] > 0.3, "an uncapped stroke on this scene is long: the cut above did something"
 
 
+def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
+    desk = PlanningDesk(DeskSettings(field_hz=1000.0))
+    desk.add_frame(frame(scene, 20, T0))
+    desk.add_mask(mask_of(scene, 20, T0))
+    assert desk.refresh()
+    desk.add_frame(frame(scene, 21, T0 + 100_000_000))
+    desk.add_frame(frame(scene, 30, T0 + 400_000_000))
+    desk.add_mask(mask_of(scene, 30, T0 + 400_000_000))
+    near = desk.answer(PathRequest(request_id="near", x=320, y=100, frame_seq=21))
+    assert near.ok and (near.frame_seq, near.frame_stamp_ns) == (20, T0), "0.1 s away: the ready field is used"
+    far = desk.answer(PathRequest(request_id="far", x=320, y=100, frame_seq=30))
+    assert far.ok and far.frame_seq == 30, "0.4 s away: planned on the frame named"
+
+
 def test_reasons_instead_of_silence(scene):
     desk = PlanningDesk(DeskSettings(history_s=1.0))
     assert "no camera frame" in desk.answer(PathRequest(request_id="a", x=1, y=1)).reason
@@ -94,7 +108,7 @@ def test_reasons_instead_of_silence(scene):
 
 
 def test_the_clicked_frame_uses_the_newest_mask_before_it(scene):
-    desk = PlanningDesk()
+    desk = PlanningDesk(DeskSettings(reuse_field_s=0.0))
     desk.add_frame(frame(scene, 10, T0))
     desk.add_mask(mask_of(scene, 10, T0))
     desk.add_frame(frame(scene, 11, T0 + 33_000_000))
