@@ -14,11 +14,14 @@ import cv2
 import numpy as np
 
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
+from services.segmenter.guided_upsampling import GuidedUpsampling
 from services.segmenter.hair_roi import RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
 
+
+UPSAMPLINGS = ("guided", "bilinear")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval-segmenter", help="IoU/F1 per style, colour and view on a held-out simulated split")
@@ -32,6 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--addback-floor", type=float, default=None, metavar="P",
                    help="the refinement's least network probability for the depth/hue add-back (default %.2f; 0: the paper's rule)"
                    % RefinementConfig().addback_min_probability)
+    p.add_argument("--upsampling", choices=UPSAMPLINGS, default="guided",
+                   help="how the network's probability comes to full resolution (default %(default)s)")
     p.set_defaults(func=run)
 
 
@@ -102,9 +107,9 @@ def markdown(table: dict, split: str, weights: str) -> str:
                      f"{s['refined']['iou']:.3f} | {s['refined']['f1']:.3f} |")
     if "ceiling" in table:
         c = table["ceiling"]
-        lines += ["", "Resolution ceiling (the true masks through the network's input size and back, mean IoU: the most "
-                  f"a perfect network could score): whole frame {c['whole frame']:.3f}, box around the hair "
-                  f"{c['hair box']:.3f}."]
+        lines += ["", "Resolution ceiling (the true masks through the network's input size and back bilinearly, mean "
+                  "IoU: the most a perfect network could score with bilinear upsampling; the guided upsampling can "
+                  f"pass it): whole frame {c['whole frame']:.3f}, box around the hair {c['hair box']:.3f}."]
     if "smoothing" in table:
         sm = table["smoothing"]
         lines += ["", f"Temporal smoothing under frame-to-frame noise ({sm['streams']} still streams of {sm['frames']} noisy "
@@ -124,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"hairbot eval-segmenter: no samples in split {args.split!r} of {args.sim_dir}")
         return 1
     refinement = RefinementConfig() if args.addback_floor is None else RefinementConfig(addback_min_probability=args.addback_floor)
-    segmenter = Segmenter.from_weights(weights, refinement=refinement)
+    upsampling = GuidedUpsampling() if args.upsampling == "guided" else None
+    segmenter = Segmenter.from_weights(weights, refinement=refinement, upsampling=upsampling)
     table, tiles = evaluate(segmenter, data)
     if args.stream_frames > 1 and args.streams > 0:
         table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)

@@ -2,7 +2,9 @@
 region"), given the network's probability, the colour image and the registered depth image.
 
 1. Threshold the probability and keep the largest connected component (8-connected): drops
-   false positives such as other people or hair-coloured objects elsewhere in the frame.
+   false positives such as other people or hair-coloured objects elsewhere in the frame. Beyond
+   the paper, components at least `min_component_share` of the largest's area are kept too: hair
+   that the face or the neck parts in two (front views of long hair) is two large pieces.
 2. Median hair depth over that component, and a spread sigma. The paper says "two standard
    deviations"; sigma is estimated as 1.4826 x MAD (equal to the standard deviation for normally
    distributed depths), so background pixels wrongly inside the mask do not widen the band.
@@ -15,7 +17,9 @@ region"), given the network's probability, the colour image and the registered d
    shoulders share the hair's depth and often its hue, and the paper's rule alone would swallow
    them. And only where the network's probability is at least `addback_min_probability` (0:
    the paper's rule): without that floor the add-back took in so much face, neck and clothing
-   that it lowered the held-out IoU (the model card has the figures).
+   that it lowered the held-out IoU. With the guided upsampling's sharper probability a floor
+   of 0.5 scored best (the add-back then restores small hair pieces near the kept ones); the
+   model card has the figures.
 
 Without depth only step 1 runs. Depth is uint16 in the sensor's units (0 = no depth), colour is
 uint8 RGB; both (H, W) aligned pixel for pixel.
@@ -39,7 +43,8 @@ class RefinementConfig:
     band in sigmas (paper: 2). min_depth_sigma_m: floor on sigma, metres. hue_coverage: fraction
     of the component's hues the hue arc holds. grow_radius_px: how far (pixels, full resolution)
     from the component pixels may be added. min_depth_pixels: fewer valid depths skip the add-back.
-    addback_min_probability: the network's least probability for a pixel to be added back."""
+    addback_min_probability: the network's least probability for a pixel to be added back.
+    min_component_share: components with at least this share of the largest's area are kept."""
 
     threshold: float = 0.5
     depth_sigmas: float = 2.0
@@ -47,9 +52,12 @@ class RefinementConfig:
     hue_coverage: float = 0.9
     grow_radius_px: int = 24
     min_depth_pixels: int = 50
-    addback_min_probability: float = 0.25
+    addback_min_probability: float = 0.5
+    min_component_share: float = 0.2
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.min_component_share <= 1.0:
+            raise ValueError(f"min_component_share must be in (0, 1], got {self.min_component_share}")
         if not 0.0 <= self.addback_min_probability <= 1.0:
             raise ValueError(f"addback_min_probability must be in [0, 1], got {self.addback_min_probability}")
         if not 0.0 < self.threshold < 1.0:
@@ -63,14 +71,20 @@ class RefinementConfig:
 Box = tuple[int, int, int, int]  # x, y, width, height in pixels
 
 
-def largest_component(mask: np.ndarray) -> tuple[np.ndarray, Box | None]:
-    """The largest 8-connected component of a bool mask, and its bounding box (None if empty)."""
+def largest_components(mask: np.ndarray, min_share: float = 1.0) -> tuple[np.ndarray, Box | None]:
+    """The 8-connected components of a bool mask with at least `min_share` of the largest one's
+    area (1: the largest alone), and their bounding box (None if empty)."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     if count <= 1:
         return np.zeros(mask.shape, dtype=bool), None
-    best = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x, y, w, h = (int(v) for v in stats[best, :4])
-    return labels == best, (x, y, w, h)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    kept = 1 + np.flatnonzero(areas >= min_share * areas.max())
+    x0, y0 = stats[kept, cv2.CC_STAT_LEFT].min(), stats[kept, cv2.CC_STAT_TOP].min()
+    x1 = (stats[kept, cv2.CC_STAT_LEFT] + stats[kept, cv2.CC_STAT_WIDTH]).max()
+    y1 = (stats[kept, cv2.CC_STAT_TOP] + stats[kept, cv2.CC_STAT_HEIGHT]).max()
+    table = np.zeros(count, dtype=bool)
+    table[kept] = True
+    return table[labels], (int(x0), int(y0), int(x1 - x0), int(y1 - y0))
 
 
 def hue_arc(hues: np.ndarray, coverage: float) -> np.ndarray:
@@ -106,7 +120,7 @@ def refine_mask(
 ) -> np.ndarray:
     """Refined bool hair mask (H, W). probability: float (H, W) in [0, 1]; rgb: uint8 (H, W, 3);
     depth: uint16 (H, W) or None; depth_scale: metres per depth unit (Kinect: 0.001)."""
-    component, box = largest_component(probability >= config.threshold)
+    component, box = largest_components(probability >= config.threshold, config.min_component_share)
     if depth is None or box is None:
         return component
     # Everything below happens inside the component's box grown by the radius: cheaper, and

@@ -3,8 +3,8 @@ the paper's refinement and the hair plane.
 
 Per frame: the colour image, or with weights trained on boxes around the hair (`roi_margin` > 0)
 the box around the previous frame's hair or, failing that, around a first coarse pass over the
-whole frame (hair_roi.py), resized to the network's input; hair probability, bilinear upsampling
-into the frame, temporal smoothing (stream mode only), spatial refinement at full resolution
+whole frame (hair_roi.py), resized to the network's input; hair probability, guided upsampling
+into the frame (guided_upsampling.py; bilinear with `upsampling=None`), temporal smoothing (stream mode only), spatial refinement at full resolution
 (refinement.py) and, with depth and intrinsics, the hair plane (hair_plane.py).
 
 Images: colour uint8 RGB (H, W, 3); depth uint16 (H, W) registered to the colour image, 0 = no
@@ -22,6 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, load_weights, prepare_for_inference
@@ -64,12 +65,15 @@ class Segmenter:
         device: torch.device | None = None,
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
+        upsampling: GuidedUpsampling | None = GuidedUpsampling(),
     ) -> None:
         """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels.
-        The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes."""
+        The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes.
+        upsampling: how the probability comes to full resolution (None: bilinear)."""
         self.input_size = input_size
         self.device = device or default_device()
         self.refinement = refinement
+        self.upsampling = upsampling
         config = getattr(model, "config", None)
         self.roi_margin = float(getattr(config, "roi_margin", 0.0))
         self._network = prepare_for_inference(model, input_size, self.device)
@@ -85,12 +89,14 @@ class Segmenter:
         input_size: tuple[int, int] | None = None,
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
+        upsampling: GuidedUpsampling | None = GuidedUpsampling(),
     ) -> Segmenter:
         """Load a weights file; the input size defaults to the one it was trained at."""
         device = device or default_device()
         model = load_weights(path, device)
         size = input_size or (model.config.input_width, model.config.input_height)
-        return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing)
+        return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing,
+                   upsampling=upsampling)
 
     def reset_stream(self) -> None:
         """Forget the stream: the next `segment_frame` starts the temporal filter (and the box) afresh."""
@@ -116,7 +122,13 @@ class Segmenter:
                 box = box_around(coarse.astype(bool), self.input_size, self.roi_margin)
         if box is None:
             box = whole
-        return paste_probability(self._infer(crop_to_input(rgb, box, self.input_size)), box, rgb.shape), box
+        seen = crop_to_input(rgb, box, self.input_size)
+        small = self._infer(seen)
+        if self.upsampling is None:
+            return paste_probability(small, box, rgb.shape), box
+        probability = np.zeros(rgb.shape[:2], dtype=np.float32)
+        probability[box.slices] = guided_upsample(small, seen, rgb[box.slices], self.upsampling)
+        return probability, box
 
     def _infer(self, small: np.ndarray) -> np.ndarray:
         tensor = torch.from_numpy(small).to(self.device).permute(2, 0, 1)[None].float().div_(255.0)

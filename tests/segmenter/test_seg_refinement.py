@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from services.segmenter.refinement import RefinementConfig, depth_band, hue_arc, largest_component, refine_mask
+from services.segmenter.refinement import RefinementConfig, depth_band, hue_arc, largest_components, refine_mask
 
 H, W = 480, 640
 BROWN = (110, 70, 40)  # OpenCV hue ~13
@@ -53,10 +53,20 @@ def test_largest_component_and_its_box() -> None:
     mask = np.zeros((50, 60), bool)
     mask[5:10, 5:10] = True  # 25 px
     mask[20:40, 30:45] = True  # 300 px
-    component, box = largest_component(mask)
+    component, box = largest_components(mask)
     assert component.sum() == 300 and component[25, 35] and not component[7, 7]
     assert box == (30, 20, 15, 20)
-    assert largest_component(np.zeros((4, 4), bool))[1] is None
+    assert largest_components(np.zeros((4, 4), bool))[1] is None
+
+
+def test_pieces_nearly_as_large_as_the_largest_are_kept() -> None:
+    mask = np.zeros((50, 60), bool)
+    mask[5:10, 5:10] = True  # 25 px: 8 % of the largest
+    mask[20:40, 30:45] = True  # 300 px
+    mask[20:40, 50:55] = True  # 100 px: 33 %
+    kept, box = largest_components(mask, min_share=0.2)
+    assert kept.sum() == 400 and not kept[7, 7]
+    assert box == (30, 20, 25, 20)
 
 
 def test_hue_arc_wraps_around_red() -> None:
@@ -81,7 +91,8 @@ def test_depth_band_is_robust_to_background_in_the_mask() -> None:
 
 
 def test_add_back_recovers_the_missed_rim_and_nothing_else(scene: dict[str, np.ndarray]) -> None:
-    refined = refine_mask(scene["probability"], scene["rgb"], scene["depth"], 0.001)
+    under_rim = RefinementConfig(addback_min_probability=0.25)  # the rim's probability is 0.3
+    refined = refine_mask(scene["probability"], scene["rgb"], scene["depth"], 0.001, under_rim)
     hair = scene["hair"]
     rim = hair & (scene["probability"] < 0.5)
     # The hue arc holds 90% of the hair's hues, so about a tenth of the noisy rim stays out.
@@ -94,9 +105,11 @@ def test_add_back_recovers_the_missed_rim_and_nothing_else(scene: dict[str, np.n
 
 def test_add_back_needs_some_probability_from_the_network(scene: dict[str, np.ndarray]) -> None:
     rim = scene["hair"] & (scene["probability"] < 0.5)
+    assert not (refine_mask(scene["probability"], scene["rgb"], scene["depth"], 0.001) & rim).any(), "0.3 < 0.5"
     unseen = scene["probability"].copy()
     unseen[rim] = 0.1  # near the hair, in its depth band and hue, but the network saw nothing
-    assert not (refine_mask(unseen, scene["rgb"], scene["depth"], 0.001) & rim).any()
+    low_floor = RefinementConfig(addback_min_probability=0.25)
+    assert not (refine_mask(unseen, scene["rgb"], scene["depth"], 0.001, low_floor) & rim).any()
     paper = RefinementConfig(addback_min_probability=0.0)  # the paper's rule
     assert (refine_mask(unseen, scene["rgb"], scene["depth"], 0.001, paper) & rim).sum() / rim.sum() > 0.85
 
@@ -105,7 +118,7 @@ def test_without_depth_only_the_largest_component_is_kept(scene: dict[str, np.nd
     probability = scene["probability"].copy()
     probability[400:420, 20:40] = 0.9  # a small false positive elsewhere
     refined = refine_mask(probability, scene["rgb"], None, 0.001)
-    assert np.array_equal(refined, largest_component(probability >= 0.5)[0])
+    assert np.array_equal(refined, largest_components(probability >= 0.5, 0.2)[0])
     assert not refined[410, 30]
 
 

@@ -1,0 +1,75 @@
+"""Guided upsampling: the network's hair probability brought to full resolution along the image's
+own edges, with the guided filter (He, Sun and Tang, "Guided Image Filtering", colour guide) run
+at the network's resolution and its coefficients upsampled (He and Sun's "fast guided filter").
+
+The network sees the hair's box at 192x144, so one of its pixels spans 2-4 frame pixels, and
+bilinear upsampling of its probability blurs the outline at that scale (strand tips, the edge
+against skin). In each window of the network's resolution the filter fits the probability as an
+affine function of the colour, q = a . I + b (ridge eps on a). The coefficients vary smoothly, so
+they are upsampled bilinearly and applied to the full-resolution colour, where the outline then
+follows the colour edges. On the held-out simulated val split this lifted IoU by ~0.02
+(segmenter README, "Guided upsampling").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class GuidedUpsampling:
+    """radius_px: the filter's window half-size at the network's resolution. eps: its ridge
+    term (colour in [0, 1]): smaller follows colour edges more closely."""
+
+    radius_px: int = 8
+    eps: float = 1e-4
+
+    def __post_init__(self) -> None:
+        if self.radius_px < 1 or self.eps <= 0.0:
+            raise ValueError(f"radius_px must be >= 1 and eps > 0, got {self.radius_px}, {self.eps}")
+
+
+def guided_coefficients(guide: np.ndarray, p: np.ndarray, radius_px: int, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Window-averaged coefficients (a (h, w, 3), b (h, w)) of q = a . guide + b that fit `p`
+    (h, w) float32 from `guide` (h, w, 3) float32 in [0, 1] in every (2r + 1)^2 window."""
+    size = (2 * radius_px + 1, 2 * radius_px + 1)
+
+    def mean(x: np.ndarray) -> np.ndarray:
+        return cv2.boxFilter(x, -1, size, borderType=cv2.BORDER_REFLECT)
+
+    mean_i = mean(guide)  # (h, w, 3): boxFilter works per channel
+    mean_p = mean(p)
+    cov_ip = mean(guide * p[..., None]) - mean_i * mean_p[..., None]
+    # The colour covariance, symmetric 3x3 per pixel, plus eps on its diagonal.
+    rr, rg, rb, gg, gb, bb = (
+        mean(guide[..., i] * guide[..., j]) - mean_i[..., i] * mean_i[..., j]
+        for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    )
+    rr, gg, bb = rr + eps, gg + eps, bb + eps
+    # Its inverse by cofactors (per pixel, vectorised; it is positive definite, so never singular).
+    c_rr, c_rg, c_rb = gg * bb - gb * gb, gb * rb - rg * bb, rg * gb - gg * rb
+    c_gg, c_gb, c_bb = rr * bb - rb * rb, rb * rg - rr * gb, rr * gg - rg * rg
+    det = rr * c_rr + rg * c_rg + rb * c_rb
+    x, y, z = cov_ip[..., 0], cov_ip[..., 1], cov_ip[..., 2]
+    a = np.stack([c_rr * x + c_rg * y + c_rb * z, c_rg * x + c_gg * y + c_gb * z, c_rb * x + c_gb * y + c_bb * z], -1)
+    a /= det[..., None]
+    b = mean_p - np.einsum("hwc,hwc->hw", a, mean_i)
+    return mean(a), mean(b)
+
+
+def guided_upsample(
+    small_p: np.ndarray, small_rgb: np.ndarray, crop_rgb: np.ndarray, params: GuidedUpsampling
+) -> np.ndarray:
+    """The probability `small_p` (h, w) of the image `crop_rgb` (H, W, 3) uint8, at (H, W),
+    float32 clipped to [0, 1]; `small_rgb` (h, w, 3) uint8 is what the network saw (the crop
+    shrunk to its input)."""
+    height, width = crop_rgb.shape[:2]
+    guide = small_rgb.astype(np.float32) / 255.0
+    a, b = guided_coefficients(guide, small_p.astype(np.float32), params.radius_px, params.eps)
+    a = cv2.resize(a, (width, height), interpolation=cv2.INTER_LINEAR)
+    b = cv2.resize(b, (width, height), interpolation=cv2.INTER_LINEAR)
+    full = np.einsum("hwc,hwc->hw", a, crop_rgb.astype(np.float32) / 255.0) + b
+    return np.clip(full, 0.0, 1.0, out=full)
