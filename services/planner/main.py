@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from common.bus import Publisher, Received
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M
@@ -17,7 +18,7 @@ class Settings:
     history_s: float = spec(2.0, lo=0.1, hi=30, doc="a request may name a frame up to this old")
     field_hz: float = spec(5.0, lo=0.1, hi=30, doc="the latest frame's orientation field is refreshed at most this often")
     max_mask_lag_s: float = spec(0.5, lo=0, hi=5, doc="a mask this much older than the frame still describes it")
-    reuse_field_s: float = spec(0.2, lo=0, hi=1, doc="a click on a frame this close to the one whose field is ready is planned on that one")
+    reuse_field_s: float = spec(0.25, lo=0, hi=1, doc="a click on a frame this close to the one whose field is ready is planned on that one")
     max_stroke_m: float = spec(DEFAULT_MAX_STROKE_M, lo=0.02, hi=1.0, doc="a stroke ends at this length on the hair")
 
 
@@ -29,16 +30,20 @@ def run(ctx: ServiceContext) -> None:
     out = ctx.bus.publisher("path/candidate")
     while ctx.running():
         got = inbox.get(timeout=0.05)
-        if got is None:
-            desk.refresh()
-        elif got.topic == "camera/rgbd":
-            desk.add_frame(got.message)
-        elif got.topic == "hair/mask":
-            desk.add_mask(got.message)
-        else:
-            candidate = desk.answer(got.message)
-            out.put(candidate)
-            if got.query is not None:
-                ctx.bus.reply(got.query, candidate)
-            if not candidate.ok:
-                ctx.log.info("request %s: %s", got.message.request_id, candidate.reason)
+        if got is not None:
+            _handle(ctx, desk, got, out)
+        desk.refresh()  # rate-limited; after every message, as frames and masks keep the inbox busy
+
+
+def _handle(ctx: ServiceContext, desk: PlanningDesk, got: Received, out: Publisher) -> None:
+    if got.topic == "camera/rgbd":
+        desk.add_frame(got.message)
+    elif got.topic == "hair/mask":
+        desk.add_mask(got.message)
+    else:
+        candidate = desk.answer(got.message)
+        out.put(candidate)
+        if got.query is not None:
+            ctx.bus.reply(got.query, candidate)
+        if not candidate.ok:
+            ctx.log.info("request %s: %s", got.message.request_id, candidate.reason)

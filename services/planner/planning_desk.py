@@ -2,10 +2,10 @@
 
 A request names the frame the user clicked on (or -1 for the latest) and is planned on that frame
 with its mask (common.frame_history). The orientation field of the latest frame is kept ready
-(refreshed at most `field_hz` times a second); a request for a frame within `reuse_field_s` of the
+(refreshed at most `field_hz` times a second, 5); a request for a frame within `reuse_field_s` of the
 one whose field is ready is planned on that one instead (the candidate names it), so most requests
 only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms, and the head moves
-a millimetre or two in 0.2 s.
+a few millimetres at most in 0.25 s.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class DeskSettings:
     field_hz: float = 5.0  # eager refresh of the latest frame's orientation field
     max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
     max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
-    reuse_field_s: float = 0.2  # plan on the frame whose field is ready if it is this close (0: never)
+    reuse_field_s: float = 0.25  # plan on the frame whose field is ready if it is this close (0: never)
 
 
 class PlanningDesk:
