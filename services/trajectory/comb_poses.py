@@ -10,7 +10,12 @@ The paper's formula divides d . h by |h| instead of projecting with the unit nor
 normalises y; both matter as soon as |h| != 1 or the path leaves the plane. Its sign,
 p[t-1] - p[t+1], would point the frame backwards along the path; we follow the direction of travel.
 
-The teeth tips sit `comb_depth_m` below the surface along -h. Before the stroke the comb comes
+The teeth tips sit `comb_depth_m` below the surface along -h, or less where the hair is thin: with
+a skull model (the skull keep-out of `limits`), a tip goes no deeper than `scalp_clearance_m` above
+it. The camera sees the hair's top, never the scalp, so the model is what says how thick the hair
+is: the simulated short hair is 1.6-2.9 cm over its scalp (median under a stroke), so teeth 1 cm
+under the surface passed as little as 2 mm above the skin, and a head swaying by ~7 mm pressed the skin into
+them (force stops up to 18 N, arm_jaco's sway study). Before the stroke the comb comes
 straight down along -h from `approach_offset_m` above the first point, and after it leaves along
 +h to `retreat_offset_m` above the last point; both lines are sampled every `line_step_m` so that
 IK and timing follow them as straight lines rather than joint-space arcs. The stroke itself gets
@@ -29,6 +34,7 @@ import numpy as np
 from services.trajectory import jaco_model as jm
 from services.trajectory.depth_lookup import back_project, lookup_depth, smooth_along_path, to_base
 from services.trajectory.hair_plane import HairPlane
+from services.trajectory.limits import SkullKeepOut
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -36,6 +42,7 @@ class StrokeGeometry:
     """How the comb meets the hair (metres, pixels)."""
 
     comb_depth_m: float = 0.01
+    scalp_clearance_m: float = 0.01  # with a skull model: the tips stay this far above it
     approach_offset_m: float = 0.05
     retreat_offset_m: float = 0.05
     line_step_m: float = 0.005
@@ -49,8 +56,8 @@ class StrokeGeometry:
     max_hole_radius_px: int = 8
 
     def __post_init__(self) -> None:
-        if self.comb_depth_m < 0 or self.approach_offset_m <= 0 or self.retreat_offset_m <= 0:
-            raise ValueError("StrokeGeometry: comb depth must be >= 0 and approach/retreat offsets > 0")
+        if self.comb_depth_m < 0 or self.scalp_clearance_m < 0 or self.approach_offset_m <= 0 or self.retreat_offset_m <= 0:
+            raise ValueError("StrokeGeometry: comb depth and scalp clearance must be >= 0, approach/retreat offsets > 0")
         if self.line_step_m <= 0 or self.smoothing_points < 1:
             raise ValueError("StrokeGeometry: line_step_m must be > 0 and smoothing_points >= 1")
         if self.turn_step_rad <= 0 or self.tangent_half_window_m < 0:
@@ -122,15 +129,21 @@ def comb_poses(
     T_base_cam: np.ndarray,
     plane: HairPlane,
     geometry: StrokeGeometry | None = None,
+    skull: SkullKeepOut | None = None,
 ) -> CombPoses:
-    """Poses for a path of pixels (N, 2) (x right, y down) over a depth image (uint16 mm)."""
+    """Poses for a path of pixels (N, 2) (x right, y down) over a depth image (uint16 mm);
+    `skull` (base frame) caps the teeth's depth where the hair over it is thin."""
     geometry = geometry or StrokeGeometry()
     pixels = np.asarray(pixels, dtype=np.float64)
     z, filled = lookup_depth(depth_mm, pixels, geometry.window_radius_px, geometry.max_hole_radius_px)
     surface = smooth_along_path(to_base(back_project(pixels, z, K), T_base_cam), geometry.smoothing_points)
     _, normal = plane.in_base(T_base_cam)
     rotations = stroke_rotations(surface, normal, geometry.tangent_half_window_m)
-    tips, rotations = _interpolate(surface - geometry.comb_depth_m * normal, rotations, geometry.line_step_m, geometry.turn_step_rad)
+    depth = np.full(len(surface), geometry.comb_depth_m)
+    if skull is not None:  # intrusion < 0: how far the surface lies outside the skull model
+        depth = np.clip(-skull.intrusion(surface) - geometry.scalp_clearance_m, 0.0, geometry.comb_depth_m)
+    tips = surface - depth[:, None] * normal
+    tips, rotations = _interpolate(tips, rotations, geometry.line_step_m, geometry.turn_step_rad)
     approach = _line(surface[0] + geometry.approach_offset_m * normal, tips[0], geometry.line_step_m)
     retreat = _line(surface[-1] + geometry.retreat_offset_m * normal, tips[-1], geometry.line_step_m)[::-1]
     positions = np.vstack([approach, tips, retreat])

@@ -245,7 +245,7 @@ def plan_stroke(
     settings = settings or PlannerSettings()
     profile = PlanProfile()
     with profile.stage("comb_poses"):
-        comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry)
+        comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry, safety.skull)
     return plan_poses(comb, q_current, safety, settings, ready, profile)
 
 

@@ -87,6 +87,39 @@ def test_comb_poses_on_a_plane_sit_below_the_surface_with_approach_and_retreat_a
     assert np.max(np.linalg.norm(np.diff(poses[:, :3, 3], axis=0), axis=1)) <= geometry.line_step_m + 1e-9
 
 
+class _ScalpUnderTheHair:
+    """A skull model (duck-typed SkullKeepOut) whose scalp lies `gap(x)` under a point: thin hair at
+    one end of the stroke, thick at the other."""
+
+    def __init__(self, x0: float, x1: float) -> None:
+        self.x0, self.x1 = x0, x1
+
+    def gap(self, points: np.ndarray) -> np.ndarray:
+        return 0.005 + 0.035 * (points[..., 0] - self.x0) / (self.x1 - self.x0)
+
+    def intrusion(self, points: np.ndarray) -> np.ndarray:
+        return -self.gap(points)
+
+
+def test_thin_hair_over_the_skull_model_is_combed_shallower():
+    depth = _plane_depth(TILTED_NORMAL, PLANE_POINT)
+    plane = HairPlane(PLANE_POINT, TILTED_NORMAL)
+    T_base_cam = hs.camera_pose("front")
+    pixels = np.column_stack([np.linspace(250, 400, 80), np.full(80, 200.0)])
+    geometry = StrokeGeometry(comb_depth_m=0.012, scalp_clearance_m=0.01)
+    free = comb_poses(pixels, depth, K, T_base_cam, plane, geometry)
+    x = free.surface_points[:, 0]
+    skull = _ScalpUnderTheHair(x.min(), x.max())
+    capped = comb_poses(pixels, depth, K, T_base_cam, plane, geometry, skull)
+    normal_base = T_base_cam[:3, :3] @ plane.normal
+    tip_depth = (capped.surface_points - capped.poses[capped.stroke, :3, 3]) @ normal_base
+    expected = np.clip(skull.gap(capped.surface_points) - 0.01, 0.0, 0.012)
+    np.testing.assert_allclose(tip_depth, expected, atol=1e-12)
+    assert tip_depth.min() == 0.0 and tip_depth.max() == pytest.approx(0.012), "both ends of the range are met"
+    above_scalp = skull.gap(capped.surface_points) - tip_depth
+    assert np.all((above_scalp >= 0.01 - 1e-12) | (tip_depth == 0)), "1 cm above the scalp, or on the hair where it is thinner"
+
+
 def test_turned_half_keeps_the_teeth_and_reverses_the_sweep():
     poses = np.tile(np.eye(4), (3, 1, 1))
     turned = turned_half(poses)
