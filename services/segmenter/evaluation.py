@@ -14,14 +14,13 @@ import cv2
 import numpy as np
 
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
-from services.segmenter.guided_upsampling import GuidedUpsampling
+from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
 from services.segmenter.hair_roi import RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
 
 
-UPSAMPLINGS = ("guided", "bilinear")
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval-segmenter", help="IoU/F1 per style, colour and view on a held-out simulated split")
@@ -129,8 +128,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"hairbot eval-segmenter: no samples in split {args.split!r} of {args.sim_dir}")
         return 1
     refinement = RefinementConfig() if args.addback_floor is None else RefinementConfig(addback_min_probability=args.addback_floor)
-    upsampling = GuidedUpsampling() if args.upsampling == "guided" else None
-    segmenter = Segmenter.from_weights(weights, refinement=refinement, upsampling=upsampling)
+    segmenter = Segmenter.from_weights(weights, refinement=refinement, upsampling=upsampling_named(args.upsampling))
     table, tiles = evaluate(segmenter, data)
     if args.stream_frames > 1 and args.streams > 0:
         table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)

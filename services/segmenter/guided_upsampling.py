@@ -19,6 +19,9 @@ import cv2
 import numpy as np
 
 
+UPSAMPLINGS = ("guided", "bilinear")  # the names settings and commands choose by
+
+
 @dataclass(frozen=True)
 class GuidedUpsampling:
     """radius_px: the filter's window half-size at the network's resolution. eps: its ridge
@@ -30,6 +33,13 @@ class GuidedUpsampling:
     def __post_init__(self) -> None:
         if self.radius_px < 1 or self.eps <= 0.0:
             raise ValueError(f"radius_px must be >= 1 and eps > 0, got {self.radius_px}, {self.eps}")
+
+
+def upsampling_named(name: str) -> GuidedUpsampling | None:
+    """The upsampling a setting names: the guided one with its defaults, or None (bilinear)."""
+    if name not in UPSAMPLINGS:
+        raise ValueError(f"upsampling must be one of {UPSAMPLINGS}, got {name!r}")
+    return GuidedUpsampling() if name == "guided" else None
 
 
 def guided_coefficients(guide: np.ndarray, p: np.ndarray, radius_px: int, eps: float) -> tuple[np.ndarray, np.ndarray]:

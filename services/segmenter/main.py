@@ -12,6 +12,7 @@ from common.errors import ConfigError
 from common.messages import HairMask
 from common.runtime import ServiceContext
 from common.wire import spec
+from services.segmenter.guided_upsampling import UPSAMPLINGS
 
 
 @dataclass(kw_only=True)
@@ -21,14 +22,14 @@ class Settings:
     weights: str = spec("", doc="weights file (default: the shipped services/segmenter/weights/hair_segmenter.pt)")
     device: str = spec("auto", choices=("auto", "cpu", "cuda"), doc="auto: CUDA when present")
     threads: int = spec(1, lo=1, hi=64, doc="torch CPU threads; 1 is fastest beside the other services on 2 cores")
-    upsampling: str = spec("guided", choices=("guided", "bilinear"), doc="how the network's probability comes to full resolution")
+    upsampling: str = spec("guided", choices=UPSAMPLINGS, doc="how the network's probability comes to full resolution")
     max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
 
 
 def run(ctx: ServiceContext) -> None:
     import torch
 
-    from services.segmenter.guided_upsampling import GuidedUpsampling
+    from services.segmenter.guided_upsampling import upsampling_named
     from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
     from services.segmenter.segment import Segmenter
 
@@ -38,9 +39,8 @@ def run(ctx: ServiceContext) -> None:
         raise ConfigError("[segmenter] device = cuda, but torch sees no CUDA device: use auto or cpu")
     device = None if s.device == "auto" else torch.device(s.device)
     try:
-        upsampling = GuidedUpsampling() if s.upsampling == "guided" else None
         segmenter = Segmenter.from_weights(Path(s.weights) if s.weights else DEFAULT_WEIGHTS_PATH, device=device,
-                                           upsampling=upsampling)
+                                           upsampling=upsampling_named(s.upsampling))
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
     inbox = ctx.bus.inbox("camera/rgbd")

@@ -4,8 +4,9 @@ the paper's refinement and the hair plane.
 Per frame: the colour image, or with weights trained on boxes around the hair (`roi_margin` > 0)
 the box around the previous frame's hair or, failing that, around a first coarse pass over the
 whole frame (hair_roi.py), resized to the network's input; hair probability, guided upsampling
-into the frame (guided_upsampling.py; bilinear with `upsampling=None`), temporal smoothing (stream mode only), spatial refinement at full resolution
-(refinement.py) and, with depth and intrinsics, the hair plane (hair_plane.py).
+into the frame (guided_upsampling.py; bilinear with `upsampling=None`), temporal smoothing
+(stream mode only), spatial refinement at full resolution (refinement.py) and, with depth and
+intrinsics, the hair plane (hair_plane.py).
 
 Images: colour uint8 RGB (H, W, 3); depth uint16 (H, W) registered to the colour image, 0 = no
 depth, `depth_scale` metres per unit (Kinect: 0.001); K 3x3 intrinsics in pixels.

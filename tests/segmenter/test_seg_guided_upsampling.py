@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from services.segmenter.guided_upsampling import GuidedUpsampling, guided_coefficients, guided_upsample
+from services.segmenter.guided_upsampling import GuidedUpsampling, guided_coefficients, guided_upsample, upsampling_named
 
 H, W = 240, 320  # full resolution; the "network" sees a quarter of it on each axis
 
@@ -58,3 +58,6 @@ def test_settings_are_validated() -> None:
         GuidedUpsampling(radius_px=0)
     with pytest.raises(ValueError, match="eps"):
         GuidedUpsampling(eps=0.0)
+    assert upsampling_named("guided") == GuidedUpsampling() and upsampling_named("bilinear") is None
+    with pytest.raises(ValueError, match="one of"):
+        upsampling_named("bicubic")
