@@ -55,9 +55,9 @@ def test_paths_for_each_method_and_the_frame_they_came_from(scene):
 
 
 def test_strokes_end_at_their_length_on_the_hair(scene):
-    """The scene's hair is ~0.6 m tall on a 0.5 m sphere at 1.2 m: uncapped strokes run far longer
-    than one stroke of the arm; the cap is measured on the surface, against an independent
-    back-projection of the answer's own points."""
+    """The scene's hair is 400 px (~0.9 m) tall on a 0.5 m sphere at 1.2 m: uncapped strokes run far
+    longer than one stroke of the arm. The cut is checked against an independent back-projection
+    of the answer's own points."""
     rgb, mask, depth = scene
     lengths = {}
     for cap in (0.1, 1.0):
