@@ -56,6 +56,11 @@ from services.trajectory.timing import TimingSettings
 # motions, and those (then carried on by a stop ramp) once swung the comb 2.5 cm into the head.
 _YIELD_DAMPING = 0.03
 _YIELD_SPEED_SHARE = 0.25
+# A yielded command keeps the planned comb's orientation and its line along the teeth to within
+# these, or it is dropped: near a singular pose the damped solution turns the comb instead of
+# backing it out (the sway study's 96 N stop).
+_YIELD_MAX_TURN_RAD = np.radians(1.0)
+_YIELD_MAX_SIDEWAYS_M = 0.002
 # An accept may overtake its own preview on the way here (the preview is large and comes from
 # another publisher): it waits this long for the preview before it is refused.
 DECISION_WAIT_S = 1.0
@@ -236,7 +241,8 @@ class ArmDriver:
         """The next command: the planned step taken from the last command, plus this cycle's
         change of the yield offset as a small move of the comb along its teeth (damped least
         squares at that pose, scaled down as a whole to keep every joint within its speed limit,
-        and dropped if it would leave a joint's range or not move the comb the asked way).
+        and dropped if it would leave a joint's range, not move the comb the asked way, or turn
+        the comb or push it across its teeth's line beyond 1 deg / 2 mm off the plan).
         `yield_m` counts what was achieved."""
         run = self._run
         step_planned = planned - run.planned_prev
@@ -258,9 +264,14 @@ class ArmDriver:
         q = base + scale * dq
         if np.any(q < joints.lower) or np.any(q > joints.upper):
             return base
-        achieved = float((pose[:3, 3] - jm.forward_kinematics(q, tool)[:3, 3]) @ pose[:3, 2])
+        reached = jm.forward_kinematics(q, tool)
+        achieved = float((pose[:3, 3] - reached[:3, 3]) @ pose[:3, 2])
         if achieved * change <= 0.0:  # it would not move the comb the way the yield asks
             return base
+        plan = jm.forward_kinematics(planned, tool)
+        turn, sideways = _off_plan(reached, plan)
+        if turn > _YIELD_MAX_TURN_RAD or sideways > _YIELD_MAX_SIDEWAYS_M:
+            return base  # it would turn the comb or push it across its teeth's line
         run.achieved_m = max(run.achieved_m + achieved, 0.0)
         run.peak_achieved_m = max(run.peak_achieved_m, run.achieved_m)
         return q
@@ -324,3 +335,11 @@ class ArmDriver:
                         status=self.status, trajectory_id=self._run.preview.trajectory_id if self._run else "",
                         progress=float(self.progress), stop_reason=self.stop_reason,
                         yield_m=min(self._run.achieved_m, 0.1) if self._run else 0.0)
+
+
+def _off_plan(pose: np.ndarray, plan: np.ndarray) -> tuple[float, float]:
+    """How far a comb pose (4, 4) is off the planned one: its turn (rad) and its offset across
+    the planned teeth's line (m)."""
+    off = pose[:3, 3] - plan[:3, 3]
+    sideways = float(np.linalg.norm(off - (off @ plan[:3, 2]) * plan[:3, 2]))
+    return float(np.linalg.norm(jm.rotation_error(pose[:3, :3], plan[:3, :3]))), sideways

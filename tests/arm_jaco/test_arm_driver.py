@@ -229,6 +229,50 @@ def test_the_comb_gives_way_instead_of_pressing_on_past_half_the_limit(world):
     assert np.allclose(planned[:3, :3], reached[:3, :3], atol=5e-3), "the comb's orientation is kept (to 0.3 deg)"
 
 
+# Stand-ins for a Jacobian that misleads the yield (as near a singular pose): one joint's column
+# negated. Without the guard, wrist joint 6's turns the comb by ~2.5 deg and joint 5's pushes it
+# ~6 mm across its teeth's line during the press below.
+MISLEADING = {"turns": np.array([1, 1, 1, 1, 1, -1.0]), "pushes sideways": np.array([1, 1, 1, 1, -1.0, 1])}
+
+
+@pytest.mark.parametrize("guard", [True, False])
+@pytest.mark.parametrize("stand_in", sorted(MISLEADING))
+def test_a_yield_that_would_turn_the_comb_or_push_it_sideways_is_dropped(world, monkeypatch, guard, stand_in):
+    import services.arm_jaco.arm_driver as driver_module
+
+    h = Harness(contact=WorldContact(world), safety=NO_SKULL, force_yield=YieldSettings(enabled=True))
+    poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
+    preview = bench_strokes.press(jm.HOME_Q, poses, replace(LIMITS, skull=None), TOOL)
+    real, signs = jm.jacobian, MISLEADING[stand_in]
+    monkeypatch.setattr(jm, "jacobian", lambda q, tool: (lambda J, pose: (J * signs, pose))(*real(q, tool)))
+    if not guard:
+        monkeypatch.setattr(driver_module, "_YIELD_MAX_TURN_RAD", np.inf)
+        monkeypatch.setattr(driver_module, "_YIELD_MAX_SIDEWAYS_M", np.inf)
+    commands = []  # what the driver sends the arm while moving: one per planned sample
+    send = h.arm.command
+
+    def command(q, v):
+        if h.driver.status == "moving":
+            commands.append(np.array(q))
+        send(q, v)
+
+    monkeypatch.setattr(h.arm, "command", command)
+    h.accept(preview)
+    h.run(len(preview.q) + 1, beat_for=preview.trajectory_id)
+    assert h.kinds() == ["started", "done"] and len(commands) == len(preview.q)
+    turn, sideways = 0.0, 0.0
+    for q, planned in zip(commands, preview.q):
+        at, plan = jm.forward_kinematics(q, TOOL), jm.forward_kinematics(planned, TOOL)
+        off = at[:3, 3] - plan[:3, 3]
+        turn = max(turn, float(np.linalg.norm(jm.rotation_error(at[:3, :3], plan[:3, :3]))))
+        sideways = max(sideways, float(np.linalg.norm(off - (off @ plan[:3, 2]) * plan[:3, 2])))
+    assert max(s.yield_m for s in h.states) > 0.002, "the comb did give way"
+    if guard:
+        assert turn <= np.radians(1.0) + 1e-9 and sideways <= 0.002 + 1e-9, (np.degrees(turn), sideways)
+    else:  # the stand-in misleads: what held the comb above is the guard
+        assert turn > np.radians(2.0) or sideways > 0.004, (np.degrees(turn), sideways)
+
+
 def test_a_press_deeper_than_the_comb_can_give_way_still_stops_on_force(world):
     h = Harness(contact=WorldContact(world), safety=NO_SKULL, force_yield=YieldSettings(enabled=True, max_offset_m=0.001))
     poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
