@@ -21,7 +21,6 @@ from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
 
 
-
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval-segmenter", help="IoU/F1 per style, colour and view on a held-out simulated split")
     p.add_argument("--sim-dir", required=True, type=Path, help="folder of `hairbot sim dataset`")
@@ -55,7 +54,8 @@ def overlay(rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 def resolution_ceiling(truth: np.ndarray, input_size: tuple[int, int], box: RoiBox) -> float:
     """IoU of the true mask after a round trip through the network's input size (area down,
-    bilinear up, > 0.5) over `box`: the most a network at that input could score on this image."""
+    bilinear up, > 0.5) over `box`: the most a network at that input could score on this image
+    with bilinear upsampling (the guided upsampling can pass it)."""
     small = cv2.resize(truth[box.slices].astype(np.float32), input_size, interpolation=cv2.INTER_AREA)
     back = np.zeros_like(truth)
     back[box.slices] = cv2.resize(small, (box.width, box.height), interpolation=cv2.INTER_LINEAR) > 0.5

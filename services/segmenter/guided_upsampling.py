@@ -7,8 +7,8 @@ bilinear upsampling of its probability blurs the outline at that scale (strand t
 against skin). In each window of the network's resolution the filter fits the probability as an
 affine function of the colour, q = a . I + b (ridge eps on a). The coefficients vary smoothly, so
 they are upsampled bilinearly and applied to the full-resolution colour, where the outline then
-follows the colour edges. On the held-out simulated val split this lifted IoU by ~0.02
-(segmenter README, "Guided upsampling").
+follows the colour edges. On the held-out simulated split it lifted IoU by 0.02-0.03 over
+bilinear upsampling (weights/MODEL_CARD.md).
 """
 
 from __future__ import annotations

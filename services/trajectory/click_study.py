@@ -17,7 +17,7 @@ takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
         [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready]
-        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--max-stroke-m 0.25] [--json]
+        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--max-stroke-m 0.15] [--json]
 """
 
 from __future__ import annotations

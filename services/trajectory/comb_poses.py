@@ -14,8 +14,8 @@ The teeth tips sit `comb_depth_m` below the surface along -h, or less where the 
 a skull model (the skull keep-out of `limits`), a tip goes no deeper than `scalp_clearance_m` above
 it. The camera sees the hair's top, never the scalp, so the model is what says how thick the hair
 is: the simulated short hair is 1.6-2.9 cm over its scalp (median under a stroke), so teeth 1 cm
-under the surface passed as little as 2 mm above the skin, and a head swaying by ~7 mm pressed the skin into
-them (force stops up to 18 N, arm_jaco's sway study). Before the stroke the comb comes
+under the surface passed as little as 2 mm above the skin, and a head swaying by ~7 mm pressed
+the skin into them (force stops up to 18 N, arm_jaco's sway study). Before the stroke the comb comes
 straight down along -h from `approach_offset_m` above the first point, and after it leaves along
 +h to `retreat_offset_m` above the last point; both lines are sampled every `line_step_m` so that
 IK and timing follow them as straight lines rather than joint-space arcs. The stroke itself gets
