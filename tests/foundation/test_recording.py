@@ -43,12 +43,17 @@ def test_record_then_replay_is_byte_identical_and_in_order(router_env, bus_setti
             if i % 3 == 0:
                 sent.append(("camera/rgbd", pubs["camera/rgbd"].put(synthetic_frame(i))))
             time.sleep(0.02)
-        time.sleep(1.0)  # the recorder cannot be asked what it has; give a loaded machine time to deliver
+        # The recorder cannot be asked what it has: give a loaded machine time to deliver (1 s
+        # was too short twice in a full CI run at load ~5 on 2 cores).
+        time.sleep(3.0)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(10) == 0, proc.stderr.read()
+        recorder_said = proc.stderr.read()
 
     recorded = [(r.topic, r.data) for r in read_recording(out)]
-    assert per_topic(recorded) == per_topic(sent)  # commands overtake frames (priority): order holds per topic
+    counts = {t: len(v) for t, v in per_topic(recorded).items()}, {t: len(v) for t, v in per_topic(sent).items()}
+    # Commands overtake frames (priority): order holds per topic.
+    assert per_topic(recorded) == per_topic(sent), f"recorded / sent per topic {counts}; the recorder said: {recorder_said}"
     log_times = [r.log_time_ns for r in read_recording(out)]
     span_s = (log_times[-1] - log_times[0]) / 1e9
 
