@@ -65,6 +65,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--dice-weight", type=float, default=0.0, help="loss = BCE + this x (1 - Dice)")
     train.add_argument("--roi-margin", type=float, default=TrainConfig.roi_margin,
                        help="train on boxes around the hair with this margin, as the segmenter crops (0: whole images)")
+    train.add_argument("--full-res-channels", type=int, default=0, metavar="C",
+                       help="a learned last step to the input's resolution with C channels (0: bilinear; "
+                            "added at zero to --init-weights that lack it)")
     train.add_argument("--no-augment", action="store_true")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
@@ -136,6 +139,7 @@ def run_train(args: argparse.Namespace) -> int:
             input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
             dice_weight=args.dice_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
+            full_res_channels=args.full_res_channels,
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,

@@ -3,7 +3,10 @@
 As in the paper, the encoder is SqueezeNet and the decoder mirrors it with transposed
 convolutions (ConvTranspose2d); skip connections from the encoder's 1/8, 1/4 and 1/2 outputs
 bring back the boundary detail lost at 1/16. The output is one logit channel at the input's
-resolution (sigmoid gives the hair probability).
+resolution (sigmoid gives the hair probability). Optionally (`full_res_channels` > 0) a last
+learned step to the input's own resolution, fused with the image itself, adds a correction to the
+bilinearly upsampled logits: at 1/2 the output grid is 2-4 frame pixels wide, and most of the
+remaining error lies within 2 pixels of the hair's outline.
 
 Input: float32 RGB in [0, 1], (N, 3, H, W); ImageNet normalisation happens inside the model so
 every caller feeds the same thing. The network's input size is a setting saved with the weights
@@ -46,12 +49,15 @@ class ModelConfig:
     input_height: int = DEFAULT_INPUT_SIZE[1]
     decoder_channels: tuple[int, int, int, int] = (128, 64, 32, 16)  # at 1/16, 1/8, 1/4, 1/2
     roi_margin: float = 0.0
+    full_res_channels: int = 0  # 0: the last step 1/2 -> 1 is bilinear only
 
     def __post_init__(self) -> None:
         if self.input_width < 32 or self.input_height < 32:
             raise ValueError(f"input size {self.input_width}x{self.input_height} is below 32x32")
         if self.roi_margin < 0.0:
             raise ValueError(f"roi_margin must be >= 0, got {self.roi_margin}")
+        if self.full_res_channels < 0:
+            raise ValueError(f"full_res_channels must be >= 0, got {self.full_res_channels}")
         object.__setattr__(self, "decoder_channels", tuple(self.decoder_channels))
 
 
@@ -76,6 +82,25 @@ class UpBlock(nn.Module):
         return F.relu(self.fuse_norm(self.fuse(x)), inplace=True)
 
 
+class FullResStep(nn.Module):
+    """The 1/2 features, projected and brought bilinearly to the input's size (SqueezeNet's
+    unpadded first conv makes 1/2 not exactly half), fused with the image by two 3x3 convs."""
+
+    def __init__(self, in_ch: int, out_ch: int) -> None:
+        super().__init__()
+        self.project = nn.Conv2d(in_ch, out_ch, kernel_size=1, bias=False)
+        self.fuse = nn.Sequential(
+            nn.Conv2d(out_ch + 3, out_ch, kernel_size=3, padding=1, bias=False), nn.BatchNorm2d(out_ch),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(out_ch, out_ch, kernel_size=3, padding=1, bias=False), nn.BatchNorm2d(out_ch),
+            nn.ReLU(inplace=True),
+        )
+
+    def forward(self, x: torch.Tensor, image: torch.Tensor) -> torch.Tensor:
+        x = F.interpolate(self.project(x), size=image.shape[-2:], mode="bilinear", align_corners=False)
+        return self.fuse(torch.cat([x, image], 1))
+
+
 class HairSegNet(nn.Module):
     """(N, 3, H, W) RGB in [0, 1] -> (N, 1, H, W) hair logits."""
 
@@ -92,16 +117,26 @@ class HairSegNet(nn.Module):
         self.up4 = UpBlock(c8, skip4, c4)
         self.up2 = UpBlock(c4, skip2, c2)
         self.head = nn.Conv2d(c2, 1, kernel_size=1)
+        self.up1 = self.head1 = None
+        if config.full_res_channels:
+            self.up1 = FullResStep(c2, config.full_res_channels)
+            self.head1 = nn.Conv2d(config.full_res_channels, 1, kernel_size=1)
+            # Zero at first: a network fine-tuned from one without this step starts where it was.
+            nn.init.zeros_(self.head1.weight)
+            nn.init.zeros_(self.head1.bias)
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
     def forward(self, rgb: torch.Tensor) -> torch.Tensor:
-        (skip2, skip4, skip8), x = self.encoder((rgb - self.mean) / self.std)
+        normalised = (rgb - self.mean) / self.std
+        (skip2, skip4, skip8), x = self.encoder(normalised)
         x = self.up8(self.reduce(x), skip8)
         x = self.up4(x, skip4)
         x = self.up2(x, skip2)
-        # The last step 1/2 -> 1 is bilinear: a learned layer there costs the most and adds little.
-        return F.interpolate(self.head(x), size=rgb.shape[-2:], mode="bilinear", align_corners=False)
+        logits = F.interpolate(self.head(x), size=rgb.shape[-2:], mode="bilinear", align_corners=False)
+        if self.up1 is None:
+            return logits
+        return logits + self.head1(self.up1(x, normalised))
 
 
 def default_device() -> torch.device:

@@ -55,6 +55,7 @@ class TrainConfig:
     seed: int = 0
     augment: bool = True
     roi_margin: float = 0.25
+    full_res_channels: int = 0
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0 or self.dice_weight < 0.0:
@@ -160,7 +161,7 @@ def train(
     torch.manual_seed(config.seed)
     size = (config.input_width, config.input_height)
     model = HairSegNet(ModelConfig(input_width=config.input_width, input_height=config.input_height,
-                                   roi_margin=config.roi_margin))
+                                   roi_margin=config.roi_margin, full_res_channels=config.full_res_channels))
     if imagenet_weights is not None and resume is None:
         load_imagenet_weights(model.encoder, imagenet_weights)
     if init_weights is not None and resume is None:
@@ -229,7 +230,14 @@ def _load_trained_weights(model: HairSegNet, path: Path) -> None:
         raise ValueError(f"{path} is a {theirs.input_width}x{theirs.input_height} network with decoder "
                          f"{theirs.decoder_channels}; train with --input-size "
                          f"{theirs.input_width}x{theirs.input_height} to fine-tune it")
-    model.load_state_dict(trained.state_dict())
+    state = trained.state_dict()
+    if theirs.full_res_channels != ours.full_res_channels:
+        if theirs.full_res_channels:
+            raise ValueError(f"{path} has a full-resolution step of {theirs.full_res_channels} channels; "
+                             f"train with --full-res-channels {theirs.full_res_channels} to fine-tune it")
+        # Adding the step to trained weights: it starts at zero (HairSegNet), the rest is theirs.
+        state.update({k: v for k, v in model.state_dict().items() if k.startswith(("up1.", "head1."))})
+    model.load_state_dict(state)
 
 
 def _load_checkpoint(path: Path) -> dict:
@@ -237,6 +245,7 @@ def _load_checkpoint(path: Path) -> dict:
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not a training checkpoint (a last.pt written by train-segmenter)")
     state["train_config"].setdefault("roi_margin", 0.0)  # runs from before boxes saw whole images
+    state["train_config"].setdefault("full_res_channels", 0)
     return state
 
 

@@ -14,11 +14,45 @@ from services.segmenter.model import (
 MAX_WEIGHTS_BYTES = 10 * 1024 * 1024  # the limit for the shipped weights
 
 
+@pytest.mark.parametrize("full_res_channels", [0, 8])
 @pytest.mark.parametrize("size", [(64, 48), (224, 168), (161, 117)])
-def test_one_logit_channel_at_the_input_size(size: tuple[int, int]) -> None:
+def test_one_logit_channel_at_the_input_size(size: tuple[int, int], full_res_channels: int) -> None:
     width, height = size
-    out = HairSegNet(ModelConfig(input_width=width, input_height=height))(torch.rand(2, 3, height, width))
-    assert out.shape == (2, 1, height, width)
+    model = HairSegNet(ModelConfig(input_width=width, input_height=height, full_res_channels=full_res_channels))
+    assert model(torch.rand(2, 3, height, width)).shape == (2, 1, height, width)
+
+
+def test_full_resolution_step_sees_single_pixels() -> None:
+    # Bilinear logits from 1/2 barely react to one input pixel; the learned step fed with the
+    # image itself (its head made non-zero) reacts most within its 5x5 footprint around it.
+    def change_from_one_pixel(full_res_channels: int) -> torch.Tensor:
+        torch.manual_seed(0)
+        model = HairSegNet(ModelConfig(input_width=64, input_height=48, full_res_channels=full_res_channels)).eval()
+        if full_res_channels:
+            torch.nn.init.normal_(model.head1.weight)
+        x = torch.rand(1, 3, 48, 64)
+        y = x.clone()
+        y[0, :, 20, 31] = 1.0 - y[0, :, 20, 31]
+        with torch.no_grad():
+            return (model(y) - model(x)).abs()[0, 0]
+
+    with_step, without = change_from_one_pixel(8), change_from_one_pixel(0)
+    row, col = divmod(int(with_step.argmax()), 64)
+    assert abs(row - 20) <= 2 and abs(col - 31) <= 2
+    assert with_step.max() > 4 * without.max()
+
+
+def test_full_resolution_step_starts_at_zero() -> None:
+    # Added to trained weights it must leave their output as it was until fine-tuning moves it.
+    torch.manual_seed(0)
+    without = HairSegNet(ModelConfig(input_width=64, input_height=48)).eval()
+    with_step = HairSegNet(ModelConfig(input_width=64, input_height=48, full_res_channels=8)).eval()
+    with_step.load_state_dict({**with_step.state_dict(), **without.state_dict()})
+    x = torch.rand(1, 3, 48, 64)
+    with torch.no_grad():
+        assert torch.equal(without(x), with_step(x))
+    with pytest.raises(ValueError, match="full_res_channels"):
+        ModelConfig(full_res_channels=-1)
 
 
 def test_weights_file_is_small_and_round_trips(tmp_path: Path) -> None:

@@ -81,6 +81,15 @@ def test_fine_tuning_starts_from_the_trained_weights(full_run: tuple[Path, list[
                   progress_stream=None)
     assert tuned[0].train_loss < 0.8 * fresh[0].train_loss, "the first epoch already starts trained"
     assert tuned[0].train_loss < 1.2 * history[-1].train_loss
+    # A learned full-resolution step can be added to weights without it (it starts at zero) ...
+    stepped = TrainConfig(**{**one_epoch.__dict__, "full_res_channels": 4})
+    added = train(blobs.split(TRAIN), blobs.split(TEST), stepped, tmp_path / "added", init_weights=out / "best.pt",
+                  device=CPU, progress_stream=None)
+    assert added[0].train_loss < 0.8 * fresh[0].train_loss
+    # ... but not taken away.
+    with pytest.raises(ValueError, match="--full-res-channels 4"):
+        train(blobs.split(TRAIN), blobs.split(TEST), one_epoch, tmp_path / "removed",
+              init_weights=tmp_path / "added" / "best.pt", device=CPU, progress_stream=None)
     other = TrainConfig(input_width=96, input_height=72, epochs=1)
     with pytest.raises(ValueError, match="--input-size 64x48"):
         train(blobs.split(TRAIN), blobs.split(TEST), other, tmp_path / "other", init_weights=out / "best.pt",
