@@ -70,7 +70,7 @@ def plan_retract(
     problem = "" if reached == len(poses) else f"only {reached - 1} of {steps} retract steps are reachable"
     timing = TimingSettings(comb_speed_m_s=speed_m_s, control_rate_hz=limits.control_rate_hz)
     trajectory = time_trajectory([np.vstack([q_now, ik.q[1:reached]])], tool, limits.joints, timing)
-    checks = replace(limits, head=None, skull=None, comb_speed_m_s=speed_m_s)
+    checks = replace(limits, head=None, skull=None, comb_speed_m_s=speed_m_s, speed_zone=None)
     violations = validate(trajectory.times, trajectory.q, tool, checks, q_now)
     if violations:
         return RetractPlan(None, 0.0, f"the retract would break a limit ({violations[0]})")

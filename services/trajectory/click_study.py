@@ -12,12 +12,12 @@ skull keep-outs; `--no-body` / `--no-skull` leave them out (as before they were 
 
 Printed per view, per style and overall: clicks that gave a path, the share of those that gave
 an ok trajectory, the failure reasons (the most frequent IK failure of the plan, or the violated
-checks), and the wall time of `plan_stroke` (ms). Not a test: it renders ~6 s per view and
-takes minutes.
+checks), the wall time of `plan_stroke` (ms) and the ok trajectories' durations (s). Not a test:
+it renders ~6 s per view and takes minutes.
 
     python -m services.trajectory.click_study [--clicks 10] [--styles medium-wavy,long-straight]
         [--seeds 0] [--views left,front,right] [--centre X,Y,Z] [--start home|ready]
-        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--max-stroke-m 0.15] [--json]
+        [--comb-tilt-deg 0] [--no-body] [--no-skull] [--max-stroke-m 0.15] [--transit-speed 0.12] [--json]
 """
 
 from __future__ import annotations
@@ -58,6 +58,7 @@ class ClickOutcome:
     plan_ms: float  # plan_stroke wall time; 0 when no path reached it
     path_points: int
     stroke_m: float  # 3D length of the stroke's comb path, 0 when none
+    duration_s: float = 0.0  # the ok trajectory's duration (transit, approach, stroke, retreat), else 0
 
 
 def render_views(style: str, seed: int, centre: tuple[float, float, float], views: tuple[str, ...]) -> dict[str, SimFrame]:
@@ -118,13 +119,15 @@ def study_frame(
             ms = (time.perf_counter() - began) * 1e3
             tips = plan.comb.poses[plan.comb.stroke, :3, 3]
             length = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
-            outcomes.append(ClickOutcome(style, frame.view, method, xy, describe(plan), ms, len(pixels), length))
+            duration = plan.trajectory.duration if plan.ok else 0.0
+            outcomes.append(ClickOutcome(style, frame.view, method, xy, describe(plan), ms, len(pixels), length, duration))
     return outcomes
 
 
 def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
     """Per view, per style and overall: paths planned, ok rate among them, reasons, plan time (ms,
-    all plans and ok ones) and the median stroke length (m) of ok and failed plans."""
+    all plans and ok ones), the median stroke length (m) of ok and failed plans, and the median and
+    longest duration (s) of the ok trajectories."""
     groups = {view: [o for o in outcomes if o.view == view] for view in sorted({o.view for o in outcomes})}
     groups |= {style: [o for o in outcomes if o.style == style] for style in sorted({o.style for o in outcomes})}
     groups["all"] = outcomes
@@ -144,6 +147,8 @@ def summarise(outcomes: list[ClickOutcome]) -> dict[str, dict]:
             "plan_ms_max": round(float(np.nanmax(ms)), 1),
             "plan_ms_median_ok": round(float(np.median([o.plan_ms for o in ok])), 1) if ok else None,
             "stroke_m_median_ok": round(float(np.median([o.stroke_m for o in ok])), 3) if ok else None,
+            "duration_s_median_ok": round(float(np.median([o.duration_s for o in ok])), 1) if ok else None,
+            "duration_s_max_ok": round(float(np.max([o.duration_s for o in ok])), 1) if ok else None,
             "stroke_m_median_failed": round(float(np.median([o.stroke_m for o in planned if o.outcome != "ok"] or [np.nan])), 3),
         }
     return summary
@@ -153,10 +158,12 @@ def run_study(
     clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],
     centre: tuple[float, float, float], start: str = "home", comb_tilt_rad: float = 0.0, body: bool = True,
     skull: bool = True, max_stroke_m: float | None = DEFAULT_MAX_STROKE_M,
+    transit_speed_m_s: float = SafetySettings().transit_speed_m_s,
 ) -> list[ClickOutcome]:
     """Every (style, seed, view) frame with `clicks` clicks each; the safety settings follow `centre`,
     with or without the torso (`body`) and skull keep-outs."""
-    safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2], body_keep_out=body, skull_keep_out=skull)
+    safety = SafetySettings(head_x_m=centre[0], head_y_m=centre[1], head_z_m=centre[2], body_keep_out=body,
+                            skull_keep_out=skull, transit_speed_m_s=transit_speed_m_s)
     settings = PlannerSettings(tool=jm.comb_tool(tilt_rad=comb_tilt_rad), geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
     outcomes = []
     for style in styles:
@@ -179,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="jaco_model.comb_tool's tilt of the handle")
     parser.add_argument("--no-body", action="store_true", help="validate without the torso keep-out")
     parser.add_argument("--no-skull", action="store_true", help="validate without the comb's skull keep-out")
+    parser.add_argument("--transit-speed", type=float, default=SafetySettings().transit_speed_m_s,
+                        help="[safety] transit_speed_m_s: the comb's speed limit away from the head (0.05: the comb speed everywhere)")
     parser.add_argument("--max-stroke-m", type=float, default=DEFAULT_MAX_STROKE_M,
                         help="the planner's stroke length cap on the hair (0: none, as before it existed)")
     parser.add_argument("--json", action="store_true", help="print every outcome as JSON too")
@@ -187,9 +196,10 @@ def main(argv: list[str] | None = None) -> int:
     began = time.perf_counter()
     outcomes = run_study(args.clicks, tuple(args.styles.split(",")), tuple(int(s) for s in args.seeds.split(",")),
                          tuple(args.views.split(",")), centre, args.start, np.radians(args.comb_tilt_deg),
-                         not args.no_body, not args.no_skull, args.max_stroke_m or None)
+                         not args.no_body, not args.no_skull, args.max_stroke_m or None, args.transit_speed)
     result = {"centre_m": list(centre), "start": args.start, "comb_tilt_deg": args.comb_tilt_deg,
               "body": not args.no_body, "skull": not args.no_skull, "max_stroke_m": args.max_stroke_m,
+              "transit_speed_m_s": args.transit_speed,
               "summary": summarise(outcomes), "wall_s": round(time.perf_counter() - began, 1)}
     if args.json:
         result["outcomes"] = [o.__dict__ for o in outcomes]

@@ -8,7 +8,8 @@ angles, SDK convention), never by the planner's own velocity or acceleration arr
 - velocity, acceleration and jerk per joint by finite differences of the samples. The arm rests
   before and after a trajectory, so the samples are padded with their first and last state:
   a trajectory that starts or ends moving shows up as a jump;
-- comb speed (finite differences of the tool origin's positions), a workspace box for the tool
+- comb speed (finite differences of the tool origin's positions; with a speed zone, the limit
+  where the comb is: speed_zone.py), a workspace box for the tool
   origin, and optionally a keep-out sphere around the head, a keep-out cylinder for the torso and
   a keep-out for the comb's teeth (skull and neck);
 - maximum duration; first sample close to the arm's current joint angles.
@@ -19,12 +20,13 @@ trajectory within its limits passes; `relative_tolerance` absorbs floating-point
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
 
 from services.trajectory import jaco_model as jm
+from services.trajectory.speed_zone import SpeedZone
 
 
 class ViolationKind(str, Enum):
@@ -176,6 +178,7 @@ class SafetyLimits:
     head: HeadKeepOut | None = None
     body: BodyKeepOut | None = None
     skull: SkullKeepOut | None = None
+    speed_zone: SpeedZone | None = None  # None: the comb speed everywhere
     relative_tolerance: float = 1e-6
 
     def __post_init__(self) -> None:
@@ -185,6 +188,12 @@ class SafetyLimits:
             raise ValueError("SafetyLimits: workspace_min must be below workspace_max on every axis")
         if self.comb_speed_m_s <= 0 or self.max_duration_s <= 0 or self.control_rate_hz <= 0:
             raise ValueError("SafetyLimits: comb speed, maximum duration and control rate must be positive")
+
+    def comb_speed_limit(self, points: np.ndarray) -> np.ndarray:
+        """(N,) the comb's speed limit (m/s) at comb positions (N, 3)."""
+        if self.speed_zone is None:
+            return np.full(len(points), self.comb_speed_m_s)
+        return self.speed_zone.limit(points, self.comb_speed_m_s)
 
 
 def workspace_around(centre: np.ndarray, half_extent_m: float = 0.35) -> tuple[np.ndarray, np.ndarray]:
@@ -256,7 +265,10 @@ def validate(
     tool_poses = frames[:, -1] if tool is None else frames[:, -1] @ tool.T_ee_tool
     tips = tool_poses[:, :3, 3]
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1)[:, None] / dt
-    violations += _worst(ViolationKind.COMB_SPEED, speed - limits.comb_speed_m_s * grow, speed, limits.comb_speed_m_s, per_joint=False)
+    allowed = limits.comb_speed_limit(tips)
+    allowed = np.minimum(allowed[:-1], allowed[1:])[:, None]  # a step is held to the lower of its ends' limits
+    violations += [replace(v, limit=float(allowed[v.sample, 0]))
+                   for v in _worst(ViolationKind.COMB_SPEED, speed - allowed * grow, speed, 0.0, per_joint=False)]
     # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
     outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
     violations += _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)

@@ -12,7 +12,6 @@ exact id and hash.
 from __future__ import annotations
 
 import uuid
-from dataclasses import replace
 
 import numpy as np
 
@@ -25,7 +24,7 @@ from services.trajectory.hair_plane import HairPlane
 from services.trajectory.limits import SafetyLimits
 from services.trajectory.safety_settings import SafetySettings
 from services.trajectory.ready import ReadyCache
-from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke
+from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke, timed_within
 
 
 class PreviewDesk:
@@ -62,8 +61,8 @@ class PreviewDesk:
 
     def _settings(self) -> tuple[PlannerSettings, SafetyLimits]:
         """The planner settings and limits at the user's comb speed."""
-        speed = self.user.comb_speed_m_s
-        return replace(self.planner, timing=replace(self.planner.timing, comb_speed_m_s=speed)), self.safety.limits(speed)
+        limits = self.safety.limits(self.user.comb_speed_m_s)
+        return timed_within(self.planner, limits), limits
 
     def preview(self, c: PathCandidate) -> TrajectoryPreview:
         """The preview of what the arm would do along candidate `c`, or ok=False with the reason."""

@@ -19,6 +19,7 @@ import numpy as np
 from common.wire import spec
 from services.sim_world.head import DEFAULT_CENTRE_M
 from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
+from services.trajectory.speed_zone import SpeedZone
 
 
 @dataclass(kw_only=True)
@@ -34,6 +35,10 @@ class SafetySettings:
     body_keep_out: bool = spec(True, doc="keep the arm's links out of the shoulders and chest below the head")
     skull_keep_out: bool = spec(True, doc="keep the comb's teeth out of the skull and neck (an adult's, around the head centre)")
     comb_depth_m: float = spec(0.01, lo=0.0, hi=0.03, doc="how deep the teeth go below the hair surface")
+    transit_speed_m_s: float = spec(0.12, lo=0.01, hi=0.15, doc="the comb's speed limit away from the head (transits); "
+                                    "the comb speed applies within slow_within_m of the head sphere")
+    slow_within_m: float = spec(0.06, lo=0.0, hi=0.5, doc="how far from the head sphere the comb speed applies "
+                                "(then the limit rises over 0.1 m to transit_speed_m_s)")
 
     @property
     def head_centre(self) -> np.ndarray:
@@ -46,5 +51,6 @@ class SafetySettings:
         keep_out = HeadKeepOut(self.head_centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))
         body = BodyKeepOut.below_head(self.head_centre) if self.body_keep_out else None
         skull = SkullKeepOut.of_head(self.head_centre) if self.skull_keep_out else None
+        zone = SpeedZone(self.head_centre, self.head_radius_m, self.transit_speed_m_s, self.slow_within_m)
         return SafetyLimits(workspace_min=low, workspace_max=high, comb_speed_m_s=comb_speed_m_s,
-                            max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull)
+                            max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull, speed_zone=zone)

@@ -34,7 +34,7 @@ import contextlib
 import functools
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -63,6 +63,13 @@ class PlannerSettings:
     min_singular_value: float = 0.01  # of the tool Jacobian, see the module docstring
     fallback_seeds: int = 32
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
+
+
+def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
+    """`settings` timing trajectories to `limits`' comb speed and speed zone: what the validator
+    (and the driver) will allow, no slower."""
+    timing = replace(settings.timing, comb_speed_m_s=limits.comb_speed_m_s, speed_zone=limits.speed_zone)
+    return replace(settings, timing=timing)
 
 
 @dataclass
@@ -253,8 +260,9 @@ def plan_poses(
     comb: CombPoses, q_current: np.ndarray, safety: SafetyLimits, settings: PlannerSettings | None = None,
     ready: ReadyCache | None = None, profile: PlanProfile | None = None,
 ) -> StrokePlan:
-    """Plan the comb poses of one stroke (approach, stroke, retreat) from joint angles q_current (6,)."""
-    settings = settings or PlannerSettings()
+    """Plan the comb poses of one stroke (approach, stroke, retreat) from joint angles q_current (6,),
+    timed to `safety`'s comb speed and speed zone (`timed_within`)."""
+    settings = timed_within(settings or PlannerSettings(), safety)
     q_current = np.asarray(q_current, dtype=np.float64)
     ready = ready if ready is not None else ReadyCache()
     profile = profile or PlanProfile()

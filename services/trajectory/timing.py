@@ -38,13 +38,18 @@ import ruckig
 
 from services.trajectory import jaco_model as jm
 from services.trajectory.bspline import CubicBSpline
+from services.trajectory.speed_zone import SpeedZone
 
 COMB_SPEED_HARD_CAP_M_S = 0.15  # linear speed cap of the assistive feeding arm in the field notes
 
 
 @dataclass(frozen=True, kw_only=True)
 class TimingSettings:
-    comb_speed_m_s: float = 0.05  # user setting
+    """comb_speed_m_s: the comb's speed limit (a user setting); with a `speed_zone`, only near the
+    head, and the zone's faster limit away from it (transits)."""
+
+    comb_speed_m_s: float = 0.05
+    speed_zone: SpeedZone | None = None
     control_rate_hz: float = 100.0
     spline_step_m: float = 0.005  # control-point spacing along the path
     bound_margin: float = 0.98  # use this fraction of each derived path-parameter bound
@@ -52,8 +57,16 @@ class TimingSettings:
     def __post_init__(self) -> None:
         if not 0 < self.comb_speed_m_s <= COMB_SPEED_HARD_CAP_M_S:
             raise ValueError(f"comb speed must be in (0, {COMB_SPEED_HARD_CAP_M_S}] m/s, got {self.comb_speed_m_s}")
+        if self.speed_zone is not None and not 0 < self.speed_zone.far_m_s <= COMB_SPEED_HARD_CAP_M_S:
+            raise ValueError(f"transit speed must be in (0, {COMB_SPEED_HARD_CAP_M_S}] m/s, got {self.speed_zone.far_m_s}")
         if self.control_rate_hz <= 0 or self.spline_step_m <= 0 or not 0 < self.bound_margin <= 1:
             raise ValueError("TimingSettings: control_rate_hz and spline_step_m must be > 0, bound_margin in (0, 1]")
+
+    def speed_limit(self, points: np.ndarray) -> np.ndarray:
+        """(N,) the comb's speed limit (m/s) at comb positions (N, 3)."""
+        if self.speed_zone is None:
+            return np.full(len(points), self.comb_speed_m_s)
+        return self.speed_zone.limit(points, self.comb_speed_m_s)
 
 
 @dataclass(frozen=True)
@@ -90,12 +103,13 @@ def path_bounds(
     d1, d2, d3 = spline.derivative_bounds()
     grid = np.linspace(0.0, spline.length, spline.segments * 16 + 1)
     comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
-    comb_rate = np.max(np.linalg.norm(np.diff(comb, axis=0), axis=1)) / (grid[1] - grid[0])
+    comb_rate = np.linalg.norm(np.diff(comb, axis=0), axis=1) / (grid[1] - grid[0])
+    allowed = settings.speed_limit(comb)
     v, a, j = limits.velocity, limits.acceleration, limits.jerk
     # Budgets are split so every term keeps a share: q'' u'^2 takes at most half the acceleration,
     # q''' u'^3 and 3 q'' u' u'' at most a third of the jerk each.
     speed = min(
-        settings.comb_speed_m_s / max(comb_rate, 1e-12),
+        _min_ratio(np.minimum(allowed[:-1], allowed[1:]), comb_rate),
         _min_ratio(v, d1),
         _min_ratio(0.5 * a, d2) ** 0.5,
         _min_ratio(j / 3, d3) ** (1 / 3),
@@ -129,9 +143,12 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     dense = _densify(q) if len(q) > 1 else q
     comb = jm.forward_kinematics(dense, tool)[:, :3, 3]
     # Path length in "comb metres at full speed": each step counts for the time it needs at the
-    # comb speed limit or at the joints' velocity limits, whichever is longer, times the comb speed.
+    # comb's speed limit there or at the joints' velocity limits, whichever is longer, times the
+    # comb speed (so where a speed zone allows the comb more, a metre counts for less).
     joint_time = np.max(np.abs(np.diff(dense, axis=0)) / limits.velocity, axis=1)
-    steps = np.maximum(np.linalg.norm(np.diff(comb, axis=0), axis=1), settings.comb_speed_m_s * joint_time)
+    allowed = settings.speed_limit(comb)
+    comb_time = np.linalg.norm(np.diff(comb, axis=0), axis=1) / np.minimum(allowed[:-1], allowed[1:])
+    steps = settings.comb_speed_m_s * np.maximum(comb_time, joint_time)
     s = np.concatenate([[0.0], np.cumsum(steps)])
     if s[-1] < 1e-9:  # nothing moves: a single sample at rest
         rest = np.zeros((1, jm.N_JOINTS))

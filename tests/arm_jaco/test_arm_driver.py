@@ -70,13 +70,13 @@ def test_nothing_moves_without_the_exact_accept_of_a_valid_trajectory(case):
         h.driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True), h.now)
     else:
         # Correctly hashed but unsafe: the driver checks again and refuses.
-        unsafe = {"too fast": lambda: crafted(preview.q[::4]), "out of the box": out_of_the_box,  # too fast: 4x the comb speed
+        unsafe = {"too fast": lambda: crafted(preview.q[::4]), "out of the box": out_of_the_box,  # too fast: 4x 0.05 m/s
                   "through the chest": into_the_chest}[case]
         h.accept(unsafe())
     h.run(120, beat_for=preview.trajectory_id)  # past the 1 s an unknown id waits for its preview
     assert h.kinds() == ["rejected"]
     words = {"wrong hash": "content hash does not match", "unknown id": "no preview 'someone-else'",
-             "not ok": "not ok: unreachable", "stale": "old", "too fast": "over the 0.050 m/s limit",
+             "not ok": "not ok: unreachable", "stale": "old", "too fast": "over the 0.120 m/s limit",  # HOME is away from the head: the transit speed
              "out of the box": "leave the workspace box", "through the chest": "into the person's shoulders or chest"}[case]
     assert words in h.events[0].reason, h.events[0].reason
     assert all(s.status == "idle" for s in h.states)

@@ -103,7 +103,7 @@ def test_only_the_exact_accept_of_a_valid_trajectory_moves_the_arm(bus):
     accept(b, too_fast)
     accept(b, good, trajectory_id="nobody")
     assert "content hash does not match" in watch.event(good.trajectory_id, ("rejected", "started")).reason
-    assert "over the 0.050 m/s limit" in watch.event(too_fast.trajectory_id, ("rejected", "started")).reason
+    assert "over the 0.120 m/s limit" in watch.event(too_fast.trajectory_id, ("rejected", "started")).reason  # HOME is away from the head: the transit speed
     assert watch.event("nobody", ("rejected",)).reason.startswith("no preview 'nobody'")
     assert np.array_equal(watch.latest().q, q0) and watch.latest().status in ("idle", "stopped")
     done = threading.Event()
