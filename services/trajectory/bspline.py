@@ -51,16 +51,21 @@ class CubicBSpline:
         return value / self.step**order
 
     def derivative_bounds(self, samples_per_segment: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Per-dimension max |q'|, |q''|, |q'''| over the whole curve.
+        """Per-dimension max |q'|, |q''|, |q'''| over the whole curve (see `segment_derivative_bounds`)."""
+        d1, d2, d3 = self.segment_derivative_bounds(samples_per_segment)
+        return d1.max(axis=0), d2.max(axis=0), d3.max(axis=0)
+
+    def segment_derivative_bounds(self, samples_per_segment: int = 16) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Max |q'|, |q''|, |q'''| per segment and dimension, each (segments, D).
 
         |q''| is linear on each segment and |q'''| constant, so their maxima at segment ends are
         exact; |q'| is taken on a grid, and since q' changes by at most max|q''| * h / 2 between a
         point and its nearest grid point (grid spacing h), that much is added as a margin.
         """
         c = self._coefficients
-        second_ends = np.concatenate([2 * c[:, 2], 2 * c[:, 2] + 6 * c[:, 3]])
-        d2 = np.max(np.abs(second_ends), axis=0) / self.step**2
-        d3 = np.max(np.abs(6 * c[:, 3]), axis=0) / self.step**3
-        grid = np.linspace(0.0, self.length, self.segments * samples_per_segment + 1)
-        d1 = np.max(np.abs(self(grid, 1)), axis=0) + d2 * self.step / (2 * samples_per_segment)
+        d2 = np.maximum(np.abs(2 * c[:, 2]), np.abs(2 * c[:, 2] + 6 * c[:, 3])) / self.step**2
+        d3 = np.abs(6 * c[:, 3]) / self.step**3
+        t = np.linspace(0.0, 1.0, samples_per_segment + 1)[None, :, None]
+        first = c[:, None, 1] + t * (2 * c[:, None, 2] + 3 * t * c[:, None, 3])  # (segments, samples, D)
+        d1 = np.max(np.abs(first), axis=1) / self.step + d2 * self.step / (2 * samples_per_segment)
         return d1, d2, d3

@@ -14,6 +14,12 @@ path, not as a chain of joint-space segments:
    the same plan 22 s, now 19 s: `click_study` paths, KINEMATICS.md.)
 2. A uniform cubic B-spline q(u) through control points resampled every `spline_step_m` of s
    (`bspline.py`) makes the joint path C2, with exact bounds on |q'|, |q''|, |q'''| per joint.
+   Step 3 takes one bound on u' for the whole piece, so the segment that allows least would set
+   the pace everywhere (a transit whose joints bend hard in one spot crawled all along: 36.5 s
+   for a 16 s path). So each segment's speed bound is computed from its own derivatives, the
+   segments that allow more get a shorter share of u (by min bound / own bound, spread and
+   smoothed over `REPARAM_WINDOW` segments so the compression itself adds little curvature),
+   and the spline is refit; twice (`REPARAM_PASSES`). The same transit now takes 20.0 s.
 3. The chain rule turns joint limits into bounds on the path parameter u: joint velocity is
    q' u', acceleration q'' u'^2 + q' u'', jerk q''' u'^3 + 3 q'' u' u'' + q' u''' (primes on u
    are time derivatives here). We take the largest bounds on u', u'', u''' that keep every joint
@@ -41,6 +47,8 @@ from services.trajectory.bspline import CubicBSpline
 from services.trajectory.speed_zone import SpeedZone
 
 COMB_SPEED_HARD_CAP_M_S = 0.15  # linear speed cap of the assistive feeding arm in the field notes
+REPARAM_WINDOW = 11  # spline segments over which the path parameter's compression is smoothed
+REPARAM_PASSES = 2  # each pass evens out what the one before left (measured on a long transit: 35 -> 24 -> 19 s)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -119,6 +127,38 @@ def path_bounds(
     return speed, accel, jerk
 
 
+def segment_speed_bounds(
+    spline: CubicBSpline, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings
+) -> np.ndarray:
+    """(segments,) the path speed u' each spline segment alone would allow: the speed terms of
+    `path_bounds` (comb, joint velocity, and the acceleration and jerk that cruising there takes)
+    from that segment's own derivatives."""
+    d1, d2, d3 = spline.segment_derivative_bounds()
+    per = 16
+    grid = np.linspace(0.0, spline.length, spline.segments * per + 1)
+    comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
+    rate = np.linalg.norm(np.diff(comb, axis=0), axis=1) / (grid[1] - grid[0])
+    allowed = settings.speed_limit(comb)
+    ratio = np.minimum(allowed[:-1], allowed[1:]) / np.maximum(rate, 1e-12)
+    v, a, j = limits.velocity, limits.acceleration, limits.jerk
+    with np.errstate(divide="ignore"):
+        terms = (ratio.reshape(spline.segments, per).min(axis=1), np.min(v / d1, axis=1),
+                 np.min(0.5 * a / d2, axis=1) ** 0.5, np.min(j / 3 / d3, axis=1) ** (1 / 3))
+    return np.minimum.reduce(terms)
+
+
+def _compression(bounds: np.ndarray, window: int = REPARAM_WINDOW) -> np.ndarray:
+    """(segments,) factors <= 1 by which to shorten each segment's share of the path parameter so
+    that every segment allows about the slowest one's speed: min(bounds) / bounds, spread by a
+    running maximum and then averaged over `window` segments (both only raise a factor, so no
+    segment is sped past its own bound, and the factors change gently)."""
+    factor = np.min(bounds) / bounds
+    pad = window // 2
+    padded = np.pad(factor, pad, mode="edge")
+    spread = np.max(np.lib.stride_tricks.sliding_window_view(padded, window), axis=1)
+    return np.convolve(np.pad(spread, pad, mode="edge"), np.full(window, 1.0 / window), mode="valid")
+
+
 def sample_profile(profile: ruckig.Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position, velocity and acceleration of a 1-DOF Ruckig profile at `times` (within its duration).
 
@@ -153,11 +193,24 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     if s[-1] < 1e-9:  # nothing moves: a single sample at rest
         rest = np.zeros((1, jm.N_JOINTS))
         return dense[:1], rest, rest.copy(), jm.forward_kinematics(dense[:1], tool)
-    count = max(2, int(np.ceil(s[-1] / settings.spline_step_m)) + 1)
-    s_control = np.linspace(0.0, s[-1], count)
-    control = np.column_stack([np.interp(s_control, s, dense[:, i]) for i in range(jm.N_JOINTS)])
-    spline = CubicBSpline(control, s_control[1])
-    speed, accel, jerk = path_bounds(spline, tool, limits, settings)
+    spline = _fit(s, dense, settings.spline_step_m)
+    bounds = path_bounds(spline, tool, limits, settings)
+    # One bound on u' holds for the whole piece, so the segment that allows least would set the
+    # pace everywhere: shorten the others' share of u until each allows about as much, and refit.
+    # A refit is kept only if it cruises through the piece faster (on an evenly bound stroke it can
+    # come out a little slower: the refit's control points differ).
+    for _ in range(REPARAM_PASSES):
+        local = segment_speed_bounds(spline, tool, limits, settings)
+        if not (np.all(np.isfinite(local)) and local.min() > 0):
+            break
+        edges = np.concatenate([[0.0], np.cumsum(_compression(local) * spline.step)])
+        s = np.interp(s, np.arange(spline.segments + 1) * spline.step, edges)
+        refit = _fit(s, dense, settings.spline_step_m * edges[-1] / spline.length)
+        refit_bounds = path_bounds(refit, tool, limits, settings)
+        if refit.length / refit_bounds[0] >= spline.length / bounds[0]:
+            break
+        spline, bounds = refit, refit_bounds
+    speed, accel, jerk = bounds
     params = ruckig.InputParameter(1)
     params.current_position, params.target_position = [0.0], [spline.length]
     params.max_velocity, params.max_acceleration, params.max_jerk = [speed], [accel], [jerk]
@@ -172,6 +225,15 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     dq = q1 * u_dot[:, None]
     ddq = q2 * (u_dot**2)[:, None] + q1 * u_ddot[:, None]
     return q_t, dq, ddq, jm.forward_kinematics(q_t, tool)
+
+
+def _fit(s: np.ndarray, dense: np.ndarray, step: float) -> CubicBSpline:
+    """The B-spline through `dense` waypoints (K, 6) at path parameters s (K,), control points
+    resampled about `step` apart."""
+    count = max(2, int(np.ceil(s[-1] / step)) + 1)
+    s_control = np.linspace(0.0, s[-1], count)
+    control = np.column_stack([np.interp(s_control, s, dense[:, i]) for i in range(jm.N_JOINTS)])
+    return CubicBSpline(control, s_control[1])
 
 
 def time_trajectory(

@@ -41,10 +41,8 @@ def test_the_limit_is_the_comb_speed_near_the_head_and_ramps_to_the_transit_spee
 def test_a_transit_is_faster_away_from_the_head_and_slow_near_it():
     slow = time_trajectory([TRANSIT_Q], TOOL, LIMITS, TimingSettings(comb_speed_m_s=COMB))
     zoned = time_trajectory([TRANSIT_Q], TOOL, LIMITS, TimingSettings(comb_speed_m_s=COMB, speed_zone=ZONE))
-    assert zoned.duration < 0.7 * slow.duration  # 36.5 -> 17.7 s when written
-    # The joints' acceleration and jerk bounds hold the whole piece below the zone's limit (0.07
-    # m/s when written): timing.path_bounds takes one bound on the path speed for all of it.
-    assert zoned.peak_comb_speed > 1.2 * COMB
+    assert zoned.duration < 0.75 * slow.duration  # 20.0 -> 12.8 s when written
+    assert zoned.peak_comb_speed > 0.9 * TRANSIT
     tips = zoned.comb_poses[:, :3, 3]
     speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / 0.01
     allowed = ZONE.limit(tips, COMB)

@@ -106,7 +106,9 @@ def test_a_transit_is_not_held_back_by_the_spot_where_the_comb_barely_moves():
     trajectory = time_trajectory([q], TOOL, LIMITS, TimingSettings(comb_speed_m_s=0.05))
     tips = trajectory.comb_poses[:, :3, 3]
     lower = max(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / 0.05, np.max(np.abs(q[1] - q[0]) / LIMITS.velocity))
-    assert lower <= trajectory.duration < 2.5 * lower
+    # One bound on the path speed for the whole piece took 36.5 s (2.2x); the path parameter's
+    # compression where the joints allow more (timing.time_piece) brought it to 20.0 s (1.23x).
+    assert lower <= trajectory.duration < 1.4 * lower
     loose = SafetyLimits(workspace_min=np.full(3, -5.0), workspace_max=np.full(3, 5.0), comb_speed_m_s=0.05)
     assert validate(trajectory.times, trajectory.q, TOOL, loose) == []
 
