@@ -104,47 +104,55 @@ def _min_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
     return float(np.min(np.divide(numerator, denominator, out=out, where=denominator > 1e-12)))
 
 
-def path_bounds(
-    spline: CubicBSpline, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings
-) -> tuple[float, float, float]:
-    """Largest (u', u'', u''') bounds that keep every joint and the comb within their limits."""
-    d1, d2, d3 = spline.derivative_bounds()
-    grid = np.linspace(0.0, spline.length, spline.segments * 16 + 1)
-    comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
-    comb_rate = np.linalg.norm(np.diff(comb, axis=0), axis=1) / (grid[1] - grid[0])
-    allowed = settings.speed_limit(comb)
-    v, a, j = limits.velocity, limits.acceleration, limits.jerk
-    # Budgets are split so every term keeps a share: q'' u'^2 takes at most half the acceleration,
-    # q''' u'^3 and 3 q'' u' u'' at most a third of the jerk each.
-    speed = min(
-        _min_ratio(np.minimum(allowed[:-1], allowed[1:]), comb_rate),
-        _min_ratio(v, d1),
-        _min_ratio(0.5 * a, d2) ** 0.5,
-        _min_ratio(j / 3, d3) ** (1 / 3),
-    ) * settings.bound_margin
-    accel = min(_min_ratio(a - d2 * speed**2, d1), _min_ratio(j / 3, 3 * d2 * speed)) * settings.bound_margin
-    jerk = _min_ratio(j - d3 * speed**3 - 3 * d2 * speed * accel, d1) * settings.bound_margin
-    return speed, accel, jerk
+GRID_PER_SEGMENT = 16  # comb positions per spline segment where the comb's speed is checked
 
 
-def segment_speed_bounds(
-    spline: CubicBSpline, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings
-) -> np.ndarray:
-    """(segments,) the path speed u' each spline segment alone would allow: the speed terms of
-    `path_bounds` (comb, joint velocity, and the acceleration and jerk that cruising there takes)
-    from that segment's own derivatives."""
-    d1, d2, d3 = spline.segment_derivative_bounds()
-    per = 16
-    grid = np.linspace(0.0, spline.length, spline.segments * per + 1)
-    comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
-    rate = np.linalg.norm(np.diff(comb, axis=0), axis=1) / (grid[1] - grid[0])
-    allowed = settings.speed_limit(comb)
-    ratio = np.minimum(allowed[:-1], allowed[1:]) / np.maximum(rate, 1e-12)
-    v, a, j = limits.velocity, limits.acceleration, limits.jerk
-    with np.errstate(divide="ignore"):
-        terms = (ratio.reshape(spline.segments, per).min(axis=1), np.min(v / d1, axis=1),
-                 np.min(0.5 * a / d2, axis=1) ** 0.5, np.min(j / 3 / d3, axis=1) ** (1 / 3))
-    return np.minimum.reduce(terms)
+@dataclass(frozen=True)
+class SplineBounds:
+    """What bounds the path speed along one spline, computed once: per segment, its joints' max
+    |q'|, |q''|, |q'''| (each (segments, 6)); per step of a grid of `GRID_PER_SEGMENT` points a
+    segment, the largest u' at which the comb keeps its speed limit there."""
+
+    d1: np.ndarray
+    d2: np.ndarray
+    d3: np.ndarray
+    comb_ratio: np.ndarray
+
+    @classmethod
+    def of(cls, spline: CubicBSpline, tool: jm.Tool | None, settings: TimingSettings) -> SplineBounds:
+        d1, d2, d3 = spline.segment_derivative_bounds(GRID_PER_SEGMENT)
+        grid = np.linspace(0.0, spline.length, spline.segments * GRID_PER_SEGMENT + 1)
+        comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
+        rate = np.linalg.norm(np.diff(comb, axis=0), axis=1) / (grid[1] - grid[0])
+        allowed = settings.speed_limit(comb)
+        return cls(d1, d2, d3, np.minimum(allowed[:-1], allowed[1:]) / np.maximum(rate, 1e-12))
+
+    def path(self, limits: jm.JointLimits, margin: float) -> tuple[float, float, float]:
+        """Largest (u', u'', u''') bounds that keep every joint and the comb within their limits
+        along the whole spline, times `margin`."""
+        d1, d2, d3 = self.d1.max(axis=0), self.d2.max(axis=0), self.d3.max(axis=0)
+        v, a, j = limits.velocity, limits.acceleration, limits.jerk
+        # Budgets are split so every term keeps a share: q'' u'^2 takes at most half the acceleration,
+        # q''' u'^3 and 3 q'' u' u'' at most a third of the jerk each.
+        speed = min(
+            float(np.min(self.comb_ratio)),
+            _min_ratio(v, d1),
+            _min_ratio(0.5 * a, d2) ** 0.5,
+            _min_ratio(j / 3, d3) ** (1 / 3),
+        ) * margin
+        accel = min(_min_ratio(a - d2 * speed**2, d1), _min_ratio(j / 3, 3 * d2 * speed)) * margin
+        jerk = _min_ratio(j - d3 * speed**3 - 3 * d2 * speed * accel, d1) * margin
+        return speed, accel, jerk
+
+    def per_segment(self, limits: jm.JointLimits) -> np.ndarray:
+        """(segments,) the path speed u' each segment alone would allow: the speed terms of
+        `path` (comb, joint velocity, and the acceleration and jerk that cruising there takes)
+        from that segment's own derivatives."""
+        v, a, j = limits.velocity, limits.acceleration, limits.jerk
+        with np.errstate(divide="ignore"):
+            terms = (self.comb_ratio.reshape(len(self.d1), GRID_PER_SEGMENT).min(axis=1), np.min(v / self.d1, axis=1),
+                     np.min(0.5 * a / self.d2, axis=1) ** 0.5, np.min(j / 3 / self.d3, axis=1) ** (1 / 3))
+        return np.minimum.reduce(terms)
 
 
 def _compression(bounds: np.ndarray, window: int = REPARAM_WINDOW) -> np.ndarray:
@@ -194,23 +202,25 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
         rest = np.zeros((1, jm.N_JOINTS))
         return dense[:1], rest, rest.copy(), jm.forward_kinematics(dense[:1], tool)
     spline = _fit(s, dense, settings.spline_step_m)
-    bounds = path_bounds(spline, tool, limits, settings)
+    bounds = SplineBounds.of(spline, tool, settings)
+    best = bounds.path(limits, settings.bound_margin)
     # One bound on u' holds for the whole piece, so the segment that allows least would set the
     # pace everywhere: shorten the others' share of u until each allows about as much, and refit.
     # A refit is kept only if it cruises through the piece faster (on an evenly bound stroke it can
     # come out a little slower: the refit's control points differ).
     for _ in range(REPARAM_PASSES):
-        local = segment_speed_bounds(spline, tool, limits, settings)
+        local = bounds.per_segment(limits)
         if not (np.all(np.isfinite(local)) and local.min() > 0):
             break
         edges = np.concatenate([[0.0], np.cumsum(_compression(local) * spline.step)])
         s = np.interp(s, np.arange(spline.segments + 1) * spline.step, edges)
         refit = _fit(s, dense, settings.spline_step_m * edges[-1] / spline.length)
-        refit_bounds = path_bounds(refit, tool, limits, settings)
-        if refit.length / refit_bounds[0] >= spline.length / bounds[0]:
+        refit_bounds = SplineBounds.of(refit, tool, settings)
+        refit_best = refit_bounds.path(limits, settings.bound_margin)
+        if refit.length / refit_best[0] >= spline.length / best[0]:
             break
-        spline, bounds = refit, refit_bounds
-    speed, accel, jerk = bounds
+        spline, bounds, best = refit, refit_bounds, refit_best
+    speed, accel, jerk = best
     params = ruckig.InputParameter(1)
     params.current_position, params.target_position = [0.0], [spline.length]
     params.max_velocity, params.max_acceleration, params.max_jerk = [speed], [accel], [jerk]
