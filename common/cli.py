@@ -26,6 +26,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("stroke", "services.arm_jaco.stroke_client", "plan a stroke from a start pixel; with --accept run it and wait"),
     ("segment", "services.segmenter.cli", "segment the hair in one image (offline)"),
     ("train-segmenter", "services.segmenter.cli", "train the hair segmentation network"),
+    ("train-outline", "services.segmenter.cli", "train the outline refiner of a trained segmenter"),
     ("eval-segmenter", "services.segmenter.evaluation", "score the segmenter per style, colour and view"),
 ]
 

@@ -1,7 +1,8 @@
-"""`hairbot segment` (one image, offline) and `hairbot train-segmenter`.
+"""`hairbot segment` (one image, offline), `hairbot train-segmenter` and `hairbot train-outline`.
 
     hairbot segment RGB.png [--depth DEPTH.png --camera CAMERA.json] --out MASK.png [--weights W.pt]
     hairbot train-segmenter --sim-dir DIR [--figaro DIR] [--celebamask DIR] --out RUN_DIR
+    hairbot train-outline --weights W.pt --sim-dir DIR [...] --out W_OUTLINE.pt
 
 CAMERA.json: {"K": [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], "depth_scale": 0.001} (metres per depth
 unit). DEPTH.png: uint16, registered to RGB.png, 0 = no depth. MASK.png: 0 / 255, the size of
@@ -22,6 +23,7 @@ import torch
 from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, read_rgb, sim_folder
 from services.segmenter.model import DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
 from services.segmenter.segment import Segmenter
+from services.segmenter.outline_training import OutlineTrainConfig, train_outline
 from services.segmenter.training import TrainConfig, checkpoint_config, train
 
 
@@ -44,11 +46,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     segment.set_defaults(func=run_segment)
 
     train = subparsers.add_parser("train-segmenter", help="train the hair segmentation network")
-    data = train.add_argument_group("data (at least one; the train split trains, the held-out split scores)")
-    data.add_argument("--sim-dir", type=Path, action="append", default=[], help="folder of `hairbot sim dataset`")
-    data.add_argument("--figaro", type=Path, help="Figaro1k folder (holds Original/ and GT/)")
-    data.add_argument("--celebamask", type=Path, help="CelebAMask-HQ folder (holds CelebA-HQ-img/)")
-    data.add_argument("--held-out-split", default=TEST, help="split scored each epoch (default %(default)s)")
+    _data_arguments(train)
     train.add_argument("--out", type=Path, required=True, metavar="RUN_DIR", help="checkpoints: last.pt, best.pt")
     train.add_argument("--resume", type=Path, metavar="RUN_DIR/last.pt", help="continue with its settings")
     train.add_argument("--imagenet-weights", type=Path, metavar="squeezenet1_1-b8a52dc0.pth",
@@ -73,6 +71,64 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
     train.add_argument("--device", help="cpu or cuda (default: cuda when present)")
     train.set_defaults(func=run_train)
+
+    outline = subparsers.add_parser("train-outline", help="train the outline refiner of a trained segmenter (its network frozen)")
+    _data_arguments(outline)
+    outline.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS_PATH, help="the segmenter (default: the shipped one)")
+    outline.add_argument("--out", type=Path, required=True, metavar="W_OUTLINE.pt", help="its network with the best refiner")
+    defaults = OutlineTrainConfig()
+    outline.add_argument("--steps", type=int, default=defaults.steps)
+    outline.add_argument("--batch-size", type=int, default=defaults.batch_size, help="patches per step")
+    outline.add_argument("--patch-px", type=int, default=defaults.patch_px)
+    outline.add_argument("--lr", type=float, default=defaults.learning_rate)
+    outline.add_argument("--channels", type=int, default=defaults.channels)
+    outline.add_argument("--eval-every", type=int, default=defaults.eval_every, help="steps between held-out scores")
+    outline.add_argument("--seed", type=int, default=defaults.seed)
+    outline.set_defaults(func=run_train_outline)
+
+
+def _data_arguments(parser: argparse.ArgumentParser) -> None:
+    data = parser.add_argument_group("data (at least one; the train split trains, the held-out split scores)")
+    data.add_argument("--sim-dir", type=Path, action="append", default=[], help="folder of `hairbot sim dataset`")
+    data.add_argument("--figaro", type=Path, help="Figaro1k folder (holds Original/ and GT/)")
+    data.add_argument("--celebamask", type=Path, help="CelebAMask-HQ folder (holds CelebA-HQ-img/)")
+    data.add_argument("--held-out-split", default=TEST, help="split scored during training (default %(default)s)")
+
+
+def _data(args: argparse.Namespace):
+    """(train split, held-out split) of the chosen sources, or None after saying what is missing."""
+    sources = [sim_folder(d) for d in args.sim_dir]
+    sources += [figaro1k(args.figaro)] if args.figaro else []
+    sources += [celebamask_hq(args.celebamask)] if args.celebamask else []
+    if not sources:
+        print("error: give at least one data source: --sim-dir, --figaro or --celebamask", file=sys.stderr)
+        return None
+    everything = sum(sources[1:], sources[0])
+    train_set, val_set = everything.split(TRAIN), everything.split(args.held_out_split)
+    print(f"{len(train_set)} training and {len(val_set)} held-out samples")
+    if len(train_set) == 0 or len(val_set) == 0:
+        print(f"error: need samples in split {TRAIN!r} and in the held-out split {args.held_out_split!r}",
+              file=sys.stderr)
+        return None
+    return train_set, val_set
+
+
+def run_train_outline(args: argparse.Namespace) -> int:
+    data = _data(args)
+    if data is None:
+        return 2
+    try:
+        config = OutlineTrainConfig(steps=args.steps, batch_size=args.batch_size, patch_px=args.patch_px,
+                                    learning_rate=args.lr, channels=args.channels, eval_every=args.eval_every,
+                                    seed=args.seed)
+        history = train_outline(args.weights, *data, config, args.out)
+    except (ValueError, WeightsNotFoundError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    best = max(history, key=lambda h: h[2])
+    print(f"best held-out IoU {best[2]:.4f} at step {best[0]} (guided upsampling alone {history[0][2]:.4f})"
+          + (f": {args.out}" if best[0] else ""))
+    return 0
 
 
 def _load_camera(path: Path) -> tuple[np.ndarray, float]:
@@ -119,19 +175,10 @@ def run_segment(args: argparse.Namespace) -> int:
 
 
 def run_train(args: argparse.Namespace) -> int:
-    sources = [sim_folder(d) for d in args.sim_dir]
-    sources += [figaro1k(args.figaro)] if args.figaro else []
-    sources += [celebamask_hq(args.celebamask)] if args.celebamask else []
-    if not sources:
-        print("error: give at least one data source: --sim-dir, --figaro or --celebamask", file=sys.stderr)
+    data = _data(args)
+    if data is None:
         return 2
-    everything = sum(sources[1:], sources[0])
-    train_set, val_set = everything.split(TRAIN), everything.split(args.held_out_split)
-    print(f"{len(train_set)} training and {len(val_set)} held-out samples")
-    if len(train_set) == 0 or len(val_set) == 0:
-        print(f"error: need samples in split {TRAIN!r} and in the held-out split {args.held_out_split!r}",
-              file=sys.stderr)
-        return 2
+    train_set, val_set = data
     if args.resume:
         config = checkpoint_config(args.resume)
     else:

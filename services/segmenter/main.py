@@ -23,6 +23,7 @@ class Settings:
     device: str = spec("auto", choices=("auto", "cpu", "cuda"), doc="auto: CUDA when present")
     threads: int = spec(1, lo=1, hi=64, doc="torch CPU threads; 1 is fastest beside the other services on 2 cores")
     upsampling: str = spec("guided", choices=UPSAMPLINGS, doc="how the network's probability comes to full resolution")
+    outline: bool = spec(True, doc="with guided upsampling, the weights' learned outline refinement, when they carry one")
     max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
 
 
@@ -40,7 +41,7 @@ def run(ctx: ServiceContext) -> None:
     device = None if s.device == "auto" else torch.device(s.device)
     try:
         segmenter = Segmenter.from_weights(Path(s.weights) if s.weights else DEFAULT_WEIGHTS_PATH, device=device,
-                                           upsampling=upsampling_named(s.upsampling))
+                                           upsampling=upsampling_named(s.upsampling), outline=s.outline)
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
     inbox = ctx.bus.inbox("camera/rgbd")

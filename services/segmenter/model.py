@@ -148,18 +148,22 @@ class WeightsNotFoundError(FileNotFoundError):
     """No segmenter weights at the given path; the message says how to get them."""
 
 
-def weights_payload(model: HairSegNet) -> dict:
-    """What a weights file holds: format tag, model config and the state_dict."""
-    return {"format": WEIGHTS_FORMAT, "config": asdict(model.config), "state_dict": model.state_dict()}
+def weights_payload(model: HairSegNet, outline: nn.Module | None = None) -> dict:
+    """What a weights file holds: format tag, model config and the state_dict; with `outline`
+    (an outline_refiner.OutlineRefiner trained on this network's output) its width and state too."""
+    payload = {"format": WEIGHTS_FORMAT, "config": asdict(model.config), "state_dict": model.state_dict()}
+    if outline is not None:
+        payload["outline"] = {"channels": outline.channels, "state_dict": outline.state_dict()}
+    return payload
 
 
-def save_weights(model: HairSegNet, path: Path) -> None:
+def save_weights(model: HairSegNet, path: Path, outline: nn.Module | None = None) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    torch.save(weights_payload(model), path)
+    torch.save(weights_payload(model, outline), path)
 
 
-def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
-    """Build the network from a weights file (or a training checkpoint) in eval mode on `device`."""
+def read_weights(path: Path) -> dict:
+    """The payload of a weights file (or of a training checkpoint's weights), checked."""
     if not path.is_file():
         raise WeightsNotFoundError(
             f"no segmenter weights at {path}. Train them with `hairbot train-segmenter --sim-dir DIR "
@@ -170,6 +174,12 @@ def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
         payload = payload["weights"]
     if not isinstance(payload, dict) or payload.get("format") != WEIGHTS_FORMAT:
         raise ValueError(f"{path} is not a hairbot segmenter weights file ({WEIGHTS_FORMAT})")
+    return payload
+
+
+def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
+    """Build the network from a weights file (or a training checkpoint) in eval mode on `device`."""
+    payload = read_weights(path)
     model = HairSegNet(ModelConfig(**payload["config"]))
     model.load_state_dict(payload["state_dict"], strict=True)
     return model.to(device or default_device()).eval()

@@ -4,7 +4,8 @@ the paper's refinement and the hair plane.
 Per frame: the colour image, or with weights trained on boxes around the hair (`roi_margin` > 0)
 the box around the previous frame's hair or, failing that, around a first coarse pass over the
 whole frame (hair_roi.py), resized to the network's input; hair probability, guided upsampling
-into the frame (guided_upsampling.py; bilinear with `upsampling=None`), temporal smoothing
+into the frame (guided_upsampling.py; bilinear with `upsampling=None`) and, when the weights
+carry one, the learned outline refinement (outline_refiner.py), temporal smoothing
 (stream mode only), spatial refinement at full resolution (refinement.py) and, with depth and
 intrinsics, the hair plane (hair_plane.py).
 
@@ -27,6 +28,7 @@ from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsamp
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, load_weights, prepare_for_inference
+from services.segmenter.outline_refiner import OutlineRefiner, load_outline, refine_outline
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
 
@@ -67,14 +69,19 @@ class Segmenter:
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
+        outline: OutlineRefiner | None = None,
     ) -> None:
         """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels.
         The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes.
-        upsampling: how the probability comes to full resolution (None: bilinear)."""
+        upsampling: how the probability comes to full resolution (None: bilinear). outline: the
+        learned outline refinement after the guided upsampling (outline_refiner.py; needs it)."""
+        if outline is not None and upsampling is None:
+            raise ValueError("the outline refiner corrects the guided upsampling: use upsampling='guided'")
         self.input_size = input_size
         self.device = device or default_device()
         self.refinement = refinement
         self.upsampling = upsampling
+        self.outline = outline
         config = getattr(model, "config", None)
         self.roi_margin = float(getattr(config, "roi_margin", 0.0))
         self._network = prepare_for_inference(model, input_size, self.device)
@@ -91,13 +98,16 @@ class Segmenter:
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
+        outline: bool = True,
     ) -> Segmenter:
-        """Load a weights file; the input size defaults to the one it was trained at."""
+        """Load a weights file; the input size defaults to the one it was trained at. outline: use
+        the file's outline refiner if it has one (and the upsampling is guided)."""
         device = device or default_device()
         model = load_weights(path, device)
         size = input_size or (model.config.input_width, model.config.input_height)
+        refiner = load_outline(path, device) if outline and upsampling is not None else None
         return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing,
-                   upsampling=upsampling)
+                   upsampling=upsampling, outline=refiner)
 
     def reset_stream(self) -> None:
         """Forget the stream: the next `segment_frame` starts the temporal filter (and the box) afresh."""
@@ -127,8 +137,11 @@ class Segmenter:
         small = self._infer(seen)
         if self.upsampling is None:
             return paste_probability(small, box, rgb.shape), box
+        crop = rgb[box.slices]
         probability = np.zeros(rgb.shape[:2], dtype=np.float32)
-        probability[box.slices] = guided_upsample(small, seen, rgb[box.slices], self.upsampling)
+        probability[box.slices] = guided_upsample(small, seen, crop, self.upsampling)
+        if self.outline is not None:
+            probability[box.slices] = refine_outline(self.outline, crop, probability[box.slices], small, self.device)
         return probability, box
 
     def _infer(self, small: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ import json
 
 import numpy as np
 
-from services.planner.frame_planner import FramePlanner
+from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 from services.segmenter.hair_plane import backproject, fit_hair_plane
 from services.sim_world.camera import VIEWS

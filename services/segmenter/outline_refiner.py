@@ -1,0 +1,81 @@
+"""Learned outline refinement: a small convolutional network at the frame's full resolution that
+corrects the hair probability along the hair's outline.
+
+The network sees the hair's box at 192x144, so one of its pixels spans 2-4 frame pixels. Guided
+upsampling (guided_upsampling.py) brings its probability to full resolution along the colour
+edges, but most of the error left lies on the outline: on the held-out val split, pixels within
+2 px of the true outline were 5.1 % of the union of predicted and true hair, all farther ones
+0.6 %. This refiner looks at the box's full-resolution colour, the guided probability and the
+bilinear one, and adds a correction to the guided probability's logit. Its last layer starts at
+zero, so an untrained refiner changes nothing. Three 3x3 convolutions (the second dilated) and a
+1x1, 8 channels: a 9x9 pixel view, ~1,500 multiply-adds a pixel.
+
+Trained with the segmenter's network frozen (`hairbot train-outline`, outline_training.py) and
+saved in the same weights file (model.py), since it learns that network's errors.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from torch import nn
+
+from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD, read_weights
+
+_EPS = 1e-4  # probabilities are clipped to [eps, 1 - eps] before their logit
+
+
+class OutlineRefiner(nn.Module):
+    """(rgb (N, 3, H, W) in [0, 1], guided (N, 1, H, W), bilinear (N, 1, H, W)) -> hair logits."""
+
+    def __init__(self, channels: int = 8) -> None:
+        super().__init__()
+        if channels < 1:
+            raise ValueError(f"the outline refiner needs >= 1 channel, got {channels}")
+        self.channels = channels
+        c = channels
+        self.body = nn.Sequential(
+            nn.Conv2d(5, c, 3, padding=1), nn.ReLU(inplace=True),
+            nn.Conv2d(c, c, 3, padding=2, dilation=2), nn.ReLU(inplace=True),
+            nn.Conv2d(c, c, 3, padding=1), nn.ReLU(inplace=True),
+            nn.Conv2d(c, 1, 1),
+        )
+        nn.init.zeros_(self.body[-1].weight)
+        nn.init.zeros_(self.body[-1].bias)
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    def forward(self, rgb: torch.Tensor, guided: torch.Tensor, bilinear: torch.Tensor) -> torch.Tensor:
+        x = torch.cat([(rgb - self.mean) / self.std, guided, bilinear], 1)
+        g = guided.clamp(_EPS, 1.0 - _EPS)
+        return torch.log(g / (1.0 - g)) + self.body(x)
+
+
+def refiner_inputs(crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray) -> tuple[torch.Tensor, ...]:
+    """The refiner's inputs for one box: its colour uint8 (H, W, 3), the guided probability
+    (H, W) and the network's own probability `small` (h, w), brought up bilinearly, each (1, C, H, W)."""
+    height, width = guided.shape
+    bilinear = cv2.resize(small.astype(np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
+    rgb = torch.from_numpy(np.ascontiguousarray(crop_rgb)).permute(2, 0, 1)[None].float().div_(255.0)
+    return rgb, torch.from_numpy(guided.astype(np.float32))[None, None], torch.from_numpy(bilinear)[None, None]
+
+
+def refine_outline(refiner: OutlineRefiner, crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray,
+                   device: torch.device) -> np.ndarray:
+    """The refined probability (H, W) float32 of one box (see `refiner_inputs`)."""
+    inputs = [t.to(device) for t in refiner_inputs(crop_rgb, guided, small)]
+    with torch.inference_mode():
+        return torch.sigmoid(refiner(*inputs))[0, 0].cpu().numpy()
+
+
+def load_outline(path: Path, device: torch.device) -> OutlineRefiner | None:
+    """The outline refiner saved in a segmenter weights file, in eval mode, or None if it has none."""
+    saved = read_weights(path).get("outline")
+    if saved is None:
+        return None
+    refiner = OutlineRefiner(int(saved["channels"]))
+    refiner.load_state_dict(saved["state_dict"], strict=True)
+    return refiner.to(device).eval()
