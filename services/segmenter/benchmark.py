@@ -97,8 +97,14 @@ def bench_segmenter(args: argparse.Namespace) -> dict:
     for threads in (2, 1):
         rows.append(timed(f"frame 640x480, network {width}x{height}", threads,
                           lambda: segmenter.segment_frame(rgb, next(stamps), depth, KINECT_K), args.seconds))
+    if trained and segmenter.upsampling is not None:
+        outlined = Segmenter.from_weights(DEFAULT_WEIGHTS_PATH, device=device, outline=True)
+        if outlined.outline is not None:
+            rows.append(timed(f"frame 640x480, network {width}x{height}, outline refiner", 1,
+                              lambda: outlined.segment_frame(rgb, next(stamps), depth, KINECT_K), args.seconds))
     notes = [
-        "frame: resize, network, smoothing, upsampling, refinement and hair plane, one thread of Python",
+        "frame: resize, network, smoothing, upsampling, refinement and hair plane, one thread of Python; "
+        "the outline refiner is off by default ([segmenter] outline)",
         f"weights: {'shipped' if trained else 'random (no shipped weights yet): frame rows refine a random mask'}",
         "the machine may be shared: rerun, and compare rows of one run only",
     ]

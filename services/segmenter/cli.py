@@ -43,6 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     segment.add_argument("--out", type=Path, required=True, metavar="MASK.png")
     segment.add_argument("--weights", type=Path, help="weights file (default: the shipped weights)")
     segment.add_argument("--device", help="cpu or cuda (default: cuda when present)")
+    segment.add_argument("--outline", action="store_true", help="with the weights' outline refiner (more exact, slower)")
     segment.set_defaults(func=run_segment)
 
     train = subparsers.add_parser("train-segmenter", help="train the hair segmentation network")
@@ -150,7 +151,8 @@ def run_segment(args: argparse.Namespace) -> int:
     K, depth_scale = _load_camera(args.camera) if args.camera else (None, 0.001)
     try:
         segmenter = Segmenter.from_weights(
-            args.weights or DEFAULT_WEIGHTS_PATH, device=torch.device(args.device) if args.device else None
+            args.weights or DEFAULT_WEIGHTS_PATH, device=torch.device(args.device) if args.device else None,
+            outline=args.outline,
         )
     except WeightsNotFoundError as error:
         print(f"error: {error}", file=sys.stderr)

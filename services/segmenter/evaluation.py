@@ -35,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    % RefinementConfig().addback_min_probability)
     p.add_argument("--upsampling", choices=UPSAMPLINGS, default="guided",
                    help="how the network's probability comes to full resolution (default %(default)s)")
-    p.add_argument("--no-outline", action="store_true", help="leave out the weights' outline refiner (outline_refiner.py)")
+    p.add_argument("--outline", action="store_true", help="with the weights' outline refiner (outline_refiner.py), as `[segmenter] outline = true`")
     p.set_defaults(func=run)
 
 
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     refinement = RefinementConfig() if args.addback_floor is None else RefinementConfig(addback_min_probability=args.addback_floor)
     segmenter = Segmenter.from_weights(weights, refinement=refinement, upsampling=upsampling_named(args.upsampling),
-                                       outline=not args.no_outline)
+                                       outline=args.outline)
     table, tiles = evaluate(segmenter, data)
     if args.stream_frames > 1 and args.streams > 0:
         table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)

@@ -66,7 +66,8 @@ def refiner_inputs(crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray) 
 def refine_outline(refiner: OutlineRefiner, crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray,
                    device: torch.device) -> np.ndarray:
     """The refined probability (H, W) float32 of one box (see `refiner_inputs`)."""
-    inputs = [t.to(device) for t in refiner_inputs(crop_rgb, guided, small)]
+    # Channels-last: oneDNN's few-channel convolutions at full resolution ran 2.6x faster so.
+    inputs = [t.to(device).contiguous(memory_format=torch.channels_last) for t in refiner_inputs(crop_rgb, guided, small)]
     with torch.inference_mode():
         return torch.sigmoid(refiner(*inputs))[0, 0].cpu().numpy()
 
@@ -78,4 +79,4 @@ def load_outline(path: Path, device: torch.device) -> OutlineRefiner | None:
         return None
     refiner = OutlineRefiner(int(saved["channels"]))
     refiner.load_state_dict(saved["state_dict"], strict=True)
-    return refiner.to(device).eval()
+    return refiner.to(device).eval().to(memory_format=torch.channels_last)

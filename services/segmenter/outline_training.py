@@ -107,7 +107,7 @@ def train_outline(
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     network = load_weights(weights, device)
-    segmenter = Segmenter.from_weights(weights, device=device, outline=False)
+    segmenter = Segmenter.from_weights(weights, device=device)
     bar = ProgressBar("outline: images", len(train_set), progress_stream)
     samples = []
     for i in range(len(train_set)):
@@ -121,7 +121,7 @@ def train_outline(
     history = [(0, float("nan"), held_out_iou(segmenter, val_set))]
     log(f"step 0: held-out IoU {history[0][2]:.4f} (guided upsampling alone)")
     best, losses = history[0][2], []
-    bar = ProgressBar("outline: steps", config.steps, progress_stream)
+    bar = ProgressBar("outline: steps", config.steps, progress_stream, unit="patch")
     for step in range(1, config.steps + 1):
         patches = []
         while len(patches) < config.batch_size:
@@ -136,7 +136,7 @@ def train_outline(
         optimizer.step()
         schedule.step()
         losses.append(loss.item())
-        bar.step(f"loss {np.mean(losses):.4f}")
+        bar.step(f"loss {np.mean(losses):.4f}", images=config.batch_size)
         if step % config.eval_every == 0 or step == config.steps:
             segmenter.outline = refiner.eval()
             iou = held_out_iou(segmenter, val_set)

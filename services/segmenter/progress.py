@@ -13,8 +13,8 @@ BAR_WIDTH = 24
 
 
 class ProgressBar:
-    def __init__(self, label: str, total: int, stream: TextIO | None) -> None:
-        self.label, self.total, self.stream = label, max(total, 1), stream
+    def __init__(self, label: str, total: int, stream: TextIO | None, unit: str = "img") -> None:
+        self.label, self.total, self.stream, self.unit = label, max(total, 1), stream, unit
         self.done = 0
         self.images = 0
         self.started = time.perf_counter()
@@ -34,7 +34,7 @@ class ProgressBar:
         filled = int(BAR_WIDTH * min(fraction, 1.0))
         rate = self.images / max(time.perf_counter() - self.started, 1e-9)
         line = (f"{self.label} [{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {self.done}/{self.total} "
-                f"{status} {rate:.1f} img/s")
+                f"{status} {rate:.1f} {self.unit}/s")
         self.stream.write(f"\r{line}" if self._interactive else f"{line}\n")
         self.stream.flush()
 

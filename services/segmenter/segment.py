@@ -98,10 +98,11 @@ class Segmenter:
         refinement: RefinementConfig = RefinementConfig(),
         smoothing: SmoothingConfig = SmoothingConfig(),
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
-        outline: bool = True,
+        outline: bool = False,
     ) -> Segmenter:
         """Load a weights file; the input size defaults to the one it was trained at. outline: use
-        the file's outline refiner if it has one (and the upsampling is guided)."""
+        the file's outline refiner if it has one (and the upsampling is guided). Off by default: on
+        2 CPU cores it takes the live frame rate below 30 frames/s (weights/MODEL_CARD.md)."""
         device = device or default_device()
         model = load_weights(path, device)
         size = input_size or (model.config.input_width, model.config.input_height)

@@ -41,12 +41,12 @@ def test_the_refiner_travels_in_the_weights_file_and_the_segmenter_uses_it(tmp_p
     loaded = load_outline(tmp_path / "with.pt", CPU)
     x = (torch.rand(1, 3, 20, 24), torch.rand(1, 1, 20, 24), torch.rand(1, 1, 20, 24))
     with torch.no_grad():
-        assert torch.equal(loaded(*x), refiner(*x))
+        assert torch.allclose(loaded(*x), refiner(*x), atol=1e-5)  # channels-last: same sums, other order
     rgb = np.random.default_rng(1).integers(0, 255, (72, 96, 3), dtype=np.uint8)
-    on, off = Segmenter.from_weights(tmp_path / "with.pt", device=CPU), Segmenter.from_weights(tmp_path / "with.pt", device=CPU, outline=False)
+    on, off = Segmenter.from_weights(tmp_path / "with.pt", device=CPU, outline=True), Segmenter.from_weights(tmp_path / "with.pt", device=CPU)
     assert on.outline is not None and off.outline is None
     assert not np.allclose(on.frame_probability(rgb)[0], off.frame_probability(rgb)[0])
-    assert Segmenter.from_weights(tmp_path / "with.pt", device=CPU, upsampling=None).outline is None
+    assert Segmenter.from_weights(tmp_path / "with.pt", device=CPU, upsampling=None, outline=True).outline is None
     with pytest.raises(ValueError, match="guided"):
         Segmenter(_network(), input_size=(64, 48), device=CPU, upsampling=None, outline=refiner)
 
@@ -61,6 +61,6 @@ def test_training_learns_the_outline_of_blobs(write_sim, tmp_path: Path):
                             log=lambda _: None, progress_stream=None)
     assert [h[0] for h in history] == [0, 60, 120]
     assert max(h[2] for h in history[1:]) > history[0][2] + 0.2
-    assert Segmenter.from_weights(tmp_path / "out.pt", device=CPU).outline is not None
+    assert Segmenter.from_weights(tmp_path / "out.pt", device=CPU, outline=True).outline is not None
     with pytest.raises(ValueError, match="held-out"):
         train_outline(tmp_path / "net.pt", blobs.split(TRAIN), blobs.split("nothing"), config, tmp_path / "x.pt")
