@@ -16,8 +16,10 @@ def test_rows_for_every_size_thread_count_and_the_whole_frame(monkeypatch: pytes
     names = [row["what"] for row in result["rows"]]
     assert names[:4] == ["network 64x48"] * 2 + ["network 96x72"] * 2
     assert [row["threads"] for row in result["rows"][:4]] == [2, 1, 2, 1]
-    assert len(names) == 4 + 1 + 2
-    assert sum(name.startswith("frame 640x480") for name in names) == 2
+    # + the refinement, the frame at 2 and 1 threads, and the frame with the shipped outline refiner
+    assert len(names) == 4 + 1 + 2 + 1
+    assert sum(name.startswith("frame 640x480") for name in names) == 3
+    assert names[-1].endswith("outline refiner")
     for row in result["rows"]:
         assert row["frames"] >= 1 and row["p50_ms"] <= row["p95_ms"] and row["frames_per_s"] > 0
     assert result["notes"]
