@@ -62,7 +62,10 @@ class McapRecorder:
     """Writes payloads to MCAP from one thread; `put` may be called from any thread."""
 
     def __init__(self, path: str | Path, topics: list[str], prefix: str = ""):
-        self._file = open(path, "wb", buffering=0)  # each chunk reaches the OS as soon as it is written
+        # Buffered, and flushed after each message (below): mcap's Writer wraps an unbuffered file in
+        # a BufferedWriter of its own that it never flushes, so the last few KB (the footer, short
+        # messages at the end) were lost when the file was closed.
+        self._file = open(path, "wb")
         self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
         self._writer.start(profile="hairbot", library="hairbot")
         self._channels: dict[str, int] = {}
@@ -91,6 +94,7 @@ class McapRecorder:
                                      publish_time=item.log_time_ns, sequence=seqs[item.topic])
             seqs[item.topic] += 1
             self.written += 1
+            self._file.flush()  # a chunk the writer has just completed reaches the OS at once (kill -9)
 
     def close(self) -> None:
         self._queue.put(None)

@@ -10,7 +10,7 @@ import time
 from common.bench_bus import synthetic_frame
 from common.bus import open_bus
 from common.messages import PathRequest
-from common.recording import read_recording
+from common.recording import McapRecorder, read_recording
 from tests.conftest import REPO, hairbot
 
 
@@ -86,3 +86,16 @@ def test_kill_9_loses_at_most_the_last_chunk(router_env, bus_settings, tmp_path)
     per_chunk = 4 * 1024 * 1024 // len(synthetic_frame(0).encode()) + 1
     assert len(frames) - per_chunk <= len(got) < len(frames) + 1
     assert all(r.topic == "camera/rgbd" for r in got)
+
+
+def test_a_closed_recording_holds_every_message_and_its_footer(tmp_path, capsys):
+    # Short messages stay in the chunk until it is written at close: a writer that drops its last
+    # buffered bytes loses them all (it did, with an unbuffered file under mcap's own buffer).
+    out = tmp_path / "short.mcap"
+    recorder = McapRecorder(out, ["path/request"])
+    sent = [PathRequest(request_id=f"r{i}", x=1.0 + i, y=2.0).encode() for i in range(40)]
+    for data in sent:
+        recorder.put("path/request", data)
+    recorder.close()
+    assert [r.data for r in read_recording(out)] == sent
+    assert "ends early" not in capsys.readouterr().err
