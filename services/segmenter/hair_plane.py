@@ -22,6 +22,8 @@ from services.segmenter.refinement import MAD_TO_SIGMA
 TUKEY_C = 4.685  # Tukey's constant: 95% efficiency on Gaussian residuals
 MIN_SCALE_M = 0.002  # below the Kinect's depth noise at ~0.8 m: keeps the weights from collapsing
 MIN_POINTS = 20
+CONVERGED_COS = 1e-10  # 1 - cos of the normal's turn between iterations: ~0.0008 degrees
+CONVERGED_M = 1e-6  # the centroid's move between iterations
 
 
 @dataclass(frozen=True)
@@ -73,7 +75,11 @@ def fit_hair_plane(points: np.ndarray, iterations: int = 10) -> HairPlane | None
         scale = max(MAD_TO_SIGMA * np.median(np.abs(residual)), MIN_SCALE_M)
         u = residual / (TUKEY_C * scale)
         weights = np.where(np.abs(u) < 1.0, (1.0 - u**2) ** 2, 0.0)
+        previous = centroid, normal
         centroid, normal = _weighted_plane(points, weights)
+        # Converged: a fixed point of the reweighting (on the sim's views after 5-9 of the 10).
+        if abs(normal @ previous[1]) > 1.0 - CONVERGED_COS and np.linalg.norm(centroid - previous[0]) < CONVERGED_M:
+            break
     residual = (points - centroid) @ normal
     rms = float(np.sqrt(weights @ residual**2 / weights.sum()))
     if normal @ centroid > 0.0:  # the camera is at the origin: flip to face it
