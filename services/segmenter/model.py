@@ -179,7 +179,11 @@ def read_weights(path: Path) -> dict:
 
 def load_weights(path: Path, device: torch.device | None = None) -> HairSegNet:
     """Build the network from a weights file (or a training checkpoint) in eval mode on `device`."""
-    payload = read_weights(path)
+    return network_from(read_weights(path), device)
+
+
+def network_from(payload: dict, device: torch.device | None = None) -> HairSegNet:
+    """The network of a `read_weights` payload, in eval mode on `device`."""
     model = HairSegNet(ModelConfig(**payload["config"]))
     model.load_state_dict(payload["state_dict"], strict=True)
     return model.to(device or default_device()).eval()

@@ -16,14 +16,13 @@ saved in the same weights file (model.py), since it learns that network's errors
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import cv2
 import numpy as np
 import torch
 from torch import nn
 
-from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD, read_weights
+from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD
 
 _EPS = 1e-4  # probabilities are clipped to [eps, 1 - eps] before their logit
 
@@ -72,9 +71,9 @@ def refine_outline(refiner: OutlineRefiner, crop_rgb: np.ndarray, guided: np.nda
         return torch.sigmoid(refiner(*inputs))[0, 0].cpu().numpy()
 
 
-def load_outline(path: Path, device: torch.device) -> OutlineRefiner | None:
-    """The outline refiner saved in a segmenter weights file, in eval mode, or None if it has none."""
-    saved = read_weights(path).get("outline")
+def outline_from(payload: dict, device: torch.device) -> OutlineRefiner | None:
+    """The outline refiner of a `model.read_weights` payload, or None if it has none."""
+    saved = payload.get("outline")
     if saved is None:
         return None
     refiner = OutlineRefiner(int(saved["channels"]))

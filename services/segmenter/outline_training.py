@@ -23,7 +23,7 @@ import torch
 import torch.nn.functional as F
 
 from services.segmenter.datasets import SampleSource
-from services.segmenter.hair_roi import crop_to_input
+from services.segmenter.guided_upsampling import guided_upsample
 from services.segmenter.metrics import mask_score, mean_score
 from services.segmenter.model import load_weights, save_weights
 from services.segmenter.outline_refiner import OutlineRefiner, refiner_inputs
@@ -51,31 +51,32 @@ class OutlineTrainConfig:
 @dataclass(frozen=True)
 class BoxSample:
     """One training image as the refiner sees it, cut to the box the network looked at: colour
-    uint8 (H, W, 3), true hair bool (H, W), and the guided and the bilinear probability, float16."""
+    uint8 (H, W, 3), true hair bool (H, W), the guided and the bilinear probability, float16, and
+    the true outline's pixels (K, 2) rows and columns."""
 
     crop: np.ndarray
     truth: np.ndarray
     guided: np.ndarray
     bilinear: np.ndarray
+    outline: np.ndarray
 
 
 def box_sample(segmenter: Segmenter, rgb: np.ndarray, truth: np.ndarray) -> BoxSample:
-    """What the segmenter (its refiner off) makes of one image."""
-    probability, box = segmenter.frame_probability(rgb)
-    small = segmenter._infer(crop_to_input(rgb, box, segmenter.input_size))
-    crop = rgb[box.slices]
-    _, guided, bilinear = refiner_inputs(crop, probability[box.slices], small)
-    return BoxSample(crop.copy(), truth[box.slices].copy(), guided[0, 0].numpy().astype(np.float16),
-                     bilinear[0, 0].numpy().astype(np.float16))
+    """What the segmenter (its refiner off, guided upsampling on) makes of one image."""
+    box, seen, small = segmenter.network_view(rgb)
+    crop, truth = rgb[box.slices], truth[box.slices]
+    _, guided, bilinear = refiner_inputs(crop, guided_upsample(small, seen, crop, segmenter.upsampling), small)
+    outline = np.argwhere(cv2.morphologyEx(truth.astype(np.uint8), cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8)) > 0)
+    return BoxSample(crop.copy(), truth.copy(), guided[0, 0].numpy().astype(np.float16),
+                     bilinear[0, 0].numpy().astype(np.float16), outline)
 
 
 def _patch(sample: BoxSample, size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...] | None:
     height, width = sample.truth.shape
     if height < size or width < size:
         return None
-    outline = np.argwhere(cv2.morphologyEx(sample.truth.astype(np.uint8), cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8)) > 0)
-    if len(outline) and rng.random() < OUTLINE_SHARE:
-        cy, cx = outline[rng.integers(len(outline))]
+    if len(sample.outline) and rng.random() < OUTLINE_SHARE:
+        cy, cx = sample.outline[rng.integers(len(sample.outline))]
     else:
         cy, cx = rng.integers(height), rng.integers(width)
     y0, x0 = int(np.clip(cy - size // 2, 0, height - size)), int(np.clip(cx - size // 2, 0, width - size))
@@ -107,7 +108,7 @@ def train_outline(
     torch.manual_seed(config.seed)
     rng = np.random.default_rng(config.seed)
     network = load_weights(weights, device)
-    segmenter = Segmenter.from_weights(weights, device=device)
+    segmenter = Segmenter(network, input_size=(network.config.input_width, network.config.input_height), device=device)
     bar = ProgressBar("outline: images", len(train_set), progress_stream)
     samples = []
     for i in range(len(train_set)):

@@ -4,8 +4,8 @@ the paper's refinement and the hair plane.
 Per frame: the colour image, or with weights trained on boxes around the hair (`roi_margin` > 0)
 the box around the previous frame's hair or, failing that, around a first coarse pass over the
 whole frame (hair_roi.py), resized to the network's input; hair probability, guided upsampling
-into the frame (guided_upsampling.py; bilinear with `upsampling=None`) and, when the weights
-carry one, the learned outline refinement (outline_refiner.py), temporal smoothing
+into the frame (guided_upsampling.py; bilinear with `upsampling=None`) and, when asked and the
+weights carry one, the learned outline refinement (outline_refiner.py), temporal smoothing
 (stream mode only), spatial refinement at full resolution (refinement.py) and, with depth and
 intrinsics, the hair plane (hair_plane.py).
 
@@ -27,8 +27,8 @@ from torch import nn
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
-from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, load_weights, prepare_for_inference
-from services.segmenter.outline_refiner import OutlineRefiner, load_outline, refine_outline
+from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
+from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
 
@@ -104,9 +104,10 @@ class Segmenter:
         the file's outline refiner if it has one (and the upsampling is guided). Off by default: on
         2 CPU cores it takes the live frame rate below 30 frames/s (weights/MODEL_CARD.md)."""
         device = device or default_device()
-        model = load_weights(path, device)
+        payload = read_weights(path)
+        model = network_from(payload, device)
         size = input_size or (model.config.input_width, model.config.input_height)
-        refiner = load_outline(path, device) if outline and upsampling is not None else None
+        refiner = outline_from(payload, device) if outline and upsampling is not None else None
         return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing,
                    upsampling=upsampling, outline=refiner)
 
@@ -119,10 +120,11 @@ class Segmenter:
         """Hair probability, float32 (h, w) at the network's input size, of the whole image."""
         return self._infer(cv2.resize(rgb, self.input_size, interpolation=cv2.INTER_AREA))
 
-    def frame_probability(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[np.ndarray, RoiBox]:
-        """Hair probability float32 (H, W) of the frame, and the box the network looked at: the
-        whole frame, or (roi_margin > 0) the box around `prior` (a bool mask of where the hair
-        was) or else around a coarse pass; the whole frame when neither finds hair."""
+    def network_view(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[RoiBox, np.ndarray, np.ndarray]:
+        """What the network looked at and saw: the box of the frame (the whole frame, or with
+        roi_margin > 0 the box around `prior`, a bool mask of where the hair was, or else around a
+        coarse pass; the whole frame when neither finds hair), that box resized to the input
+        (h, w, 3) uint8, and its hair probability float32 (h, w)."""
         whole = RoiBox.whole(rgb.shape)
         box = None
         if self.roi_margin > 0.0:
@@ -135,7 +137,12 @@ class Segmenter:
         if box is None:
             box = whole
         seen = crop_to_input(rgb, box, self.input_size)
-        small = self._infer(seen)
+        return box, seen, self._infer(seen)
+
+    def frame_probability(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[np.ndarray, RoiBox]:
+        """Hair probability float32 (H, W) of the frame, and the box the network looked at
+        (`network_view`), brought to full resolution (and refined along the outline, if set)."""
+        box, seen, small = self.network_view(rgb, prior)
         if self.upsampling is None:
             return paste_probability(small, box, rgb.shape), box
         crop = rgb[box.slices]

@@ -26,7 +26,7 @@ from enum import Enum
 import numpy as np
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.speed_zone import SpeedZone
+from services.trajectory.speed_zone import SpeedZone, comb_speed_limit
 
 
 class ViolationKind(str, Enum):
@@ -191,9 +191,7 @@ class SafetyLimits:
 
     def comb_speed_limit(self, points: np.ndarray) -> np.ndarray:
         """(N,) the comb's speed limit (m/s) at comb positions (N, 3)."""
-        if self.speed_zone is None:
-            return np.full(len(points), self.comb_speed_m_s)
-        return self.speed_zone.limit(points, self.comb_speed_m_s)
+        return comb_speed_limit(self.speed_zone, self.comb_speed_m_s, points)
 
 
 def workspace_around(centre: np.ndarray, half_extent_m: float = 0.35) -> tuple[np.ndarray, np.ndarray]:

@@ -39,3 +39,11 @@ class SpeedZone:
         gap = np.linalg.norm(np.asarray(points, dtype=np.float64) - self.centre, axis=-1) - self.radius_m
         ramp = np.clip((gap - self.slow_within_m) / self.ramp_m, 0.0, 1.0)
         return near_m_s + max(self.far_m_s - near_m_s, 0.0) * ramp
+
+
+def comb_speed_limit(zone: SpeedZone | None, comb_speed_m_s: float, points: np.ndarray) -> np.ndarray:
+    """(N,) the comb's speed limit (m/s) at comb positions (N, 3): the comb speed everywhere
+    without a zone."""
+    if zone is None:
+        return np.full(len(points), comb_speed_m_s)
+    return zone.limit(points, comb_speed_m_s)

@@ -44,11 +44,11 @@ import ruckig
 
 from services.trajectory import jaco_model as jm
 from services.trajectory.bspline import CubicBSpline
-from services.trajectory.speed_zone import SpeedZone
+from services.trajectory.speed_zone import SpeedZone, comb_speed_limit
 
 COMB_SPEED_HARD_CAP_M_S = 0.15  # linear speed cap of the assistive feeding arm in the field notes
 REPARAM_WINDOW = 11  # spline segments over which the path parameter's compression is smoothed
-REPARAM_PASSES = 2  # each pass evens out what the one before left (measured on a long transit: 35 -> 24 -> 19 s)
+REPARAM_PASSES = 2  # each evens out what the one before left (a long transit's cruise time: 35 -> 24 -> 19 s)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,9 +72,7 @@ class TimingSettings:
 
     def speed_limit(self, points: np.ndarray) -> np.ndarray:
         """(N,) the comb's speed limit (m/s) at comb positions (N, 3)."""
-        if self.speed_zone is None:
-            return np.full(len(points), self.comb_speed_m_s)
-        return self.speed_zone.limit(points, self.comb_speed_m_s)
+        return comb_speed_limit(self.speed_zone, self.comb_speed_m_s, points)
 
 
 @dataclass(frozen=True)

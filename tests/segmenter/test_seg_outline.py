@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from services.segmenter.datasets import TEST, TRAIN, sim_folder
-from services.segmenter.model import HairSegNet, ModelConfig, save_weights
-from services.segmenter.outline_refiner import OutlineRefiner, load_outline, refine_outline
+from services.segmenter.model import HairSegNet, ModelConfig, read_weights, save_weights
+from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
 from services.segmenter.outline_training import OutlineTrainConfig, train_outline
 from services.segmenter.segment import Segmenter
 
@@ -37,8 +37,8 @@ def test_the_refiner_travels_in_the_weights_file_and_the_segmenter_uses_it(tmp_p
     torch.nn.init.normal_(refiner.body[-1].weight)  # no longer the identity
     save_weights(_network(), tmp_path / "with.pt", refiner)
     save_weights(_network(), tmp_path / "without.pt")
-    assert load_outline(tmp_path / "without.pt", CPU) is None
-    loaded = load_outline(tmp_path / "with.pt", CPU)
+    assert outline_from(read_weights(tmp_path / "without.pt"), CPU) is None
+    loaded = outline_from(read_weights(tmp_path / "with.pt"), CPU)
     x = (torch.rand(1, 3, 20, 24), torch.rand(1, 1, 20, 24), torch.rand(1, 1, 20, 24))
     with torch.no_grad():
         assert torch.allclose(loaded(*x), refiner(*x), atol=1e-5)  # channels-last: same sums, other order
