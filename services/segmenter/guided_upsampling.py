@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from services.segmenter.outline_band import Windows
+
 
 UPSAMPLINGS = ("guided", "bilinear")  # the names settings and commands choose by
 
@@ -71,15 +73,18 @@ def guided_coefficients(guide: np.ndarray, p: np.ndarray, radius_px: int, eps: f
 
 
 def guided_upsample(
-    small_p: np.ndarray, small_rgb: np.ndarray, crop_rgb: np.ndarray, params: GuidedUpsampling
+    small_p: np.ndarray, small_rgb: np.ndarray, crop_rgb: np.ndarray, params: GuidedUpsampling,
+    windows: Windows | None = None,
 ) -> np.ndarray:
-    """The probability `small_p` (h, w) of the image `crop_rgb` (H, W, 3) uint8, at (H, W),
-    float32 clipped to [0, 1]; `small_rgb` (h, w, 3) uint8 is what the network saw (the crop
-    shrunk to its input)."""
-    height, width = crop_rgb.shape[:2]
+    """The probability `small_p` (h, w) of the image `crop_rgb` (H, W, 3) uint8 at full
+    resolution, float32 clipped to [0, 1]: (H, W), or (N, S, S) at the pixels of `windows` of the
+    box (outline_band.py). `small_rgb` (h, w, 3) uint8 is what the network saw (the crop shrunk to
+    its input)."""
+    where = windows or Windows.whole(crop_rgb.shape[:2])
     guide = small_rgb.astype(np.float32) / 255.0
     a, b = guided_coefficients(guide, small_p.astype(np.float32), params.radius_px, params.eps)
-    a = cv2.resize(a, (width, height), interpolation=cv2.INTER_LINEAR)
-    b = cv2.resize(b, (width, height), interpolation=cv2.INTER_LINEAR)
-    full = np.einsum("hwc,hwc->hw", a, crop_rgb.astype(np.float32) / 255.0) + b
-    return np.clip(full, 0.0, 1.0, out=full)
+    coefficients = where.resample(np.concatenate([a, b[..., None]], -1))  # (N, S, S, 4): one pass
+    colour = where.take(crop_rgb).astype(np.float32) / 255.0
+    full = np.einsum("nhwc,nhwc->nhw", coefficients[..., :3], colour) + coefficients[..., 3]
+    np.clip(full, 0.0, 1.0, out=full)
+    return full if windows is not None else full[0]

@@ -16,8 +16,6 @@ saved in the same weights file (model.py), since it learns that network's errors
 
 from __future__ import annotations
 
-
-import cv2
 import numpy as np
 import torch
 from torch import nn
@@ -25,6 +23,7 @@ from torch import nn
 from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD
 
 _EPS = 1e-4  # probabilities are clipped to [eps, 1 - eps] before their logit
+HALO_PX = 4  # how far a refined pixel sees: a 3x3, a 3x3 dilated by 2, a 3x3 convolution
 
 
 class OutlineRefiner(nn.Module):
@@ -53,22 +52,22 @@ class OutlineRefiner(nn.Module):
         return torch.log(g / (1.0 - g)) + self.body(x)
 
 
-def refiner_inputs(crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray) -> tuple[torch.Tensor, ...]:
-    """The refiner's inputs for one box: its colour uint8 (H, W, 3), the guided probability
-    (H, W) and the network's own probability `small` (h, w), brought up bilinearly, each (1, C, H, W)."""
-    height, width = guided.shape
-    bilinear = cv2.resize(small.astype(np.float32), (width, height), interpolation=cv2.INTER_LINEAR)
-    rgb = torch.from_numpy(np.ascontiguousarray(crop_rgb)).permute(2, 0, 1)[None].float().div_(255.0)
-    return rgb, torch.from_numpy(guided.astype(np.float32))[None, None], torch.from_numpy(bilinear)[None, None]
+def refiner_inputs(colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray) -> tuple[torch.Tensor, ...]:
+    """The refiner's inputs for N windows of a box (outline_band.py; the whole box is one): their
+    colour uint8 (N, S, S, 3), guided probability (N, S, S) and the network's own probability
+    brought up bilinearly (N, S, S), as (N, C, S, S) tensors."""
+    rgb = torch.from_numpy(np.ascontiguousarray(colour)).permute(0, 3, 1, 2).float().div_(255.0)
+    return rgb, torch.from_numpy(guided.astype(np.float32))[:, None], torch.from_numpy(bilinear.astype(np.float32))[:, None]
 
 
-def refine_outline(refiner: OutlineRefiner, crop_rgb: np.ndarray, guided: np.ndarray, small: np.ndarray,
+def refine_outline(refiner: OutlineRefiner, colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray,
                    device: torch.device) -> np.ndarray:
-    """The refined probability (H, W) float32 of one box (see `refiner_inputs`)."""
+    """The refined probability (N, S, S) float32 of N windows (see `refiner_inputs`); exact
+    `HALO_PX` in from a window's sides, where the convolutions' zero padding no longer reaches."""
     # Channels-last: oneDNN's few-channel convolutions at full resolution ran 2.6x faster so.
-    inputs = [t.to(device).contiguous(memory_format=torch.channels_last) for t in refiner_inputs(crop_rgb, guided, small)]
+    inputs = [t.to(device).contiguous(memory_format=torch.channels_last) for t in refiner_inputs(colour, guided, bilinear)]
     with torch.inference_mode():
-        return torch.sigmoid(refiner(*inputs))[0, 0].cpu().numpy()
+        return torch.sigmoid(refiner(*inputs))[:, 0].cpu().numpy()
 
 
 def outline_from(payload: dict, device: torch.device) -> OutlineRefiner | None:

@@ -26,7 +26,7 @@ from services.segmenter.datasets import SampleSource
 from services.segmenter.guided_upsampling import guided_upsample
 from services.segmenter.metrics import mask_score, mean_score
 from services.segmenter.model import load_weights, save_weights
-from services.segmenter.outline_refiner import OutlineRefiner, refiner_inputs
+from services.segmenter.outline_refiner import OutlineRefiner
 from services.segmenter.progress import ProgressBar
 from services.segmenter.segment import Segmenter
 
@@ -65,10 +65,10 @@ def box_sample(segmenter: Segmenter, rgb: np.ndarray, truth: np.ndarray) -> BoxS
     """What the segmenter (its refiner off, guided upsampling on) makes of one image."""
     box, seen, small = segmenter.network_view(rgb)
     crop, truth = rgb[box.slices], truth[box.slices]
-    _, guided, bilinear = refiner_inputs(crop, guided_upsample(small, seen, crop, segmenter.upsampling), small)
+    guided = guided_upsample(small, seen, crop, segmenter.upsampling)
+    bilinear = cv2.resize(small, (box.width, box.height), interpolation=cv2.INTER_LINEAR)
     outline = np.argwhere(cv2.morphologyEx(truth.astype(np.uint8), cv2.MORPH_GRADIENT, np.ones((3, 3), np.uint8)) > 0)
-    return BoxSample(crop.copy(), truth.copy(), guided[0, 0].numpy().astype(np.float16),
-                     bilinear[0, 0].numpy().astype(np.float16), outline)
+    return BoxSample(crop.copy(), truth.copy(), guided.astype(np.float16), bilinear.astype(np.float16), outline)
 
 
 def _patch(sample: BoxSample, size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...] | None:

@@ -28,7 +28,8 @@ from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsamp
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
-from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
+from services.segmenter.outline_band import BandSettings, Windows
+from services.segmenter.outline_refiner import HALO_PX, OutlineRefiner, outline_from, refine_outline
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
 
@@ -70,11 +71,13 @@ class Segmenter:
         smoothing: SmoothingConfig = SmoothingConfig(),
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
         outline: OutlineRefiner | None = None,
+        band: BandSettings = BandSettings(),
     ) -> None:
         """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels.
         The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes.
         upsampling: how the probability comes to full resolution (None: bilinear). outline: the
-        learned outline refinement after the guided upsampling (outline_refiner.py; needs it)."""
+        learned outline refinement after the guided upsampling (outline_refiner.py; needs it). band:
+        where both run (outline_band.py)."""
         if outline is not None and upsampling is None:
             raise ValueError("the outline refiner corrects the guided upsampling: use upsampling='guided'")
         self.input_size = input_size
@@ -82,6 +85,7 @@ class Segmenter:
         self.refinement = refinement
         self.upsampling = upsampling
         self.outline = outline
+        self.band = band
         config = getattr(model, "config", None)
         self.roi_margin = float(getattr(config, "roi_margin", 0.0))
         self._network = prepare_for_inference(model, input_size, self.device)
@@ -141,15 +145,19 @@ class Segmenter:
 
     def frame_probability(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[np.ndarray, RoiBox]:
         """Hair probability float32 (H, W) of the frame, and the box the network looked at
-        (`network_view`), brought to full resolution (and refined along the outline, if set)."""
+        (`network_view`), brought to full resolution: bilinearly, then along the outline (the
+        band of outline_band.py) by the guided upsampling and the outline refiner, if set."""
         box, seen, small = self.network_view(rgb, prior)
+        probability = paste_probability(small, box, rgb.shape)
         if self.upsampling is None:
-            return paste_probability(small, box, rgb.shape), box
-        crop = rgb[box.slices]
-        probability = np.zeros(rgb.shape[:2], dtype=np.float32)
-        probability[box.slices] = guided_upsample(small, seen, crop, self.upsampling)
-        if self.outline is not None:
-            probability[box.slices] = refine_outline(self.outline, crop, probability[box.slices], small, self.device)
+            return probability, box
+        crop, bilinear = rgb[box.slices], probability[box.slices]  # a view: pasted into last
+        windows = Windows.band(bilinear, self.band, HALO_PX if self.outline is not None else 0)
+        if len(windows):
+            guided = guided_upsample(small, seen, crop, self.upsampling, windows)
+            if self.outline is not None:
+                guided = refine_outline(self.outline, windows.take(crop), guided, windows.take(bilinear), self.device)
+            windows.paste(probability[box.slices], guided)
         return probability, box
 
     def _infer(self, small: np.ndarray) -> np.ndarray:

@@ -24,10 +24,9 @@ def _network() -> HairSegNet:
 
 def test_an_untrained_refiner_changes_nothing():
     rng = np.random.default_rng(0)
-    crop = rng.integers(0, 255, (40, 52, 3), dtype=np.uint8)
-    guided = rng.uniform(0.01, 0.99, (40, 52)).astype(np.float32)
-    small = rng.uniform(0, 1, (12, 16)).astype(np.float32)
-    np.testing.assert_allclose(refine_outline(OutlineRefiner(), crop, guided, small, CPU), guided, atol=1e-5)
+    colour = rng.integers(0, 255, (3, 24, 24, 3), dtype=np.uint8)
+    guided, bilinear = rng.uniform(0.01, 0.99, (2, 3, 24, 24)).astype(np.float32)
+    np.testing.assert_allclose(refine_outline(OutlineRefiner(), colour, guided, bilinear, CPU), guided, atol=1e-5)
     with pytest.raises(ValueError):
         OutlineRefiner(0)
 
