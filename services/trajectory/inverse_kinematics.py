@@ -49,9 +49,11 @@ class IKSettings:
     max_step_rad: float = 0.15  # largest change of any joint in one iteration
     # A pose whose weighted error shrank by less than this fraction over the last `stall_window`
     # iterations stops: it sits at the edge of the workspace or a joint limit, and iterating it to
-    # max_iterations took ~90 % of the planning time of an unreachable stroke.
+    # max_iterations took ~90 % of the planning time of an unreachable stroke. A window of 5
+    # rather than 10 iterations: 32 % fewer iterations over the plan profile's 60 plans, the same
+    # 29 offered with the same durations but one (32.0 -> 34.0 s).
     stall_fraction: float = 0.1
-    stall_window: int = 10
+    stall_window: int = 5
     max_joint_jump_rad: float = 0.35  # largest change of any joint between neighbouring poses
 
 
@@ -115,11 +117,12 @@ def solve_batch(
     pos_err = np.full(len(q), np.inf)
     rot_err = np.full(len(q), np.inf)
     checkpoint = np.full(len(q), np.inf)  # weighted error `stall_window` iterations ago
+    eye = np.eye(6)
     for iteration in range(settings.max_iterations + 1):
         J, poses = jm.jacobian(q[active], tool)
         dp, dr = _pose_errors(targets[active], poses)
-        pos_err[active] = np.linalg.norm(dp, axis=1)
-        rot_err[active] = np.linalg.norm(dr, axis=1)
+        pos_err[active] = np.sqrt(np.einsum("ij,ij->i", dp, dp))
+        rot_err[active] = np.sqrt(np.einsum("ij,ij->i", dr, dr))
         done = (pos_err[active] < settings.converged_position_m) & (rot_err[active] < settings.converged_orientation_rad)
         if iteration % settings.stall_window == 0:
             now = np.hypot(pos_err[active], settings.orientation_weight_m_per_rad * rot_err[active])
@@ -133,7 +136,7 @@ def solve_batch(
         error = (np.concatenate([dp[keep], dr[keep]], axis=1) * weight)[..., None]
         # dq = J^T (J J^T + lambda^2 I)^-1 e: well behaved near singularities (the wrist aligned).
         damping = settings.min_damping + settings.error_damping * np.sum(error**2, axis=(1, 2))
-        gram = Jw @ np.swapaxes(Jw, 1, 2) + damping[:, None, None] * np.eye(6)
+        gram = Jw @ np.swapaxes(Jw, 1, 2) + damping[:, None, None] * eye
         dq = (np.swapaxes(Jw, 1, 2) @ np.linalg.solve(gram, error))[..., 0]
         biggest = np.max(np.abs(dq), axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step_rad / np.maximum(biggest, 1e-12))

@@ -43,6 +43,8 @@ OFFSET = np.array([0.0, -np.pi / 2, np.pi / 2, 0.0, -np.pi, np.pi / 2])
 HOME_Q = np.radians([275.0, 167.5, 57.5, 240.0, 82.5, 75.0])
 
 N_JOINTS = 6
+_COS_ALPHA, _SIN_ALPHA = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
+_EYE4 = np.eye(4)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -127,16 +129,15 @@ def forward_kinematics_frames(q: np.ndarray) -> np.ndarray:
     ct, st = np.cos(theta), np.sin(theta)
     if q.size > _BATCH * N_JOINTS:
         return _frames_batched(ct.reshape(-1, N_JOINTS).T, st.reshape(-1, N_JOINTS).T).reshape(q.shape[:-1] + (N_JOINTS + 1, 4, 4))
-    ca, sa = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
     # Classic DH link transform Rz(theta) Tz(d) Tx(a) Rx(alpha), built for every joint at once.
     links = np.zeros(q.shape + (4, 4))
-    links[..., 0, 0], links[..., 0, 1], links[..., 0, 2] = ct, -st * ca, st * sa
-    links[..., 1, 0], links[..., 1, 1], links[..., 1, 2] = st, ct * ca, -ct * sa
-    links[..., 2, 1], links[..., 2, 2] = sa, ca
+    links[..., 0, 0], links[..., 0, 1], links[..., 0, 2] = ct, -st * _COS_ALPHA, st * _SIN_ALPHA
+    links[..., 1, 0], links[..., 1, 1], links[..., 1, 2] = st, ct * _COS_ALPHA, -ct * _SIN_ALPHA
+    links[..., 2, 1], links[..., 2, 2] = _SIN_ALPHA, _COS_ALPHA
     links[..., 0, 3], links[..., 1, 3], links[..., 2, 3] = DH_A * ct, DH_A * st, DH_D
     links[..., 3, 3] = 1.0
     frames = np.empty(q.shape[:-1] + (N_JOINTS + 1, 4, 4))
-    frames[..., 0, :, :] = np.eye(4)
+    frames[..., 0, :, :] = _EYE4
     for i in range(N_JOINTS):
         frames[..., i + 1, :, :] = frames[..., i, :, :] @ links[..., i, :, :]
     return frames
@@ -151,7 +152,7 @@ def _frames_batched(ct: np.ndarray, st: np.ndarray) -> np.ndarray:
     One 4x4 product per joint and configuration costs numpy ~0.4 us; here each entry of the product
     is one vector operation over all N configurations (the link's known zeros skipped).
     """
-    ca, sa = np.cos(DH_ALPHA), np.sin(DH_ALPHA)
+    ca, sa = _COS_ALPHA, _SIN_ALPHA
     out = np.zeros((N_JOINTS + 1, 4, 4, ct.shape[1]))  # frame, row, column, configuration
     out[0, 0, 0] = out[0, 1, 1] = out[0, 2, 2] = 1.0
     out[:, 3, 3] = 1.0
@@ -182,24 +183,25 @@ def jacobian(q: np.ndarray, tool: Tool | None = None) -> tuple[np.ndarray, np.nd
     if tool is not None:
         pose = pose @ tool.T_ee_tool
     # Joint i turns frame i about its parent's z axis; SIGN flips joint 1's direction.
-    axes = frames[..., :N_JOINTS, :3, 2] * SIGN[:, None]
-    origins = frames[..., :N_JOINTS, :3, 3]
-    lever = pose[..., None, :3, 3] - origins
+    # Rows: (..., 3, joint) axes and levers, the layout J wants.
+    axes = np.swapaxes(frames[..., :N_JOINTS, :3, 2], -1, -2) * SIGN
+    lever = pose[..., :3, 3, None] - np.swapaxes(frames[..., :N_JOINTS, :3, 3], -1, -2)
     J = np.empty(np.shape(q)[:-1] + (6, N_JOINTS))
-    (ax, ay, az), (lx, ly, lz) = np.moveaxis(axes, -1, 0), np.moveaxis(lever, -1, 0)
+    ax, ay, az = axes[..., 0, :], axes[..., 1, :], axes[..., 2, :]
+    lx, ly, lz = lever[..., 0, :], lever[..., 1, :], lever[..., 2, :]
     # axes x lever, written out: np.cross took 1.5-2.4x as long at the sizes IK uses (100 and 1 poses).
     J[..., 0, :], J[..., 1, :], J[..., 2, :] = ay * lz - az * ly, az * lx - ax * lz, ax * ly - ay * lx
-    J[..., 3:, :] = np.swapaxes(axes, -1, -2)
+    J[..., 3:, :] = axes
     return J, pose
 
 
 def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (..., 3) of R_target R^T in base axes: the angular step from R to R_target."""
     dR = R_target @ np.swapaxes(R, -1, -2)
-    skew = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1)
-    cos_angle = np.clip((np.trace(dR, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    skew = (dR - np.swapaxes(dR, -1, -2))[..., (2, 0, 1), (1, 2, 0)]  # (R32 - R23, R13 - R31, R21 - R12)
+    cos_angle = np.clip((dR[..., 0, 0] + dR[..., 1, 1] + dR[..., 2, 2] - 1.0) / 2.0, -1.0, 1.0)
     angle = np.arccos(cos_angle)
-    sin_angle = np.sin(angle)
+    sin_angle = np.sqrt(1.0 - cos_angle * cos_angle)
     # Near 0 the ratio angle/(2 sin) tends to 1/2; near pi the skew part vanishes, so recover the
     # axis from the symmetric part instead.
     small = sin_angle < 1e-6
