@@ -15,12 +15,15 @@ joint solution per pose plus a reachability report, never a silently shortened p
 4. Continuous joints are unwrapped to lie within pi of their predecessor; a remaining joint step
    larger than `max_joint_jump_rad` from a reached neighbour is reported as a flip.
 
+A planner trying many branches stops each at its first failed pose (`until_failure`); `finish_path`
+walks the one it reports on to the end, reusing steps 1 and 2.
+
 Errors: position in metres (tool origin), orientation as the angle (rad) of R_target R^T.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import numpy as np
@@ -77,10 +80,11 @@ class PoseReport:
 @dataclass(frozen=True)
 class PathIK:
     """Joint solutions q (N, 6) in rad, SDK convention, and one report per pose (up to the first
-    failure only, when solved `until_failure`)."""
+    failure only, when solved `until_failure`; `finish_path` then walks it to the end)."""
 
     q: np.ndarray
     reports: tuple[PoseReport, ...]
+    problem: _PathSolve | None = field(default=None, repr=False, compare=False)  # what finish_path resumes from
 
     @property
     def reachable(self) -> bool:
@@ -89,6 +93,28 @@ class PathIK:
     @property
     def failures(self) -> tuple[PoseReport, ...]:
         return tuple(r for r in self.reports if r.failure is not None)
+
+
+@dataclass(frozen=True)
+class _PathSolve:
+    """A path's IK problem and, once solved, steps 1 and 2 (every pose solved from the first
+    pose's solution) as (q, pos_err, rot_err, at_limit): kept so that a path stopped at its first
+    failure can be walked to the end without solving them again."""
+
+    targets: np.ndarray
+    first: tuple[np.ndarray, ...]
+    tool: jm.Tool | None
+    limits: jm.JointLimits
+    settings: IKSettings
+    batch: tuple[np.ndarray, ...] | None = None
+
+    def solved(self) -> _PathSolve:
+        if self.batch is not None:
+            return self
+        first, n = self.first, len(self.targets)
+        q, pos_err, rot_err, at_limit = solve_batch(self.targets, np.repeat(first[0], n, axis=0), self.tool, self.limits, self.settings)
+        q[0], pos_err[0], rot_err[0], at_limit[0] = first[0][0], first[1][0], first[2][0], first[3][0]
+        return replace(self, batch=(q, pos_err, rot_err, at_limit))
 
 
 def _pose_errors(targets: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,20 +202,34 @@ def solve_path(
     the caller solved it in one batch with other paths' first poses (numpy costs about the same).
     `until_failure`: stop at the first pose that fails, which settles that the path is unreachable
     (the reports then end there; a planner trying many branches needs no more, and most of the
-    time of an unreachable branch went into poses after that one).
+    time of an unreachable branch went into poses after that one; `finish_path` walks on).
     """
     limits = limits or jm.JointLimits()
     settings = settings or IKSettings()
     targets = np.asarray(targets, dtype=np.float64)
-    n = len(targets)
-    continuous = ~limits.bounded
     if first is None:
         first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
-    reports = [PoseReport(0, float(first[1][0]), float(first[2][0]), _failure(first[1][0], first[2][0], first[3][0], settings))]
-    if until_failure and reports[0].failure is not None:
-        return PathIK(np.repeat(first[0], n, axis=0), tuple(reports))
-    q, pos_err, rot_err, at_limit = solve_batch(targets, np.repeat(first[0], n, axis=0), tool, limits, settings)
-    q[0], pos_err[0], rot_err[0], at_limit[0] = first[0][0], first[1][0], first[2][0], first[3][0]
+    problem = _PathSolve(targets, first, tool, limits, settings)
+    failure = _failure(first[1][0], first[2][0], first[3][0], settings)
+    if until_failure and failure is not None and len(targets) > 1:  # not even the first pose
+        report = PoseReport(0, float(first[1][0]), float(first[2][0]), failure)
+        return PathIK(np.repeat(first[0], len(targets), axis=0), (report,), problem)
+    return _walk(problem.solved(), until_failure)
+
+
+def finish_path(result: PathIK) -> PathIK:
+    """A path that solve_path stopped at its first failure (`until_failure`), walked to its end,
+    as solve_path without until_failure would have solved it, but without solving its batch again;
+    a complete path as it is."""
+    return result if result.problem is None else _walk(result.problem.solved(), until_failure=False)
+
+
+def _walk(problem: _PathSolve, until_failure: bool) -> PathIK:
+    """solve_path's steps 3 and 4, on a copy of the solved problem's batch."""
+    settings, continuous = problem.settings, ~problem.limits.bounded
+    targets, n = problem.targets, len(problem.targets)
+    q, pos_err, rot_err, at_limit = (a.copy() for a in problem.batch)
+    reports = [PoseReport(0, float(pos_err[0]), float(rot_err[0]), _failure(pos_err[0], rot_err[0], at_limit[0], settings))]
     for i in range(1, n):
         if until_failure and reports[-1].failure is not None:
             break
@@ -200,7 +240,7 @@ def solve_path(
         # Re-solve from the predecessor only where that is a good warm start (it was reached);
         # inside an unreachable stretch a retry per pose would cost ~10 ms each and fail anyway.
         if previous_reached and (failure is not None or jumps):
-            one = solve_batch(targets[i : i + 1], q[i - 1 : i], tool, limits, settings)
+            one = solve_batch(targets[i : i + 1], q[i - 1 : i], problem.tool, problem.limits, settings)
             q[i], pos_err[i], rot_err[i], at_limit[i] = _unwrap_to(one[0][0], q[i - 1], continuous), one[1][0], one[2][0], one[3][0]
             failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
             jumps = np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
@@ -208,4 +248,4 @@ def solve_path(
         if failure is None and previous_reached and jumps:
             failure = IKFailure.JOINT_JUMP
         reports.append(PoseReport(i, float(pos_err[i]), float(rot_err[i]), failure))
-    return PathIK(q, tuple(reports))
+    return PathIK(q, tuple(reports), problem if until_failure and len(reports) < n else None)

@@ -41,7 +41,7 @@ import numpy as np
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.inverse_kinematics import IKSettings, PathIK, solve_batch, solve_path
+from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_path, solve_batch, solve_path
 from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, validate
 from services.trajectory.ready import ReadyCache
 from services.trajectory.timing import TimedTrajectory, TimingSettings, join_pieces, time_piece
@@ -147,7 +147,7 @@ def branches(
     settings: PlannerSettings,
     preferred: Callable[[], tuple[np.ndarray, ...]] = tuple,
     profile: PlanProfile | None = None,
-    unreachable: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]] | None = None,
+    unreachable: list[tuple[np.ndarray, PathIK]] | None = None,
 ) -> Iterator[tuple[np.ndarray, PathIK]]:
     """Reachable candidate (targets, IK) pairs, best first; see the module docstring.
 
@@ -155,8 +155,8 @@ def branches(
     `preferred()` returns (called only once the current state's branches are used up: the ready
     configuration costs ~0.1-0.3 s), then from the fallback seeds (nearest first), then the
     remaining reachable ones by conditioning. An unreachable branch's IK stops at its first failed
-    pose; (targets, start, first pose's solve) of each go to `unreachable`, in order, for
-    `closest_unreachable`. `profile` gets the IK time ("ik").
+    pose; (targets, that IK) of each go to `unreachable`, in order, for `closest_unreachable`.
+    `profile` gets the IK time ("ik").
     """
     profile = profile or PlanProfile()
     frames = (poses, turned_half(poses))
@@ -175,7 +175,7 @@ def branches(
         with profile.stage("ik"):
             result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first, until_failure=True)
         if not result.reachable:
-            unreachable.append((targets, start, first))
+            unreachable.append((targets, result))
             profile.ik_log.append(f"{origin}: unreachable from pose {result.failures[0].index}")
             return None
         conditioning = _conditioning(result.q, settings.tool)
@@ -216,16 +216,16 @@ def branches(
 
 
 def closest_unreachable(
-    attempts: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]], settings: PlannerSettings,
-    profile: PlanProfile | None = None,
+    attempts: list[tuple[np.ndarray, PathIK]], settings: PlannerSettings, profile: PlanProfile | None = None,
 ) -> tuple[np.ndarray, PathIK]:
-    """Of `branches`' unreachable attempts, the one with the fewest failed poses (the first among
-    equals), solved to the end: the report of a stroke no branch reaches."""
+    """Of `branches`' unreachable attempts (targets, IK stopped at the first failure), the one with
+    the fewest failed poses (the first among equals), walked to the end: the report of a stroke no
+    branch reaches. Each attempt's batch solve is reused, not repeated (`finish_path`)."""
     profile = profile or PlanProfile()
     best: tuple[np.ndarray, PathIK] | None = None
-    for targets, start, first in attempts:
+    for targets, stopped in attempts:
         with profile.stage("ik"):
-            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first)
+            result = finish_path(stopped)
         if best is None or len(result.failures) < len(best[1].failures):
             best = targets, result
     assert best is not None, "no attempt to report on"
@@ -294,7 +294,7 @@ def plan_poses(
         yield from ready_seeds()
 
     best: StrokePlan | None = None
-    unreachable: list[tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...] | None]] = []
+    unreachable: list[tuple[np.ndarray, PathIK]] = []
     for targets, ik in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable):
         profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.inverse_kinematics import IKFailure, IKSettings, solve_batch, solve_path
+from services.trajectory.inverse_kinematics import IKFailure, IKSettings, finish_path, solve_batch, solve_path
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()
@@ -57,6 +57,25 @@ def test_unreachable_poses_are_reported_not_dropped():
     assert [r.index for r in result.failures] == [10, 11, 12]
     assert all(r.failure is IKFailure.POSITION and r.position_error_m > 0.1 for r in result.failures)
     assert all(r.failure is None for r in result.reports[13:])  # the rest of the path is still solved
+
+
+def test_a_path_stopped_at_its_first_failure_finishes_as_if_solved_whole():
+    targets = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
+    targets[10:13, :3, 3] += [1.5, 0.0, 0.0]
+    seed = _smooth_joint_path(30)[0]
+    whole = solve_path(targets, seed, TOOL)
+    stopped = solve_path(targets, seed, TOOL, until_failure=True)
+    assert [r.index for r in stopped.failures] == [10] and len(stopped.reports) == 11
+    finished = finish_path(stopped)
+    assert finished.reports == whole.reports
+    np.testing.assert_array_equal(finished.q, whole.q)
+    assert finish_path(finished) is finished  # complete: nothing left to walk
+    # Not even the first pose reached: the batch is solved when finishing.
+    far = targets.copy()
+    far[:2, :3, 3] += [1.5, 0.0, 0.0]
+    stopped = solve_path(far, seed, TOOL, until_failure=True)
+    assert len(stopped.reports) == 1
+    assert finish_path(stopped).reports == solve_path(far, seed, TOOL).reports
 
 
 def test_joint_limit_is_named_when_it_blocks_the_target():
