@@ -225,11 +225,10 @@ def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.O
 def _load_trained_weights(model: HairSegNet, path: Path) -> None:
     trained = load_weights(path, torch.device("cpu"))
     ours, theirs = model.config, trained.config
-    if (theirs.input_width, theirs.input_height, theirs.decoder_channels) != \
-            (ours.input_width, ours.input_height, ours.decoder_channels):
-        raise ValueError(f"{path} is a {theirs.input_width}x{theirs.input_height} network with decoder "
-                         f"{theirs.decoder_channels}; train with --input-size "
-                         f"{theirs.input_width}x{theirs.input_height} to fine-tune it")
+    # The network is fully convolutional: its weights fit any input size, so fine-tuning may change it.
+    if theirs.decoder_channels != ours.decoder_channels:
+        raise ValueError(f"{path} has decoder channels {theirs.decoder_channels}, this network "
+                         f"{ours.decoder_channels}: fine-tuning needs the same")
     state = trained.state_dict()
     if theirs.full_res_channels != ours.full_res_channels:
         if theirs.full_res_channels:

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from services.segmenter.datasets import TEST, TRAIN, FileDataset, sim_folder
-from services.segmenter.model import load_weights
+from services.segmenter.model import HairSegNet, ModelConfig, load_weights, save_weights
 from services.segmenter.training import EpochReport, TrainConfig, checkpoint_config, segmentation_loss, train
 
 CONFIG = TrainConfig(input_width=64, input_height=48, epochs=3, batch_size=8, learning_rate=3e-3, dice_weight=0.5)
@@ -90,9 +90,15 @@ def test_fine_tuning_starts_from_the_trained_weights(full_run: tuple[Path, list[
     with pytest.raises(ValueError, match="--full-res-channels 4"):
         train(blobs.split(TRAIN), blobs.split(TEST), one_epoch, tmp_path / "removed",
               init_weights=tmp_path / "added" / "best.pt", device=CPU, progress_stream=None)
-    other = TrainConfig(input_width=96, input_height=72, epochs=1)
-    with pytest.raises(ValueError, match="--input-size 64x48"):
-        train(blobs.split(TRAIN), blobs.split(TEST), other, tmp_path / "other", init_weights=out / "best.pt",
+    # Another input size fine-tunes the same weights (the network is fully convolutional) ...
+    larger = TrainConfig(**{**one_epoch.__dict__, "input_width": 96, "input_height": 72})
+    resized = train(blobs.split(TRAIN), blobs.split(TEST), larger, tmp_path / "larger", init_weights=out / "best.pt",
+                    device=CPU, progress_stream=None)
+    assert resized[0].train_loss < 0.8 * fresh[0].train_loss
+    # ... another decoder does not.
+    save_weights(HairSegNet(ModelConfig(input_width=64, input_height=48, decoder_channels=(32, 16, 8, 8))), tmp_path / "other.pt")
+    with pytest.raises(ValueError, match="decoder channels"):
+        train(blobs.split(TRAIN), blobs.split(TEST), one_epoch, tmp_path / "other", init_weights=tmp_path / "other.pt",
               device=CPU, progress_stream=None)
 
 
