@@ -23,7 +23,7 @@ class Settings:
     device: str = spec("auto", choices=("auto", "cpu", "cuda"), doc="auto: CUDA when present")
     threads: int = spec(1, lo=1, hi=64, doc="torch CPU threads; 1 is fastest beside the other services on 2 cores")
     upsampling: str = spec("guided", choices=UPSAMPLINGS, doc="how the network's probability comes to full resolution")
-    outline: bool = spec(False, doc="with guided upsampling, the weights' learned outline refinement (more exact, ~10 ms a frame on a CPU core)")
+    outline: bool = spec(False, doc="with guided upsampling, the weights' learned outline refinement (more exact; 5-12 ms more a frame on a CPU core)")
     max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
 
 
