@@ -216,7 +216,7 @@ def branches(
 
 
 def closest_unreachable(
-    attempts: list[tuple[np.ndarray, PathIK]], settings: PlannerSettings, profile: PlanProfile | None = None,
+    attempts: list[tuple[np.ndarray, PathIK]], profile: PlanProfile | None = None,
 ) -> tuple[np.ndarray, PathIK]:
     """Of `branches`' unreachable attempts (targets, IK stopped at the first failure), the one with
     the fewest failed poses (the first among equals), walked to the end: the report of a stroke no
@@ -327,5 +327,5 @@ def plan_poses(
                 break
     if best is not None:
         return best
-    targets, ik = closest_unreachable(unreachable, settings, profile)  # no branch reaches the whole stroke
+    targets, ik = closest_unreachable(unreachable, profile)  # no branch reaches the whole stroke
     return StrokePlan(CombPoses(targets, comb.stroke, comb.surface_points, comb.filled), ik, None, (), profile)
