@@ -222,10 +222,13 @@ class Bus:
                 entity.undeclare()
         self._keep.clear()
 
-    def raw_publisher(self, name: str) -> zenoh.Publisher:
-        """A Zenoh publisher of already-encoded payloads on a topic, with that topic's QoS (for replay)."""
+    def raw_publisher(self, name: str, *, lossless: bool = False) -> zenoh.Publisher:
+        """A Zenoh publisher of already-encoded payloads on a topic, with that topic's QoS.
+
+        `lossless` makes even a stream reliable and blocking: a replay reproduces every recorded
+        frame rather than dropping some when the machine is busy (live cameras still drop)."""
         t = topic(name)
-        reliable = t.qos is not QoS.STREAM
+        reliable = lossless or t.qos is not QoS.STREAM
         pub = self.session.declare_publisher(
             self.key(name), encoding=zenoh.Encoding.APPLICATION_OCTET_STREAM,
             congestion_control=zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP,

@@ -184,7 +184,7 @@ def replay(bus, path: str | Path, rate: float, loop: bool, topics: set[str] | No
             if stop.wait(max(0.0, due - time.monotonic())):
                 return count
             if item.topic not in publishers:
-                publishers[item.topic] = bus.raw_publisher(item.topic)
+                publishers[item.topic] = bus.raw_publisher(item.topic, lossless=True)
             publishers[item.topic].put(item.data)
             count += 1
         if not loop:

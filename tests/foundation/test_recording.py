@@ -21,10 +21,26 @@ def per_topic(items):
     return out
 
 
+class LosslessPublisher:
+    """Puts encoded messages reliably. These tests are about the recorder; a live stream's
+    publisher may drop frames on a busy machine by design, which failed a CI run once."""
+
+    def __init__(self, bus, name):
+        self._pub, self._compress = bus.raw_publisher(name, lossless=True), bus.settings.compress_images
+
+    def put(self, message) -> bytes:
+        data = message.encode(compress=self._compress)
+        self._pub.put(data)
+        return data
+
+    def has_subscribers(self) -> bool:
+        return bool(self._pub.matching_status.matching)
+
+
 def _start_recorder(router_env, bus, out, topics):
     proc = subprocess.Popen(hairbot("record", str(out), "--keys", *topics), cwd=REPO, env=router_env,
                             stderr=subprocess.PIPE, text=True)
-    pubs = {t: bus.publisher(t) for t in topics}
+    pubs = {t: LosslessPublisher(bus, t) for t in topics}
     deadline = time.monotonic() + 30
     while not all(p.has_subscribers() for p in pubs.values()):
         assert time.monotonic() < deadline and proc.poll() is None, "recorder did not subscribe"
