@@ -246,14 +246,7 @@ def validate(
         return [Violation(ViolationKind.SAMPLING, int(np.argmax(drift)), None, float(np.max(drift)), 1e-6)]
     grow = 1.0 + limits.relative_tolerance
     j = limits.joints
-    violations: list[Violation] = []
-    bounded = np.where(j.bounded)[0]
-    below, above = j.lower[bounded] - q[:, bounded], q[:, bounded] - j.upper[bounded]
-    for column, joint in enumerate(bounded):
-        for excess, limit in ((below[:, column], j.lower[joint]), (above[:, column], j.upper[joint])):
-            if np.any(excess > 1e-9):
-                sample = int(np.argmax(excess))
-                violations.append(Violation(ViolationKind.JOINT_RANGE, sample, int(joint), float(q[sample, joint]), float(limit)))
+    violations = _joint_range(q, limits)
     padded = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
     derivatives = ((1, ViolationKind.VELOCITY, j.velocity), (2, ViolationKind.ACCELERATION, j.acceleration), (3, ViolationKind.JERK, j.jerk))
     for order, kind, limit in derivatives:
@@ -267,23 +260,7 @@ def validate(
     allowed = np.minimum(allowed[:-1], allowed[1:])[:, None]  # a step is held to the lower of its ends' limits
     violations += [replace(v, limit=float(allowed[v.sample, 0]))
                    for v in _worst(ViolationKind.COMB_SPEED, speed - allowed * grow, speed, 0.0, per_joint=False)]
-    # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
-    outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
-    violations += _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)
-    links = _link_points(frames) if limits.head is not None or limits.body is not None else None
-    if limits.head is not None:
-        head = limits.head
-        link_gap = np.min(np.linalg.norm(links - head.centre, axis=2), axis=1) - head.radius_m
-        tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
-        intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
-        violations += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
-    if limits.body is not None:
-        inside = np.max(limits.body.intrusion(links), axis=1)[:, None]
-        violations += _worst(ViolationKind.BODY_KEEP_OUT, inside, inside, 0.0, per_joint=False)
-    if limits.skull is not None:
-        inside = limits.skull.comb_intrusion(tool_poses)[:, None]
-        violations += _worst(ViolationKind.SKULL_KEEP_OUT, inside - limits.skull.allowance_m, inside,
-                             limits.skull.allowance_m, per_joint=False)
+    violations += _placement(frames, tool_poses, limits)
     if times[-1] > limits.max_duration_s:
         violations.append(Violation(ViolationKind.DURATION, len(times) - 1, None, float(times[-1]), limits.max_duration_s))
     if q_current is not None:
@@ -291,3 +268,50 @@ def validate(
         tolerance = limits.start_tolerance_rad
         violations += _worst(ViolationKind.START_STATE, offset - tolerance, offset, tolerance, per_joint=True)
     return violations
+
+
+def pose_violations(q: np.ndarray, tool: jm.Tool | None, limits: SafetyLimits) -> list[Violation]:
+    """The checks of `validate` that judge each joint configuration alone (joint range, workspace,
+    head, body, skull), on joint angles q (M, 6) in any order: `sample` is a row of q. The planner
+    screens an untimed joint path with these before it spends time timing it."""
+    q = np.asarray(q, dtype=np.float64)
+    frames = jm.forward_kinematics_frames(q)
+    tool_poses = frames[:, -1] if tool is None else frames[:, -1] @ tool.T_ee_tool
+    return _joint_range(q, limits) + _placement(frames, tool_poses, limits)
+
+
+def _joint_range(q: np.ndarray, limits: SafetyLimits) -> list[Violation]:
+    """The bounded joints' worst excursion past either end of their range, per joint and end."""
+    j, found = limits.joints, []
+    bounded = np.where(j.bounded)[0]
+    below, above = j.lower[bounded] - q[:, bounded], q[:, bounded] - j.upper[bounded]
+    for column, joint in enumerate(bounded):
+        for excess, limit in ((below[:, column], j.lower[joint]), (above[:, column], j.upper[joint])):
+            if np.any(excess > 1e-9):
+                sample = int(np.argmax(excess))
+                found.append(Violation(ViolationKind.JOINT_RANGE, sample, int(joint), float(q[sample, joint]), float(limit)))
+    return found
+
+
+def _placement(frames: np.ndarray, tool_poses: np.ndarray, limits: SafetyLimits) -> list[Violation]:
+    """Where the arm is, per sample: tool origin in the workspace box; links and comb outside the
+    head, body and skull keep-outs. frames (M, 7, 4, 4) DH frames, tool_poses (M, 4, 4)."""
+    tips = tool_poses[:, :3, 3]
+    # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
+    outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
+    found = _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)
+    links = _link_points(frames) if limits.head is not None or limits.body is not None else None
+    if limits.head is not None:
+        head = limits.head
+        link_gap = np.min(np.linalg.norm(links - head.centre, axis=2), axis=1) - head.radius_m
+        tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
+        intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
+        found += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
+    if limits.body is not None:
+        inside = np.max(limits.body.intrusion(links), axis=1)[:, None]
+        found += _worst(ViolationKind.BODY_KEEP_OUT, inside, inside, 0.0, per_joint=False)
+    if limits.skull is not None:
+        inside = limits.skull.comb_intrusion(tool_poses)[:, None]
+        found += _worst(ViolationKind.SKULL_KEEP_OUT, inside - limits.skull.allowance_m, inside,
+                        limits.skull.allowance_m, per_joint=False)
+    return found

@@ -21,7 +21,10 @@ and kept in a `ReadyCache` that the caller may share across clicks.
 Work is shared where the outcome is known to be the same: each rest-to-rest piece (transit,
 approach, stroke, retreat) is timed once per plan (a branch's approach, stroke and retreat serve
 both of its transits; the move to the ready pose is timed once per cache), and every candidate
-is validated in full by `limits.validate`. When a candidate fails one of the validator's
+is validated in full by `limits.validate`. Before any timing, each branch's joint path and each
+transit's straight joint line are screened with the validator's per-pose checks
+(`limits.pose_violations`): timing is most of a plan's time, and a joint path that leaves the
+workspace box or crosses the head does so after timing too. When a candidate fails one of the validator's
 per-sample checks (joint range, comb speed, workspace, head, body, skull: they judge each sample or
 pair of neighbouring samples alone) at a sample of the approach, stroke or retreat, every
 trajectory through that branch fails it too, so its other transit is not tried.
@@ -42,9 +45,9 @@ from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
 from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_path, solve_batch, solve_path
-from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, validate
+from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache
-from services.trajectory.timing import TimedTrajectory, TimingSettings, join_pieces, time_piece
+from services.trajectory.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
 
 # The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
 # piece that fails one alone fails it inside any trajectory. (Derivatives are not among them: at a
@@ -293,23 +296,46 @@ def plan_poses(
         yield None  # straight from the current state to the approach
         yield from ready_seeds()
 
+    def screen(waypoints: np.ndarray) -> tuple[Violation, ...]:
+        """The per-pose checks on an untimed joint path, densified as timing densifies it."""
+        with profile.stage("screen"):
+            return tuple(pose_violations(densify(waypoints), settings.tool, safety))
+
     best: StrokePlan | None = None
     unreachable: list[tuple[np.ndarray, PathIK]] = []
+
+    def refused(plan: StrokePlan, attempt: str, seen: tuple[Violation, ...], note: str = "") -> None:
+        """Note a failed attempt (`seen`: what it violated); keep the plan as the report if it has the fewest violations."""
+        nonlocal best
+        profile.attempts.append(f"{attempt}: " + "+".join(sorted({v.kind.value for v in seen})) + note)
+        if best is None or len(plan.violations) < len(best.violations):
+            best = plan
+
     for targets, ik in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable):
         profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)
         q, stroke = ik.q, comb.stroke
+        # Screen before timing (the costliest stage): the timed path follows these waypoints, so
+        # a branch whose approach, stroke or retreat fails a per-pose check fails with any transit.
+        if blocked := screen(q):
+            refused(StrokePlan(used, ik, None, blocked, profile), f"branch {profile.branches}, any transit", blocked,
+                    " (in the stroke, untimed)")
+            continue
         # Rest at every corner: the current state, (the ready pose,) the top of the approach, both
         # ends of the stroke. Straight to the approach first; through the ready pose if that fails.
         tail = [piece(q[: stroke.start + 1]), piece(q[stroke]), piece(q[stroke.stop - 1 :])]
         tail_samples = sum(len(part[0]) for part in tail) - len(tail) + 1
         for via in vias():
+            attempt = f"branch {profile.branches}, " + ("straight" if via is None else "via ready")
+            start = q_current if via is None else via
+            if blocked := screen(np.array([start, q[0]])):  # e.g. a straight transit through the head
+                refused(StrokePlan(used, ik, None, blocked, profile), attempt, blocked, " (untimed)")
+                continue
             lead = [piece(np.array([q_current, q[0]]))] if via is None else [to_ready(via), piece(np.array([via, q[0]]))]
             trajectory = join_pieces(lead + tail, settings.timing.control_rate_hz)
             with profile.stage("validate"):
                 violations = tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current))
             plan = StrokePlan(used, ik, trajectory, violations, profile)
-            attempt = f"branch {profile.branches}, " + ("straight" if via is None else "via ready")
             if plan.ok:
                 profile.won = attempt
                 profile.attempts.append(attempt + ": ok")
@@ -317,12 +343,9 @@ def plan_poses(
             # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
             tail_start = len(trajectory.q) - tail_samples
             in_tail = tuple(v for v in violations if v.kind in _PER_SAMPLE and v.sample >= tail_start)
-            profile.attempts.append(f"{attempt}: " + "+".join(sorted({v.kind.value for v in violations}))
-                                    + (" (in the stroke)" if in_tail else ""))
-            if in_tail:  # e.g. the elbow through the shoulder while combing: no transit can help
-                plan = StrokePlan(used, ik, trajectory, in_tail, profile)  # the report: what no transit avoids
-            if best is None or len(plan.violations) < len(best.violations):
-                best = plan
+            # A failure in the stroke is what no transit avoids: report that.
+            refused(StrokePlan(used, ik, trajectory, in_tail, profile) if in_tail else plan, attempt, violations,
+                    " (in the stroke)" if in_tail else "")
             if in_tail:
                 break
     if best is not None:

@@ -89,7 +89,7 @@ class TimedTrajectory:
     peak_comb_speed: float  # m/s, finite differences of the sampled comb positions
 
 
-def _densify(q: np.ndarray, max_step_rad: float = 0.02) -> np.ndarray:
+def densify(q: np.ndarray, max_step_rad: float = 0.02) -> np.ndarray:
     """Waypoints (K, 6) with joint-space points inserted so that no joint steps over max_step_rad."""
     counts = np.maximum(1, np.ceil(np.max(np.abs(np.diff(q, axis=0)), axis=1) / max_step_rad).astype(int))
     parts = [q[k] + (q[k + 1] - q[k]) * (np.arange(n) / n)[:, None] for k, n in enumerate(counts)]
@@ -186,7 +186,7 @@ def sample_profile(profile: ruckig.Trajectory, times: np.ndarray) -> tuple[np.nd
 def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings) -> tuple[np.ndarray, ...]:
     """Rest-to-rest samples (q, dq, ddq, comb poses) along waypoints q (K, 6), K >= 1."""
     dt = 1.0 / settings.control_rate_hz
-    dense = _densify(q) if len(q) > 1 else q
+    dense = densify(q) if len(q) > 1 else q
     comb = jm.forward_kinematics(dense, tool)[:, :3, 3]
     # Path length in "comb metres at full speed": each step counts for the time it needs at the
     # comb's speed limit there or at the joints' velocity limits, whichever is longer, times the

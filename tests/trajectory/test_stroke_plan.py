@@ -105,7 +105,9 @@ def test_a_shared_ready_cache_gives_the_same_plan_without_searching_again():
     assert again.profile.won == fresh.profile.won == "branch 1, via ready"
     # Where the time went: every stage that ran is there, nested ones counted once.
     assert {"comb_poses", "ik", "timing", "validate"} <= set(again.profile.ms)
-    assert again.profile.calls["validate"] == 2  # straight (refused), then through the ready pose
+    # The straight transit crosses the head: the screen refuses it untimed; only the way through
+    # the ready pose is timed and validated.
+    assert again.profile.calls["screen"] == 3 and again.profile.calls["validate"] == 1
     assert all(ms >= 0 for ms in again.profile.ms.values()) and all(ms >= 0 for ms in again.profile.cpu_ms.values())
     assert "via ready" in again.profile.summary()
 
@@ -115,12 +117,13 @@ def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit()
     # pose (ok). A small torso keep-out that the links cross while combing (not on the way there)
     # fails every trajectory through that branch, so the planner goes on to the next branch.
     assert plan_stroke(*_front_request(), jm.HOME_Q, SAFETY).profile.attempts[:2] == [
-        "branch 1, straight: head_keep_out+workspace", "branch 1, via ready: ok"]
+        "branch 1, straight: head_keep_out+workspace (untimed)", "branch 1, via ready: ok"]
     body = BodyKeepOut(np.array([0.35, 0.214, 0.289]), 0.02, 0.02)
     with_body = SafetyLimits(workspace_min=SAFETY.workspace_min, workspace_max=SAFETY.workspace_max, head=SAFETY.head, body=body)
     plan = plan_stroke(*_front_request(), jm.HOME_Q, with_body)
     first = [a for a in plan.profile.attempts if a.startswith("branch 1,")]
-    assert len(first) == 1 and "body_keep_out" in first[0] and first[0].endswith("(in the stroke)")
+    assert len(first) == 1 and "body_keep_out" in first[0] and first[0].endswith("(in the stroke, untimed)")
+    assert plan.ok or plan.profile.calls.get("timing", 0) == 0  # a refused stroke: nothing was timed
     if plan.ok:
         assert validate(plan.trajectory.times, plan.trajectory.q, PlannerSettings().tool, with_body, jm.HOME_Q) == []
     else:
