@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind, validate
+from services.trajectory.limits import (BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind,
+                                        pose_violations, validate)
 from services.trajectory.safety_settings import SafetySettings
 
 DT = 0.01
@@ -116,6 +117,23 @@ def test_body_keep_out_catches_an_elbow_in_the_chest_and_not_an_arm_above_the_sh
     assert person.intrusion(np.array([0.37, 0.05, 0.30])) == pytest.approx(0.08)  # 8 cm under the shoulders
     assert person.intrusion(np.array([0.37, 0.05, 0.40])) < 0  # above the shoulders: the neck and chin
     assert person.intrusion(np.array([0.37, 0.35, 0.30])) < 0  # beside the shoulder
+
+
+def test_pose_violations_are_validates_per_pose_checks_without_the_timing():
+    # The planner screens untimed joint paths with these: they must find what validate finds of the
+    # same kinds at the same samples, and nothing of the timing (here the move is far too fast).
+    times, q = _cycloid(1, 1.2, 0.3)
+    elbow = jm.forward_kinematics_frames(q[15])[2, :3, 3]
+    limits = _loose(comb_speed_m_s=0.05, head=HeadKeepOut(elbow + [0.0, 0.0, 0.05], 0.08, 0.01),
+                    body=BodyKeepOut(elbow + [0.0, 0.0, 0.02], 0.05, 0.05),
+                    workspace_min=np.full(3, -5.0), workspace_max=np.array([5.0, 5.0, elbow[2] + 0.3]))
+    timed = validate(times, q, TOOL, limits)
+    per_pose = {ViolationKind.JOINT_RANGE, ViolationKind.WORKSPACE, ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT}
+    assert {ViolationKind.VELOCITY, ViolationKind.COMB_SPEED} <= _kinds(timed)
+    screened = pose_violations(q, TOOL, limits)
+    assert _kinds(screened) >= {ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT}
+    assert sorted(map(str, screened)) == sorted(str(v) for v in timed if v.kind in per_pose)
+    assert pose_violations(q[:1], TOOL, _loose()) == []
 
 
 def test_skull_keep_out_checks_the_ends_of_the_comb_and_allows_a_few_mm():
