@@ -18,7 +18,7 @@ class Settings:
     history_s: float = spec(2.0, lo=0.1, hi=30, doc="a request may name a frame up to this old")
     field_hz: float = spec(5.0, lo=0.1, hi=30, doc="the latest frame's orientation field is refreshed at most this often")
     max_mask_lag_s: float = spec(0.5, lo=0, hi=5, doc="a mask this much older than the frame still describes it")
-    reuse_field_s: float = spec(0.25, lo=0, hi=1, doc="a click on a frame this close to the one whose field is ready is planned on that one")
+    reuse_field_s: float = spec(0.5, lo=0, hi=1, doc="a click on a frame this close to the one whose field is ready is planned on that one")
     max_stroke_m: float = spec(DEFAULT_MAX_STROKE_M, lo=0.02, hi=1.0, doc="a stroke ends at this length on the hair")
 
 

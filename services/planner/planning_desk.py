@@ -4,8 +4,11 @@ A request names the frame the user clicked on (or -1 for the latest) and is plan
 with its mask (common.frame_history). The orientation field of the latest frame is kept ready
 (refreshed at most `field_hz` times a second, 5); a request for a frame within `reuse_field_s` of the
 one whose field is ready is planned on that one instead (the candidate names it), so most requests
-only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms, and the head moves
-a few millimetres at most in 0.25 s.
+only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms. The window is
+0.5 s: the page shows the newest frame, the ready field's frame is up to 0.2 s older plus the
+segmenter's and the refresh's delay, and with 0.25 s 7 of 24 clicks computed a field of their own
+(a throwaway script against `hairbot up`, 15 Dec). Over 0.5 s the simulated person's head moves
+3 mm (median; 95th percentile 4.5-6.4 mm, five sampled sways), so the start point moves as much.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ class DeskSettings:
     field_hz: float = 5.0  # eager refresh of the latest frame's orientation field
     max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
     max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
-    reuse_field_s: float = 0.25  # plan on the frame whose field is ready if it is this close (0: never)
+    reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
 
 
 class PlanningDesk:

@@ -81,13 +81,13 @@ def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
     desk.add_frame(frame(scene, 20, T0))
     desk.add_mask(mask_of(scene, 20, T0))
     assert desk.refresh()
-    desk.add_frame(frame(scene, 21, T0 + 100_000_000))
-    desk.add_frame(frame(scene, 30, T0 + 400_000_000))
-    desk.add_mask(mask_of(scene, 30, T0 + 400_000_000))
+    desk.add_frame(frame(scene, 21, T0 + 400_000_000))
+    desk.add_frame(frame(scene, 30, T0 + 800_000_000))
+    desk.add_mask(mask_of(scene, 30, T0 + 800_000_000))
     near = desk.answer(PathRequest(request_id="near", x=320, y=100, frame_seq=21))
-    assert near.ok and (near.frame_seq, near.frame_stamp_ns) == (20, T0), "0.1 s away: the ready field is used"
+    assert near.ok and (near.frame_seq, near.frame_stamp_ns) == (20, T0), "0.4 s away: the ready field is used"
     far = desk.answer(PathRequest(request_id="far", x=320, y=100, frame_seq=30))
-    assert far.ok and far.frame_seq == 30, "0.4 s away: planned on the frame named"
+    assert far.ok and far.frame_seq == 30, "0.8 s away: planned on the frame named"
 
 
 def test_reasons_instead_of_silence(scene):
