@@ -23,12 +23,14 @@ services:
   camera_kinect:
     <<: *service
     command: ["run", "camera_kinect"]
+    cpu_shares: 110  # as [priority] nice 10: containers are weighed by cgroup, not by their processes' nice
     devices:
       - /dev/bus/usb:/dev/bus/usb  # a real Kinect v1 ([camera_kinect] source = "kinect")
 
   segmenter:
     <<: *service
     command: ["run", "segmenter"]  # on an NVIDIA host add -f docker-compose.gpu.yml
+    cpu_shares: 110
 
   planner:
     <<: *service

@@ -203,7 +203,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 def _up(args: argparse.Namespace) -> int:
     config = config_from_args(args)
-    config.check_sections({*SERVICES, "bus", "router", "log", "rerun", "sim", "safety"})
+    config.check_sections({*SERVICES, "bus", "router", "log", "priority", "rerun", "sim", "safety"})
     names = [n for n in args.services.split(",") if n]
     unknown = sorted(set(names) - set(SERVICES))
     if unknown:

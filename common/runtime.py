@@ -8,6 +8,7 @@ and SIGINT/SIGTERM handling (a second signal, or 2 s without the loop returning,
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import importlib
 import json
@@ -37,6 +38,41 @@ class LogSettings:
 
     level: str = spec("info", choices=("debug", "info", "warning", "error"))
     format: str = spec("text", choices=("text", "json"), doc="json: one object per line, for log collectors")
+
+
+@dataclass(kw_only=True)
+class PrioritySettings:
+    """[priority]: each service's CPU priority as a nice value (0 normal, 19 lowest).
+
+    The camera and the segmenter take every cycle they get, so on a small machine a click's
+    planning would otherwise wait for a core behind them (plans took 2-3x their CPU time in wall
+    time); at 10 they run on what the others leave. The arm driver and the page's STOP stay at 0."""
+
+    camera_kinect: int = spec(10, lo=0, hi=19)
+    segmenter: int = spec(10, lo=0, hi=19)
+    planner: int = spec(0, lo=0, hi=19)
+    trajectory: int = spec(0, lo=0, hi=19)
+    arm_jaco: int = spec(0, lo=0, hi=19)
+    ui_bridge: int = spec(0, lo=0, hi=19)
+
+
+def lower_priority(nice: int) -> None:
+    """Run this process at `nice` or lower: each thread (Linux nices threads one by one; those
+    started later inherit their creator's) and its session's scheduling group. Where the kernel
+    groups processes by session (autogroup; every service the launcher starts is a session of its
+    own), a thread's nice weighs only against its own group's threads: the group's nice is what
+    yields to the other services."""
+    if nice <= os.getpriority(os.PRIO_PROCESS, 0):
+        return
+    threads = [int(t) for t in os.listdir("/proc/self/task")] if os.path.isdir("/proc/self/task") else [0]
+    for tid in threads:  # the math libraries' pools started at import
+        with contextlib.suppress(OSError):  # a thread that ended meanwhile
+            os.setpriority(os.PRIO_PROCESS, tid, nice)
+    try:
+        with open("/proc/self/autogroup", "w") as group:  # absent without autogroup
+            group.write(str(nice))
+    except OSError:
+        pass
 
 
 class _Formatter(logging.Formatter):
@@ -138,9 +174,11 @@ def serve(name: str, config: Config) -> int:
     try:
         settings = config.section(name, module.Settings)
         bus_settings = config.section("bus", BusSettings)
+        nice = getattr(config.section("priority", PrioritySettings), name)
     except ConfigError as exc:
         log.error("bad config: %s", exc)
         return 2
+    lower_priority(nice)  # before the bus's and the service's threads start: they inherit it
     stop = threading.Event()
     _install_signals(stop, log)
     try:

@@ -12,6 +12,6 @@ def test_generated_files_are_up_to_date():
 
 def test_example_config_loads_and_validates_every_section():
     cfg = Config.load(REPO / "config/hairbot.example.toml", env={})
-    cfg.check_sections({*SERVICES, "bus", "router", "log", "rerun", "sim", "safety"})
+    cfg.check_sections({*SERVICES, "bus", "router", "log", "priority", "rerun", "sim", "safety"})
     for name in SERVICES:
         cfg.section(name, service_module(name).Settings)

@@ -1,0 +1,42 @@
+"""A service runs at its configured CPU priority: every thread, and its session's scheduling group."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+from common.bus import open_bus
+from tests.conftest import REPO, hairbot
+
+
+def _thread_nices(pid: int) -> set[int]:
+    # Field 19 of /proc/PID/task/TID/stat; the command name (field 2) may hold spaces: split after it.
+    return {int(Path(t, "stat").read_text().rsplit(")", 1)[1].split()[16]) for t in Path(f"/proc/{pid}/task").iterdir()}
+
+
+def test_a_service_runs_at_its_nice_value_threads_and_group(router_env, bus_settings):
+    env = dict(router_env, HAIRBOT__PRIORITY__PLANNER="7")
+    # As the launcher starts it: a session of its own, which is the kernel's scheduling group.
+    proc = subprocess.Popen(hairbot("run", "planner"), cwd=REPO, env=env, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        with open_bus(bus_settings, "watcher", alive=False) as watcher:
+            deadline = time.monotonic() + 60
+            while "planner" not in watcher.alive_services(timeout=0.5):
+                assert time.monotonic() < deadline and proc.poll() is None, "planner did not come up"
+        assert _thread_nices(proc.pid) == {7}, "every thread, the bus's and the filters' included"
+        group = Path(f"/proc/{proc.pid}/autogroup")
+        if group.exists():
+            assert group.read_text().split()[-1] == "7", group.read_text()
+        assert os.getpriority(os.PRIO_PROCESS, 0) == 0, "the test itself is untouched"
+    finally:
+        proc.terminate()
+        proc.wait(10)
+
+
+def test_a_bad_priority_stops_the_service_with_the_key_named(router_env):
+    env = dict(router_env, HAIRBOT__PRIORITY__SEGMENTER="-5")
+    done = subprocess.run(hairbot("run", "segmenter"), cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and "priority" in done.stderr and "segmenter" in done.stderr, done.stderr
