@@ -323,14 +323,14 @@ def plan_poses(
             continue
         # Rest at every corner: the current state, (the ready pose,) the top of the approach, both
         # ends of the stroke. Straight to the approach first; through the ready pose if that fails.
-        tail = [piece(q[: stroke.start + 1]), piece(q[stroke]), piece(q[stroke.stop - 1 :])]
-        tail_samples = sum(len(part[0]) for part in tail) - len(tail) + 1
         for via in vias():
             attempt = f"branch {profile.branches}, " + ("straight" if via is None else "via ready")
             start = q_current if via is None else via
             if blocked := screen(np.array([start, q[0]])):  # e.g. a straight transit through the head
                 refused(StrokePlan(used, ik, None, blocked, profile), attempt, blocked, " (untimed)")
                 continue
+            tail = [piece(q[: stroke.start + 1]), piece(q[stroke]), piece(q[stroke.stop - 1 :])]  # timed once
+            tail_samples = sum(len(part[0]) for part in tail) - len(tail) + 1
             lead = [piece(np.array([q_current, q[0]]))] if via is None else [to_ready(via), piece(np.array([via, q[0]]))]
             trajectory = join_pieces(lead + tail, settings.timing.control_rate_hz)
             with profile.stage("validate"):
