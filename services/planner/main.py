@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 
 from common.bus import Publisher, Received
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M
+from services.planner.plan_result import PlanError
 from services.planner.planning_desk import DeskSettings, PlanningDesk
 
 
@@ -28,11 +30,22 @@ def run(ctx: ServiceContext) -> None:
     inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request")
     ctx.bus.serve_queries("path/request", inbox)
     out = ctx.bus.publisher("path/candidate")
-    while ctx.running():
-        got = inbox.get(timeout=0.05)
-        if got is not None:
-            _handle(ctx, desk, got, out)
-        desk.refresh()  # rate-limited; after every message, as frames and masks keep the inbox busy
+    # The field is refreshed in a thread of its own, so a request never waits for one (25-50 ms);
+    # only this thread touches the desk, and takes each finished field from the thread.
+    with ThreadPoolExecutor(1, thread_name_prefix="field") as fields:
+        building: Future | None = None
+        while ctx.running():
+            got = inbox.get(timeout=0.05)
+            if got is not None:
+                _handle(ctx, desk, got, out)
+            if building is not None and building.done():
+                try:
+                    desk.install(building.result())
+                except PlanError as exc:
+                    ctx.log.debug("no field for the latest frame: %s", exc)
+                building = None
+            if building is None and (job := desk.refresh_job()) is not None:  # rate-limited
+                building = fields.submit(job)
 
 
 def _handle(ctx: ServiceContext, desk: PlanningDesk, got: Received, out: Publisher) -> None:

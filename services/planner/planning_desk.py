@@ -13,8 +13,10 @@ segmenter's and the refresh's delay, and with 0.25 s 7 of 24 clicks computed a f
 
 from __future__ import annotations
 
+import functools
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -35,12 +37,16 @@ class DeskSettings:
     reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
 
 
+Ready = tuple[RgbdFrame, int, FramePlanner]  # a frame, its mask's frame seq, the planner of both
+
+
 class PlanningDesk:
     def __init__(self, settings: DeskSettings = DeskSettings()):
         self.s = settings
         self.history = FrameHistory(settings.history_s, settings.max_mask_lag_s)
-        self._planner: tuple[RgbdFrame, int, FramePlanner] | None = None  # (frame, mask's frame seq, planner)
-        self._scratch = Scratch()
+        self._planner: Ready | None = None
+        self._scratch = Scratch()  # for fields built on a request, in the caller's thread
+        self._refresh_scratch = Scratch()  # for refreshes, which may run in another thread
         self._last_refresh = 0.0
 
     def add_frame(self, frame: RgbdFrame) -> None:
@@ -49,14 +55,19 @@ class PlanningDesk:
     def add_mask(self, mask: HairMask) -> None:
         self.history.add_mask(mask)
 
+    def _build(self, frame: RgbdFrame, mask: HairMask, scratch: Scratch) -> Ready:
+        depth = DepthView(frame.depth.astype(np.float32) * frame.depth_scale, frame.K, frame.T_base_cam)
+        rgb, m = frame.rgb, mask.mask
+        if m.shape != rgb.shape[:2]:
+            raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
+        return frame, mask.frame_seq, FramePlanner(rgb, m, depth, scratch=scratch, max_stroke_m=self.s.max_stroke_m)
+
+    def _is_ready(self, frame: RgbdFrame, mask: HairMask) -> bool:
+        return self._planner is not None and (self._planner[0].seq, self._planner[1]) == (frame.seq, mask.frame_seq)
+
     def _planner_for(self, frame: RgbdFrame, mask: HairMask) -> FramePlanner:
-        if self._planner is None or (self._planner[0].seq, self._planner[1]) != (frame.seq, mask.frame_seq):
-            depth = DepthView(frame.depth.astype(np.float32) * frame.depth_scale, frame.K, frame.T_base_cam)
-            rgb, m = frame.rgb, mask.mask
-            if m.shape != rgb.shape[:2]:
-                raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
-            self._planner = (frame, mask.frame_seq, FramePlanner(
-                rgb, m, depth, scratch=self._scratch, max_stroke_m=self.s.max_stroke_m))
+        if not self._is_ready(frame, mask):
+            self._planner = self._build(frame, mask, self._scratch)
         return self._planner[2]
 
     def _planner_near(self, frame: RgbdFrame) -> tuple[RgbdFrame, FramePlanner]:
@@ -66,16 +77,36 @@ class PlanningDesk:
             return ready[0], ready[2]
         return frame, self._planner_for(frame, self.history.mask_for(frame))
 
-    def refresh(self, now: float | None = None) -> bool:
-        """Compute the latest frame's orientation field if due; returns whether it did."""
+    def refresh_job(self, now: float | None = None) -> Callable[[], Ready] | None:
+        """If the latest frame's field is due, the work of building it: a call that touches none of
+        this desk's state, so it may run in another thread while requests are answered; hand its
+        result to `install`. None when not due or already ready."""
         now = time.monotonic() if now is None else now
         if now - self._last_refresh < 1.0 / self.s.field_hz:
-            return False
+            return None
         self._last_refresh = now
         try:
             frame = self.history.frame(-1)
-            self._planner_for(frame, self.history.mask_for(frame))
-        except (FrameUnavailable, PlanError):
+            mask = self.history.mask_for(frame)
+        except FrameUnavailable:
+            return None
+        if self._is_ready(frame, mask):
+            return None
+        return functools.partial(self._build, frame, mask, self._refresh_scratch)
+
+    def install(self, ready: Ready) -> None:
+        """Make a refreshed field the ready one, unless a newer frame's is ready already."""
+        if self._planner is None or ready[0].stamp_ns >= self._planner[0].stamp_ns:
+            self._planner = ready
+
+    def refresh(self, now: float | None = None) -> bool:
+        """Compute the latest frame's orientation field here if due; returns whether it did."""
+        job = self.refresh_job(now)
+        if job is None:
+            return False
+        try:
+            self.install(job())
+        except PlanError:
             return False
         return True
 

@@ -90,6 +90,27 @@ def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
     assert far.ok and far.frame_seq == 30, "0.8 s away: planned on the frame named"
 
 
+def test_a_request_is_answered_on_the_ready_field_while_the_next_is_being_built(scene):
+    desk = PlanningDesk(DeskSettings(field_hz=1000.0))
+    desk.add_frame(frame(scene, 20, T0))
+    desk.add_mask(mask_of(scene, 20, T0))
+    assert desk.refresh()
+    desk.add_frame(frame(scene, 21, T0 + 100_000_000))
+    desk.add_mask(mask_of(scene, 21, T0 + 100_000_000))
+    job = desk.refresh_job(now=time.monotonic() + 1)  # frame 21's field: built elsewhere, not yet done
+    assert job is not None
+    c = desk.answer(PathRequest(request_id="during", x=320, y=100, frame_seq=21))
+    assert c.ok and c.frame_seq == 20, "planned on the ready field, without building one for frame 21"
+    built = job()
+    desk.add_frame(frame(scene, 22, T0 + 200_000_000))
+    desk.add_mask(mask_of(scene, 22, T0 + 200_000_000))
+    newer = desk.refresh_job(now=time.monotonic() + 2)()
+    desk.install(newer)
+    desk.install(built)  # finished late: it does not replace the newer field
+    assert desk.answer(PathRequest(request_id="after", x=320, y=100, frame_seq=22)).frame_seq == 22
+    assert desk.refresh_job(now=time.monotonic() + 3) is None, "the latest frame's field is ready: nothing to do"
+
+
 def test_reasons_instead_of_silence(scene):
     desk = PlanningDesk(DeskSettings(history_s=1.0))
     assert "no camera frame" in desk.answer(PathRequest(request_id="a", x=1, y=1)).reason
