@@ -34,15 +34,25 @@ def lookup_depth(
     height, width = depth_mm.shape
     cols = np.clip(np.rint(pixels[:, 0]).astype(int), 0, width - 1)
     rows = np.clip(np.rint(pixels[:, 1]).astype(int), 0, height - 1)
+    # The first window for every pixel at once (a preview looks up hundreds of comb tips); window
+    # pixels off the image count as holes, as the image's edge clips the window.
+    steps = np.arange(-window_radius_px, window_radius_px + 1)
+    r, c = rows[:, None, None] + steps[:, None], cols[:, None, None] + steps
+    window = depth_mm[np.clip(r, 0, height - 1), np.clip(c, 0, width - 1)].astype(np.float64)
+    window[(window <= 0) | (r < 0) | (r >= height) | (c < 0) | (c >= width)] = np.nan
+    window = window.reshape(len(pixels), -1)
+    seen = np.isfinite(window).any(axis=1)
     z = np.full(len(pixels), np.nan)
+    z[seen] = np.nanmedian(window[seen], axis=1) / 1000.0
     filled = np.zeros(len(pixels), dtype=bool)
-    for i, (r, c) in enumerate(zip(rows, cols)):
-        for radius in range(window_radius_px, max_hole_radius_px + 1):
+    for i in np.flatnonzero(~seen):  # holes: grow the window
+        r, c = rows[i], cols[i]
+        for radius in range(window_radius_px + 1, max_hole_radius_px + 1):
             patch = depth_mm[max(r - radius, 0) : r + radius + 1, max(c - radius, 0) : c + radius + 1]
             valid = patch[patch > 0]
             if valid.size:
                 z[i] = np.median(valid) / 1000.0
-                filled[i] = radius > window_radius_px
+                filled[i] = True
                 break
     missing = np.flatnonzero(np.isnan(z))
     if missing.size:
