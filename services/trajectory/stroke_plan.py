@@ -44,7 +44,7 @@ import numpy as np
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_path, solve_batch, solve_path
+from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_path, solve_batch, solve_path, solve_paths
 from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache
 from services.trajectory.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
@@ -177,6 +177,9 @@ def branches(
         """IK from `start`: the result if good enough to offer now; otherwise kept for later."""
         with profile.stage("ik"):
             result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first, until_failure=True)
+        return judged(targets, result, origin)
+
+    def judged(targets: np.ndarray, result: PathIK, origin: str) -> PathIK | None:
         if not result.reachable:
             unreachable.append((targets, result))
             profile.ik_log.append(f"{origin}: unreachable from pose {result.failures[0].index}")
@@ -212,8 +215,14 @@ def branches(
                 break
             if all(np.max(np.abs(start - other)) > 0.2 for other in distinct):
                 distinct.append(start)
-                if result := solve(targets, start, "seed"):
-                    yield targets, result
+        if not distinct:
+            continue
+        # All at once: in one batch the seeds cost about two solved one by one (most are unreachable).
+        with profile.stage("ik"):
+            results = solve_paths(targets, np.array(distinct), settings.tool, settings.joints, settings.ik)
+        for result in results:
+            if result := judged(targets, result, "seed"):
+                yield targets, result
     for _, targets, result in sorted(weak, key=lambda item: -item[0]):
         yield targets, result
 

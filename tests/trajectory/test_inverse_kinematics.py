@@ -96,3 +96,23 @@ def test_a_jump_between_neighbours_is_reported_as_a_flip():
     result = solve_path(targets, q_path[0], TOOL)
     assert [r.index for r in result.failures] == [10]
     assert result.failures[0].failure is IKFailure.JOINT_JUMP
+
+
+def test_solve_paths_gives_what_solve_path_gives_seed_by_seed():
+    # A stroke over the sim head with seeds spread over the joint ranges: most fail early, some
+    # reach the whole stroke; one batch must report each exactly as its own solve would.
+    from services.trajectory.inverse_kinematics import solve_paths
+    from services.trajectory.stroke_plan import fallback_seeds
+
+    limits, settings, tool = jm.JointLimits(), IKSettings(), jm.comb_tool()
+    start = jm.forward_kinematics(jm.HOME_Q, tool)
+    targets = np.repeat(start[None], 30, axis=0)
+    targets[:, :3, 3] += np.linspace(0.0, 0.12, 30)[:, None] * np.array([0.0, 1.0, -0.3])
+    seeds = fallback_seeds(10, limits)
+    one_by_one = [solve_path(targets, s, tool, limits, settings, until_failure=True) for s in seeds]
+    together = solve_paths(targets, seeds, tool, limits, settings)
+    assert {r.reachable for r in one_by_one} == {True, False}, "the case has both outcomes"
+    for a, b in zip(one_by_one, together):
+        assert [(r.index, r.failure) for r in a.reports] == [(r.index, r.failure) for r in b.reports]
+        np.testing.assert_allclose(b.q, a.q, atol=1e-10)
+        assert finish_path(b).reachable == finish_path(a).reachable
