@@ -34,14 +34,19 @@ def quantise_m(z_m: np.ndarray) -> np.ndarray:
     return (np.float32(_FB) / d).astype(np.float32)
 
 
-def projector_shadow(z_m: np.ndarray, fx: float, reach_px: int = 128) -> np.ndarray:
+def projector_shadow(z_m: np.ndarray, fx: float, reach_px: int | None = None) -> np.ndarray:
     """Pixels (bool) the projector cannot light because something nearer is in the way.
 
     A point at column x, depth z lands at projector column x - fx b / z. A pixel is shadowed when
-    a pixel up to `reach_px` to its right (more than any shadow here: 88 px for 0.4 m against
-    4 m) lands at or left of it there: a running minimum, done as a one-row erosion."""
+    a pixel up to `reach_px` to its right lands at or left of it there: a running minimum, done as
+    a one-row erosion. No shadow is longer than fx b (1 / z_min - 1 / z_max) (88 px for 0.4 m
+    against 4 m), which is the default reach: exact, and the erosion's cost grows with it."""
     x = np.arange(z_m.shape[1], dtype=np.float32)[None, :]
-    xp = (x - np.float32(fx * BASELINE_M) / np.maximum(z_m, np.float32(1e-3))).astype(np.float32)
+    depth = np.maximum(z_m, np.float32(1e-3))
+    if reach_px is None:
+        longest = fx * BASELINE_M * (1.0 / float(depth.min()) - 1.0 / float(depth.max()))
+        reach_px = min(int(np.ceil(longest)) + 2, z_m.shape[1])  # + 2: float32 rounding, never short
+    xp = (x - np.float32(fx * BASELINE_M) / depth).astype(np.float32)
     right_min = cv2.erode(xp, np.ones((1, reach_px), np.uint8), anchor=(0, 0))  # min over [x, x + reach)
     blocked = np.zeros(xp.shape, dtype=bool)
     blocked[:, :-1] = xp[:, :-1] >= right_min[:, 1:] + np.float32(0.5)

@@ -35,6 +35,18 @@ def test_projector_shadow_falls_left_of_a_near_object():
     assert not shadow[:, 100:].any()
 
 
+def test_the_shadows_reach_from_the_depth_range_is_exact():
+    # The reach taken from the image's own depths finds what a reach longer than any shadow finds.
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        z = np.full((40, 640), rng.uniform(1.0, 10.0), np.float32)
+        for _ in range(4):  # near boxes at random depths
+            y0, x0 = rng.integers(0, 30), rng.integers(0, 600)
+            z[y0 : y0 + 10, x0 : x0 + int(rng.integers(3, 40))] = rng.uniform(0.4, 1.5)
+        z += rng.uniform(0, 0.01, z.shape).astype(np.float32)
+        np.testing.assert_array_equal(projector_shadow(z, 525.0), projector_shadow(z, 525.0, reach_px=640))
+
+
 def test_dropout_makes_holes_and_clean_regions_stay_close():
     rng = np.random.default_rng(0)
     z = np.full((120, 160), 0.9, np.float32)
