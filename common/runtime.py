@@ -68,11 +68,11 @@ def lower_priority(nice: int) -> None:
     for tid in threads:  # the math libraries' pools started at import
         with contextlib.suppress(OSError):  # a thread that ended meanwhile
             os.setpriority(os.PRIO_PROCESS, tid, nice)
-    try:
-        with open("/proc/self/autogroup", "w") as group:  # absent without autogroup
+    # The group is the whole session's: only a service that leads its own session (as the launcher
+    # starts them) sets it, never a terminal's that `hairbot run` was typed into.
+    if os.getsid(0) == os.getpid():
+        with contextlib.suppress(OSError), open("/proc/self/autogroup", "w") as group:  # absent without autogroup
             group.write(str(nice))
-    except OSError:
-        pass
 
 
 class _Formatter(logging.Formatter):

@@ -24,7 +24,8 @@ both of its transits; the move to the ready pose is timed once per cache), and e
 is validated in full by `limits.validate`. Before any timing, each branch's joint path and each
 transit's straight joint line are screened with the validator's per-pose checks
 (`limits.pose_violations`): timing is most of a plan's time, and a joint path that leaves the
-workspace box or crosses the head does so after timing too. When a candidate fails one of the validator's
+workspace box or crosses the head does so after timing too. A stroke's fallback seeds are
+solved as one IK batch (`solve_paths`). When a candidate fails one of the validator's
 per-sample checks (joint range, comb speed, workspace, head, body, skull: they judge each sample or
 pair of neighbouring samples alone) at a sample of the approach, stroke or retreat, every
 trajectory through that branch fails it too, so its other transit is not tried.

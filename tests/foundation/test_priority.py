@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 import time
 from pathlib import Path
+
+import pytest
 
 from common.bus import open_bus
 from tests.conftest import REPO, hairbot
@@ -34,6 +37,21 @@ def test_a_service_runs_at_its_nice_value_threads_and_group(router_env, bus_sett
     finally:
         proc.terminate()
         proc.wait(10)
+
+
+def test_a_service_in_its_callers_session_leaves_the_sessions_group_alone(tmp_path):
+    # `hairbot run` typed into a terminal shares the terminal's session: renicing that group would
+    # slow the person's shell and everything else started from it.
+    script = ("import os; from common.runtime import lower_priority; lower_priority(6); "
+              "print(os.getpriority(os.PRIO_PROCESS, 0), open('/proc/self/autogroup').read().split()[-1])")
+    leader = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60,
+                            start_new_session=True)
+    member = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60)
+    if not Path("/proc/self/autogroup").exists():
+        pytest.skip("no autogroup in this kernel")
+    assert leader.stdout.split() == ["6", "6"], leader.stderr
+    mine = Path("/proc/self/autogroup").read_text().split()[-1]
+    assert member.stdout.split() == ["6", mine], member.stderr
 
 
 def test_a_bad_priority_stops_the_service_with_the_key_named(router_env):
