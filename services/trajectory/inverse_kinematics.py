@@ -109,12 +109,31 @@ class _PathSolve:
     batch: tuple[np.ndarray, ...] | None = None
 
     def solved(self) -> _PathSolve:
-        if self.batch is not None:
-            return self
-        first, n = self.first, len(self.targets)
-        q, pos_err, rot_err, at_limit = solve_batch(self.targets, np.repeat(first[0], n, axis=0), self.tool, self.limits, self.settings)
-        q[0], pos_err[0], rot_err[0], at_limit[0] = first[0][0], first[1][0], first[2][0], first[3][0]
-        return replace(self, batch=(q, pos_err, rot_err, at_limit))
+        return self if self.batch is not None else _solve_together([self])[0]
+
+
+def _solve_together(problems: list[_PathSolve]) -> list[_PathSolve]:
+    """Step 2 of each problem (all of one path: same targets, tool, limits, settings) in one batch:
+    every pose solved from its problem's first pose's solution."""
+    head, n = problems[0], len(problems[0].targets)
+    starts = np.concatenate([np.repeat(p.first[0], n, axis=0) for p in problems])
+    solved = solve_batch(np.tile(head.targets, (len(problems), 1, 1)), starts, head.tool, head.limits, head.settings)
+    out = []
+    for j, problem in enumerate(problems):
+        batch = tuple(a[j * n : (j + 1) * n].copy() for a in solved)
+        for mine, first in zip(batch, problem.first):
+            mine[0] = first[0]  # step 1's own answer for the first pose
+        out.append(replace(problem, batch=batch))
+    return out
+
+
+def _stopped_at_first(problem: _PathSolve) -> PathIK | None:
+    """The report of a path whose very first pose fails (so `until_failure` ends there), else None."""
+    first, n = problem.first, len(problem.targets)
+    failure = _failure(first[1][0], first[2][0], first[3][0], problem.settings)
+    if failure is None or n == 1:
+        return None
+    return PathIK(np.repeat(first[0], n, axis=0), (PoseReport(0, float(first[1][0]), float(first[2][0]), failure),), problem)
 
 
 def _pose_errors(targets: np.ndarray, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -210,10 +229,8 @@ def solve_path(
     if first is None:
         first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
     problem = _PathSolve(targets, first, tool, limits, settings)
-    failure = _failure(first[1][0], first[2][0], first[3][0], settings)
-    if until_failure and failure is not None and len(targets) > 1:  # not even the first pose
-        report = PoseReport(0, float(first[1][0]), float(first[2][0]), failure)
-        return PathIK(np.repeat(first[0], len(targets), axis=0), (report,), problem)
+    if until_failure and (stopped := _stopped_at_first(problem)) is not None:  # not even the first pose
+        return stopped
     return _walk(problem.solved(), until_failure)
 
 
@@ -232,27 +249,14 @@ def solve_paths(
     settings = settings or IKSettings()
     targets = np.asarray(targets, dtype=np.float64)
     seeds = np.asarray(seeds, dtype=np.float64).reshape(-1, jm.N_JOINTS)
-    n = len(targets)
     firsts = solve_batch(np.repeat(targets[:1], len(seeds), axis=0), seeds, tool, limits, settings)
     problems = [_PathSolve(targets, tuple(a[k : k + 1] for a in firsts), tool, limits, settings) for k in range(len(seeds))]
-    out: list[PathIK | None] = [None] * len(seeds)
-    pending = []
-    for k, problem in enumerate(problems):
-        failure = _failure(firsts[1][k], firsts[2][k], firsts[3][k], settings)
-        if failure is not None and n > 1:  # not even the first pose: as solve_path reports it
-            out[k] = PathIK(np.repeat(problem.first[0], n, axis=0), (PoseReport(0, float(firsts[1][k]), float(firsts[2][k]), failure),), problem)
-        else:
-            pending.append(k)
+    out = {k: stopped for k, problem in enumerate(problems) if (stopped := _stopped_at_first(problem)) is not None}
+    pending = [k for k in range(len(problems)) if k not in out]
     if pending:
-        starts = np.concatenate([np.repeat(problems[k].first[0], n, axis=0) for k in pending])
-        q, pos_err, rot_err, at_limit = solve_batch(np.tile(targets, (len(pending), 1, 1)), starts, tool, limits, settings)
-        for j, k in enumerate(pending):
-            rows = slice(j * n, (j + 1) * n)
-            batch = tuple(a[rows].copy() for a in (q, pos_err, rot_err, at_limit))
-            first = problems[k].first
-            batch[0][0], batch[1][0], batch[2][0], batch[3][0] = first[0][0], first[1][0], first[2][0], first[3][0]
-            out[k] = _walk(replace(problems[k], batch=batch), until_failure=True)
-    return out
+        for k, solved in zip(pending, _solve_together([problems[k] for k in pending])):
+            out[k] = _walk(solved, until_failure=True)
+    return [out[k] for k in range(len(problems))]
 
 
 def finish_path(result: PathIK) -> PathIK:
