@@ -202,10 +202,13 @@ def branches(
                 yield targets, result
     seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
     continuous = ~settings.joints.bounded
-    for targets in frames:
-        first = np.repeat(targets[:1], len(seeds), axis=0)
-        with profile.stage("ik"):
-            q, pos_err, rot_err, _ = solve_batch(first, seeds, settings.tool, settings.joints, settings.ik)
+    # Both frames' first pose from every seed in one batch (the seeds' slow convergence across the
+    # joint ranges makes it the costliest IK of a plan; one batch costs little more than half).
+    with profile.stage("ik"):
+        first = np.concatenate([np.repeat(f[:1], len(seeds), axis=0) for f in frames])
+        solved = solve_batch(first, np.tile(seeds, (len(frames), 1)), settings.tool, settings.joints, settings.ik)
+    for k, targets in enumerate(frames):
+        q, pos_err, rot_err = (a[k * len(seeds) : (k + 1) * len(seeds)] for a in solved[:3])
         starts = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
         # Unwrap continuous joints toward the current state, then try the nearest distinct ones.
         starts = np.where(continuous, starts - np.round((starts - q_current) / (2 * np.pi)) * 2 * np.pi, starts)
