@@ -187,6 +187,9 @@ def bench_command(args: argparse.Namespace) -> dict:
     from playwright.sync_api import sync_playwright
 
     seconds = float(getattr(args, "seconds", 5.0))
+    clicks = int(getattr(args, "clicks", None) or CLICKS)
+    if clicks < 3:
+        raise SystemExit(f"hairbot bench ui: --clicks must be at least 3, got {clicks}")
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-ui-") as tmp, \
             SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json") as sut, _BusTap(sut.endpoint) as tap:
         deadline = time.monotonic() + 60
@@ -204,7 +207,7 @@ def bench_command(args: argparse.Namespace) -> dict:
             time.sleep(seconds)
             f1, c1, t1 = page.evaluate("window.hairbot.metrics.frames"), tap.frames, time.monotonic()
             off, _, _ = _clicks(page, [off_hair_point(tap.mask.mask)] * 5)
-            on, outcomes, picks = _clicks(page, (hair_points(tap.mask.mask, margin_px=20, rows=CLICKS // 3) * 2)[:CLICKS])
+            on, outcomes, picks = _clicks(page, (hair_points(tap.mask.mask, margin_px=20, rows=clicks // 3) * 2)[:clicks])
             browser.close()
         time.sleep(0.5)  # the last log lines
         log = Path(tmp) / "logs" / "trajectory.log"
@@ -225,7 +228,7 @@ def bench_command(args: argparse.Namespace) -> dict:
         *stages,
     ]
     notes = [
-        f"{CLICKS} clicks on the hair; what the page said: " + "; ".join(f"{v} x {k!r}" for k, v in outcomes.items()),
+        f"{clicks} clicks on the hair; what the page said: " + "; ".join(f"{v} x {k!r}" for k, v in outcomes.items()),
         "off the hair: the page and the bridge alone (nothing is sent on the bus); on the hair: also planner and trajectory",
         "the arm's answer: the trajectory service's preview, or its reason for refusing the path, on the page",
         "click times: the page's performance.now() from the click event to the end of the animation frame that drew it",
