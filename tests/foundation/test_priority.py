@@ -16,7 +16,13 @@ from tests.conftest import REPO, hairbot
 
 def _thread_nices(pid: int) -> set[int]:
     # Field 19 of /proc/PID/task/TID/stat; the command name (field 2) may hold spaces: split after it.
-    return {int(Path(t, "stat").read_text().rsplit(")", 1)[1].split()[16]) for t in Path(f"/proc/{pid}/task").iterdir()}
+    nices = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            nices.add(int(Path(task, "stat").read_text().rsplit(")", 1)[1].split()[16]))
+        except FileNotFoundError:  # a thread that ended meanwhile
+            pass
+    return nices
 
 
 def test_a_service_runs_at_its_nice_value_threads_and_group(router_env, bus_settings):
