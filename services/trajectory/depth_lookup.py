@@ -46,9 +46,9 @@ def lookup_depth(
     z[seen] = np.nanmedian(window[seen], axis=1) / 1000.0
     filled = np.zeros(len(pixels), dtype=bool)
     for i in np.flatnonzero(~seen):  # holes: grow the window
-        r, c = rows[i], cols[i]
+        row, col = rows[i], cols[i]
         for radius in range(window_radius_px + 1, max_hole_radius_px + 1):
-            patch = depth_mm[max(r - radius, 0) : r + radius + 1, max(c - radius, 0) : c + radius + 1]
+            patch = depth_mm[max(row - radius, 0) : row + radius + 1, max(col - radius, 0) : col + radius + 1]
             valid = patch[patch > 0]
             if valid.size:
                 z[i] = np.median(valid) / 1000.0
