@@ -48,15 +48,17 @@ def test_a_service_runs_at_its_nice_value_threads_and_group(router_env, bus_sett
 def test_a_service_in_its_callers_session_leaves_the_sessions_group_alone(tmp_path):
     # `hairbot run` typed into a terminal shares the terminal's session: renicing that group would
     # slow the person's shell and everything else started from it.
+    # The file is empty for a process in the kernel's root group (a session started by init, as in
+    # some CI containers): "root" stands for that group's nice value, which nothing here may change.
     script = ("import os; from common.runtime import lower_priority; lower_priority(6); "
-              "print(os.getpriority(os.PRIO_PROCESS, 0), open('/proc/self/autogroup').read().split()[-1])")
+              "print(os.getpriority(os.PRIO_PROCESS, 0), (open('/proc/self/autogroup').read().split() or ['root'])[-1])")
     leader = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60,
                             start_new_session=True)
     member = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60)
     if not Path("/proc/self/autogroup").exists():
         pytest.skip("no autogroup in this kernel")
     assert leader.stdout.split() == ["6", "6"], leader.stderr
-    mine = Path("/proc/self/autogroup").read_text().split()[-1]
+    mine = (Path("/proc/self/autogroup").read_text().split() or ["root"])[-1]
     assert member.stdout.split() == ["6", mine], member.stderr
 
 
