@@ -75,6 +75,16 @@ def lower_priority(nice: int) -> None:
             group.write(str(nice))
 
 
+def queued_ns() -> int:
+    """Nanoseconds this thread has spent ready to run but waiting for a core (Linux schedstat; 0
+    where the kernel does not say): a stage's wall time minus its CPU time, where that was the wait."""
+    try:
+        with open("/proc/thread-self/schedstat") as stat:
+            return int(stat.read().split()[1])
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
 class _Formatter(logging.Formatter):
     def __init__(self, service: str, as_json: bool):
         super().__init__()

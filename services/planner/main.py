@@ -21,13 +21,14 @@ class Settings:
     field_hz: float = spec(5.0, lo=0.1, hi=30, doc="the latest frame's orientation field is refreshed at most this often")
     max_mask_lag_s: float = spec(0.5, lo=0, hi=5, doc="a mask this much older than the frame still describes it")
     reuse_field_s: float = spec(0.5, lo=0, hi=1, doc="a click on a frame this close to the one whose field is ready is planned on that one")
+    hold_field_s: float = spec(0.3, lo=0, hi=1, doc="after a path is sent, the field refresh waits for its trajectory answer, at most this long")
     max_stroke_m: float = spec(DEFAULT_MAX_STROKE_M, lo=0.02, hi=1.0, doc="a stroke ends at this length on the hair")
 
 
 def run(ctx: ServiceContext) -> None:
     s: Settings = ctx.settings
-    desk = PlanningDesk(DeskSettings(s.history_s, s.field_hz, s.max_mask_lag_s, s.max_stroke_m, s.reuse_field_s))
-    inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request")
+    desk = PlanningDesk(DeskSettings(s.history_s, s.field_hz, s.max_mask_lag_s, s.max_stroke_m, s.reuse_field_s, s.hold_field_s))
+    inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request", "arm/trajectory")
     ctx.bus.serve_queries("path/request", inbox)
     out = ctx.bus.publisher("path/candidate")
     # The field is refreshed in a thread of its own, so a request never waits for one (25-50 ms);
@@ -53,6 +54,8 @@ def _handle(ctx: ServiceContext, desk: PlanningDesk, got: Received, out: Publish
         desk.add_frame(got.message)
     elif got.topic == "hair/mask":
         desk.add_mask(got.message)
+    elif got.topic == "arm/trajectory":
+        desk.release(got.message.path_id)
     else:
         candidate = desk.answer(got.message)
         out.put(candidate)

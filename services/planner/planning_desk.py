@@ -9,6 +9,11 @@ only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms.
 segmenter's and the refresh's delay, and with 0.25 s 7 of 24 clicks computed a field of their own
 (a throwaway script against `hairbot up`, 15 Dec). Over 0.5 s the simulated person's head moves
 3 mm (median; 95th percentile 4.5-6.4 mm, five sampled sways), so the start point moves as much.
+
+After a path is sent, refreshes wait until the trajectory service has answered it (`release`), at
+most `hold_field_s`: that answer is what the person waits for, and on a 2-core machine a refresh
+(25-50 ms of CPU) would take a core from it. The ready field stays: the hold is shorter than the
+reuse window.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ class DeskSettings:
     max_mask_lag_s: float = 0.5  # a mask computed this much before the frame still describes it
     max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
     reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
+    hold_field_s: float = 0.3  # after a path is sent, no refresh until its trajectory answer, at most this long
 
 
 Ready = tuple[RgbdFrame, int, FramePlanner]  # a frame, its mask's frame seq, the planner of both
@@ -48,6 +54,7 @@ class PlanningDesk:
         self._scratch = Scratch()  # for fields built on a request, in the caller's thread
         self._refresh_scratch = Scratch()  # for refreshes, which may run in another thread
         self._last_refresh = 0.0
+        self._held: tuple[str, float] | None = None  # (path_id, until): see the module docstring
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -82,6 +89,8 @@ class PlanningDesk:
         this desk's state, so it may run in another thread while requests are answered; hand its
         result to `install`. None when not due or already ready."""
         now = time.monotonic() if now is None else now
+        if self._held is not None and now < self._held[1]:
+            return None
         if now - self._last_refresh < 1.0 / self.s.field_hz:
             return None
         self._last_refresh = now
@@ -110,8 +119,20 @@ class PlanningDesk:
             return False
         return True
 
-    def answer(self, req: PathRequest) -> PathCandidate:
-        """A candidate for `req`: a path, or ok=False with the reason in plain words."""
+    def release(self, path_id: str) -> None:
+        """The trajectory service has answered path `path_id`: refreshes may go on."""
+        if self._held is not None and self._held[0] == path_id:
+            self._held = None
+
+    def answer(self, req: PathRequest, now: float | None = None) -> PathCandidate:
+        """A candidate for `req`: a path, or ok=False with the reason in plain words. An ok one holds
+        refreshes until `release(path_id)`, at most `hold_field_s` from `now`."""
+        candidate = self._answer(req)
+        if candidate.ok and self.s.hold_field_s > 0:
+            self._held = candidate.path_id, (time.monotonic() if now is None else now) + self.s.hold_field_s
+        return candidate
+
+    def _answer(self, req: PathRequest) -> PathCandidate:
         began = time.perf_counter()
         frame_ref = dict(frame_stamp_ns=0, frame_seq=0)
         try:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from common.runtime import ServiceContext
+from common.runtime import ServiceContext, queued_ns
 from common.wire import spec
 from services.trajectory.preview_desk import PreviewDesk
 from services.trajectory.safety_settings import SafetySettings
@@ -43,11 +43,11 @@ def run(ctx: ServiceContext) -> None:
             if not msg.accept:
                 ctx.log.info("preview %s rejected by %s", msg.trajectory_id, msg.source or "the user")
         elif msg.ok:
-            began = time.perf_counter()
+            began, queued = time.perf_counter(), queued_ns()
             preview = desk.preview(msg)
             out.put(preview)
             if desk.last_profile is not None:  # where the time went: `hairbot bench ui` reads these lines
-                ctx.log.info("path %s: answered in %.0f ms, plan %s", msg.path_id, (time.perf_counter() - began) * 1e3,
-                             desk.last_profile.summary())
+                ctx.log.info("path %s: answered in %.0f ms (waited for a core %.0f ms), plan %s", msg.path_id,
+                             (time.perf_counter() - began) * 1e3, (queued_ns() - queued) / 1e6, desk.last_profile.summary())
             if not preview.ok:
                 ctx.log.info("path %s: %s", msg.path_id, preview.reason)

@@ -16,6 +16,7 @@ bridge and the page up to the preview drawn.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import tempfile
@@ -44,20 +45,23 @@ OUTCOMES = ("Check the preview", "cannot", "No path", "did not answer", "No moti
 class _BusTap:
     """Counts camera frames and keeps the newest frame and hair mask; keeps the stamps and ids of
     every path request, path candidate and trajectory preview (`stamps`: topic -> request_id ->
-    (stamp_ns, path_id, ok)). One thread per inbox, so frames never delay the commands."""
+    (stamp_ns, path_id, ok)). One thread per inbox, so frames never delay the commands. The streams
+    have a session of their own, closed by `close_streams` before the clicks: decoding 30 frames a
+    second here would take a share of the cores that the services under test then lack."""
 
     def __init__(self, endpoint: str):
         self.endpoint, self.frames, self.frame, self.mask = endpoint, 0, None, None
         self.stamps: dict[str, dict[str, tuple[int, str, bool]]] = {"path/request": {}, "path/candidate": {}, "arm/trajectory": {}}
-        self._stop = threading.Event()
+        self._stop, self._stop_streams = threading.Event(), threading.Event()
+        self._streams_cm = None
 
     def __enter__(self) -> Self:
-        self._cm = open_bus(BusSettings(connect=[self.endpoint]), "bench_ui", alive=False)
-        bus = self._cm.__enter__()
-        streams, commands = bus.inbox("camera/rgbd", "hair/mask"), bus.inbox(*self.stamps)
+        settings = BusSettings(connect=[self.endpoint])
+        self._cm, self._streams_cm = open_bus(settings, "bench_ui", alive=False), open_bus(settings, "bench_ui_streams", alive=False)
+        commands, streams = self._cm.__enter__().inbox(*self.stamps), self._streams_cm.__enter__().inbox("camera/rgbd", "hair/mask")
 
         def watch_streams() -> None:
-            while not self._stop.is_set():
+            while not self._stop_streams.is_set():
                 got = streams.get(timeout=0.05)
                 if got is None:
                     continue
@@ -77,10 +81,18 @@ class _BusTap:
             thread.start()
         return self
 
+    def close_streams(self) -> None:
+        """Stop taking frames and masks (`frames`, `frame` and `mask` keep their last values)."""
+        if self._streams_cm is not None:
+            self._stop_streams.set()
+            self._threads[0].join(2)
+            self._streams_cm.__exit__(None, None, None)
+            self._streams_cm = None
+
     def __exit__(self, *exc) -> None:
+        self.close_streams()
         self._stop.set()
-        for thread in self._threads:
-            thread.join(2)
+        self._threads[1].join(2)
         self._cm.__exit__(*exc)
 
 
@@ -96,6 +108,8 @@ def _compose_cost(frame, mask, repeats: int = 60) -> list[float]:
 def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]], dict[str, int], list[dict]]:
     """Click each point; the page's times to its first answer, the path and the preview, what it
     said, and per click its metrics with `click_epoch_ms` (the click on the Unix clock)."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     times: dict[str, list[float]] = {"t_answer": [], "t_path": [], "t_verdict": [], "t_preview": []}
     outcomes: dict[str, int] = {}
     picks = []
@@ -105,11 +119,12 @@ def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]]
         click_id = f"c{page.evaluate('Object.keys(window.hairbot.metrics.picks).length') + 1}"
         click_pixel(page, x, y)
         page.wait_for_function(f"(window.hairbot.metrics.picks['{click_id}'] || {{}}).t_answer !== undefined", timeout=15_000)
-        deadline = time.monotonic() + 15
-        text = ""
-        while time.monotonic() < deadline and not any(w in text for w in OUTCOMES):
-            time.sleep(0.02)
-            text = page.locator("#notice").inner_text()
+        # Waited for in the page (checked every animation frame): polling from here would cost the
+        # cores a round trip through the Playwright driver 50 times a second.
+        with contextlib.suppress(PlaywrightTimeout):
+            page.wait_for_function("(words) => words.some((w) => document.getElementById('notice').textContent.includes(w))",
+                                   arg=list(OUTCOMES), timeout=15_000)
+        text = page.locator("#notice").inner_text()
         page.wait_for_timeout(100)  # the drawing after the message
         m = page.evaluate(f"window.hairbot.metrics.picks['{click_id}'] || {{}}")
         picks.append({**m, "click_epoch_ms": origin_ms + m.get("t_click", float("nan"))})
@@ -123,16 +138,17 @@ def _clicks(page, points: list[tuple[int, int]]) -> tuple[dict[str, list[float]]
     return times, outcomes, picks
 
 
-_PLAN_LINE = re.compile(r"path (\S+): answered in (\d+) ms, plan (\d+) ms \((.*)\); CPU (\d+) ms;")
+_PLAN_LINE = re.compile(r"path (\S+): answered in (\d+) ms \(waited for a core (\d+) ms\), plan (\d+) ms \((.*)\); CPU (\d+) ms;")
 
 
 def _plan_log(log_path: Path) -> dict[str, dict[str, float]]:
-    """path_id -> {"answer": ms, "plan": ms, "plan CPU": ms, stage: ms} from the trajectory service's log."""
+    """path_id -> {"answer": ms, "waited for a core": ms, "plan": ms, "plan CPU": ms, stage: ms} from
+    the trajectory service's log."""
     found = {}
     for match in _PLAN_LINE.finditer(log_path.read_text(errors="replace") if log_path.exists() else ""):
-        stages = {name: float(ms) for name, ms in re.findall(r"(\w+) (\d+) ms/\d+", match.group(4))}
-        found[match.group(1)] = {"answer": float(match.group(2)), "plan": float(match.group(3)),
-                                 "plan CPU": float(match.group(5)), **stages}
+        stages = {name: float(ms) for name, ms in re.findall(r"(\w+) (\d+) ms/\d+", match.group(5))}
+        found[match.group(1)] = {"answer": float(match.group(2)), "waited for a core": float(match.group(3)),
+                                 "plan": float(match.group(4)), "plan CPU": float(match.group(6)), **stages}
     return found
 
 
@@ -159,7 +175,7 @@ def _breakdown(picks: list[dict], stamps: dict[str, dict], plans: dict[str, dict
         add("planner: path/request to path/candidate made", (t_candidate - t_request) / 1e6)
         add(f"trajectory: path/candidate to {kind} made", (t_answer - t_candidate) / 1e6)
         for name, ms in plans.get(path_id, {}).items():
-            add(f"trajectory: {name} (service log)" if name in ("answer", "plan", "plan CPU") else f"trajectory: {name} (plan stage)", ms)
+            add(f"trajectory: {name} (service log)" if name in ("answer", "waited for a core", "plan", "plan CPU") else f"trajectory: {name} (plan stage)", ms)
         add(f"bus + bridge + page: {kind} made to drawn", (click_ns + m["t_verdict"] * 1e6 - t_answer) / 1e6)
     return [{"measure": f"{kind}s: {name}", **percentiles_ms(values)} for name, values in stages.items()]
 
@@ -206,8 +222,11 @@ def bench_command(args: argparse.Namespace) -> dict:
             f0, c0, t0 = page.evaluate("window.hairbot.metrics.frames"), tap.frames, time.monotonic()
             time.sleep(seconds)
             f1, c1, t1 = page.evaluate("window.hairbot.metrics.frames"), tap.frames, time.monotonic()
-            off, _, _ = _clicks(page, [off_hair_point(tap.mask.mask)] * 5)
-            on, outcomes, picks = _clicks(page, (hair_points(tap.mask.mask, margin_px=20, rows=clicks // 3) * 2)[:clicks])
+            off_points = [off_hair_point(tap.mask.mask)] * 5
+            on_points = (hair_points(tap.mask.mask, margin_px=20, rows=clicks // 3) * 2)[:clicks]
+            tap.close_streams()
+            off, _, _ = _clicks(page, off_points)
+            on, outcomes, picks = _clicks(page, on_points)
             browser.close()
         time.sleep(0.5)  # the last log lines
         log = Path(tmp) / "logs" / "trajectory.log"

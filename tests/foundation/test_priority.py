@@ -66,3 +66,23 @@ def test_a_bad_priority_stops_the_service_with_the_key_named(router_env):
     env = dict(router_env, HAIRBOT__PRIORITY__SEGMENTER="-5")
     done = subprocess.run(hairbot("run", "segmenter"), cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and "priority" in done.stderr and "segmenter" in done.stderr, done.stderr
+
+
+def test_queued_time_is_the_time_a_thread_waited_for_a_core():
+    if not Path("/proc/thread-self/schedstat").exists():
+        pytest.skip("no schedstat in this kernel")
+    # A busy process beside this one on the same core: about half of this thread's wall time is then
+    # spent waiting for that core.
+    cpu = min(os.sched_getaffinity(0))
+    script = (f"import os, time\nos.sched_setaffinity(0, {{{cpu}}})\nfrom common.runtime import queued_ns\n"
+              "q, t = queued_ns(), time.perf_counter()\nwhile time.perf_counter() - t < 0.6: pass\n"
+              "print((queued_ns() - q) / 1e9, time.perf_counter() - t)")
+    rival = subprocess.Popen([sys.executable, "-c", f"import os; os.sched_setaffinity(0, {{{cpu}}})\nwhile True: pass"])
+    try:
+        time.sleep(0.2)
+        done = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True, text=True, timeout=60)
+    finally:
+        rival.kill()
+        rival.wait()
+    queued_s, wall_s = (float(v) for v in done.stdout.split())
+    assert 0.2 * wall_s < queued_s < wall_s, done.stdout

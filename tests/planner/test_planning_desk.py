@@ -111,6 +111,28 @@ def test_a_request_is_answered_on_the_ready_field_while_the_next_is_being_built(
     assert desk.refresh_job(now=time.monotonic() + 3) is None, "the latest frame's field is ready: nothing to do"
 
 
+def test_refreshes_wait_for_the_sent_paths_trajectory_answer(scene):
+    desk = PlanningDesk(DeskSettings(field_hz=1000.0, hold_field_s=0.3))
+    desk.add_frame(frame(scene, 20, T0))
+    desk.add_mask(mask_of(scene, 20, T0))
+    assert desk.refresh()
+    desk.add_frame(frame(scene, 21, T0 + 100_000_000))
+    desk.add_mask(mask_of(scene, 21, T0 + 100_000_000))
+    now = time.monotonic() + 1
+    sent = desk.answer(PathRequest(request_id="click", x=320, y=100, frame_seq=21), now=now)
+    assert sent.ok
+    assert desk.refresh_job(now=now + 0.1) is None, "held: the trajectory service is planning this path"
+    desk.release("another path")
+    assert desk.refresh_job(now=now + 0.1) is None, "only that path's answer ends the hold"
+    desk.release(sent.path_id)
+    assert desk.refresh_job(now=now + 0.1) is not None, "answered: frame 21's field is due"
+    desk.answer(PathRequest(request_id="again", x=320, y=100, frame_seq=21), now=now + 0.2)
+    assert desk.refresh_job(now=now + 0.45) is None
+    assert desk.refresh_job(now=now + 0.55) is not None, "no answer: the hold ends after hold_field_s"
+    refused = desk.answer(PathRequest(request_id="off", x=5, y=5, frame_seq=21), now=now + 0.6)
+    assert not refused.ok and desk.refresh_job(now=now + 0.7) is not None, "no path sent: nothing to wait for"
+
+
 def test_reasons_instead_of_silence(scene):
     desk = PlanningDesk(DeskSettings(history_s=1.0))
     assert "no camera frame" in desk.answer(PathRequest(request_id="a", x=1, y=1)).reason

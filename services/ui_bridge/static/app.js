@@ -6,6 +6,10 @@ import {Scanner} from "./scanning.js";
 const PING_MS = 100;
 const LOST_AFTER_MS = 1000;   // no pong for this long: the bridge is not answering
 const $ = (id) => document.getElementById(id);
+// The page's messages come 30 times a second or more (arm state, pongs); writing the DOM only where
+// a value changed keeps Chromium from laying out and compositing the page again for nothing.
+function setText(id, text) { const el = $(id); if (el.textContent !== text) el.textContent = text; }
+function setClass(id, name) { const el = $(id); if (el.className !== name) el.className = name; }
 
 const metrics = {frames: 0, fps: 0, mask: false, picks: {}};   // read by the browser tests and the benchmark
 window.hairbot = {metrics};
@@ -83,6 +87,7 @@ async function onFrame(buffer) {
 }
 
 function onText(msg) {
+  if (msg.type === "pong") return;   // heard (lastHeard): nothing on the page changes
   if (msg.type === "session") session = msg;
   else if (msg.type === "services") services = msg;
   else if (msg.type === "arm") arm = msg;
@@ -104,25 +109,24 @@ function render() {
   const live = connected && session;
   const pickBlocked = services ? services.blocked.pick : "";
   const acceptBlocked = services ? services.blocked.accept : "";
-  if (session) {
-    $("notice").textContent = session.notice;
-    $("notice").className = `notice level-${session.level}`;
-  }
   if (!connected) {
-    $("notice").textContent = "Connection to the robot lost: nothing can be picked or accepted until it is back.";
-    $("notice").className = "notice level-error";
+    setText("notice", "Connection to the robot lost: nothing can be picked or accepted until it is back.");
+    setClass("notice", "notice level-error");
+  } else if (session) {
+    setText("notice", session.notice);
+    setClass("notice", `notice level-${session.level}`);
   }
   $("view").setAttribute("aria-disabled", String(!live || !!pickBlocked || session.running));  // a click still says why
   $("accept").disabled = !(live && session.phase === "review" && !acceptBlocked);
   $("another").disabled = !(live && (session.phase === "review" || session.phase === "planning"));
-  $("blocked").textContent = [pickBlocked, session && session.phase === "review" ? acceptBlocked : ""].filter(Boolean).join(" ");
-  $("stop-extra").textContent = services ? services.stop_note : "";
+  setText("blocked", [pickBlocked, session && session.phase === "review" ? acceptBlocked : ""].filter(Boolean).join(" "));
+  setText("stop-extra", services ? services.stop_note : "");
   const p = session && session.preview;
-  $("p-duration").textContent = p ? `${p.duration_s.toFixed(1)} s` : "-";
-  $("p-speed").textContent = p ? `${p.peak_comb_speed.toFixed(3)} m/s (${(p.peak_comb_speed * 100).toFixed(1)} cm/s)` : "-";
+  setText("p-duration", p ? `${p.duration_s.toFixed(1)} s` : "-");
+  setText("p-speed", p ? `${p.peak_comb_speed.toFixed(3)} m/s (${(p.peak_comb_speed * 100).toFixed(1)} cm/s)` : "-");
   // 0 means the planner made no force estimate: say so rather than promise a force-free stroke.
   const force = p && p.expected_force_n > 0 ? `${p.expected_force_n.toFixed(1)} N` : "not estimated";
-  $("p-force").textContent = p ? force + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-";
+  setText("p-force", p ? force + (p.unreachable ? `, ${p.unreachable} points out of reach` : "") : "-");
   renderArm();
   renderServices();
   const stroke = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id;
@@ -134,25 +138,28 @@ function renderArm() {
   if (!arm) return;
   const bar = $("force-bar");
   if (!arm.known) {
-    $("arm-status").textContent = arm.age_s === null ? "no word from the arm yet" : `no word from the arm for ${arm.age_s} s`;
-    $("arm-force").textContent = "-";
-    bar.style.width = "0";
+    setText("arm-status", arm.age_s === null ? "no word from the arm yet" : `no word from the arm for ${arm.age_s} s`);
+    setText("arm-force", "-");
+    if (bar.style.width !== "0px") bar.style.width = "0px";
   } else {
-    $("arm-status").textContent = `${arm.status} (${arm.backend === "sim" ? "simulated arm" : "JACO arm"})`;
+    setText("arm-status", `${arm.status} (${arm.backend === "sim" ? "simulated arm" : "JACO arm"})`);
     const giving = arm.yield_mm >= 1 ? `, comb giving way ${arm.yield_mm.toFixed(0)} mm` : "";
-    $("arm-force").textContent = `${arm.force_n.toFixed(1)} N (limit ${arm.force_limit_n.toFixed(1)} N${giving})`;
-    const share = Math.min(arm.force_n / arm.force_limit_n, 1);
-    bar.style.width = `${share * 100}%`;
-    bar.className = "meter-fill" + (share > 0.8 ? " high" : "");
-    $("progress").value = session && arm.trajectory_id === session.stroke_id ? arm.progress : 0;
+    setText("arm-force", `${arm.force_n.toFixed(1)} N (limit ${arm.force_limit_n.toFixed(1)} N${giving})`);
+    const share = Math.min(arm.force_n / arm.force_limit_n, 1), width = `${(share * 100).toFixed(1)}%`;
+    if (bar.style.width !== width) bar.style.width = width;
+    setClass("force-bar", "meter-fill" + (share > 0.8 ? " high" : ""));
+    const progress = session && arm.trajectory_id === session.stroke_id ? arm.progress : 0;
+    if ($("progress").value !== progress) $("progress").value = progress;
   }
   const e = arm.last_event;
   const reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.event !== "started" && e.event !== "done" && e.reason;
-  $("arm-reason").textContent = reason ? `Last stop: ${reason}` : "";
+  setText("arm-reason", reason ? `Last stop: ${reason}` : "");
 }
 
+let servicesShown = null;
 function renderServices() {
-  if (!services) return;
+  if (!services || services === servicesShown) return;   // rebuilt only for a new services message
+  servicesShown = services;
   const list = $("services");
   list.replaceChildren(...services.services.map((s) => {
     const li = document.createElement("li");

@@ -45,7 +45,9 @@ export class CameraView {
   }
 
   setPlan(path, comb, durationS, armComb, request) {
-    const previewChanged = JSON.stringify(comb) !== JSON.stringify(this.comb);
+    // The same objects until the next session (or, while a stroke runs, arm) message: nothing to redraw.
+    if (path === this.path && comb === this.comb && armComb === this.armComb && request === this.request) return;
+    const previewChanged = comb !== this.comb && JSON.stringify(comb) !== JSON.stringify(this.comb);
     this.path = path;
     this.comb = comb;
     this.combDuration = durationS || 0;
