@@ -65,7 +65,7 @@ def press(q_from: np.ndarray, poses: np.ndarray, limits: SafetyLimits, tool: jm.
     """From q_from to the first of `poses`, then along them (a press into the head): the first arm
     configuration whose trajectory passes `limits`; ValueError if none does."""
     settings = PlannerSettings(tool=tool, joints=limits.joints)
-    for targets, ik in branches(poses, np.asarray(q_from, np.float64), settings):
+    for targets, ik, _ in branches(poses, np.asarray(q_from, np.float64), settings):
         if not ik.reachable:
             break
         trajectory = time_trajectory([np.array([q_from, ik.q[0]]), ik.q], tool, limits.joints)

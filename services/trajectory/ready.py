@@ -114,6 +114,10 @@ class ReadyCache:
         self._entries: list[tuple[bytes, np.ndarray, np.ndarray, np.ndarray | None]] = []  # key, q, outward, answer
         self.computed = 0  # how many lookups had to search (the rest were answered from the cache)
         self._moves: dict[bytes, tuple[np.ndarray, ...]] = {}
+        self._wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # q_current, outward, first pose's joints
+
+    def _near(self, q: np.ndarray, normal: np.ndarray, q_current: np.ndarray, n: np.ndarray) -> bool:
+        return bool(np.max(np.abs(q - q_current)) <= self.max_joint_rad and normal @ n >= np.cos(self.max_angle_rad))
 
     def configuration(
         self, outward: np.ndarray, q_current: np.ndarray, safety: SafetyLimits, seeds: np.ndarray, tool: jm.Tool,
@@ -124,13 +128,27 @@ class ReadyCache:
         n = np.asarray(outward, dtype=np.float64) / np.linalg.norm(outward)
         key = pickle.dumps((safety, np.asarray(seeds, dtype=np.float64), tool, ik, timing))
         for i, (k, q, normal, answer) in enumerate(self._entries):
-            if k == key and np.max(np.abs(q - q_current)) <= self.max_joint_rad and normal @ n >= np.cos(self.max_angle_rad):
+            if k == key and self._near(q, normal, q_current, n):
                 self._entries.append(self._entries.pop(i))  # most recently used last
                 return answer
         answer = ready_configuration(outward, q_current, safety, np.vstack([q_current, seeds]), tool, ik, timing)
         self.computed += 1
         self._entries = (self._entries + [(key, q_current.copy(), n, answer)])[-self.size :]
         return answer
+
+    def remember_win(self, outward: np.ndarray, q_current: np.ndarray, q_first: np.ndarray) -> None:
+        """A plan on this side from (nearly) these joints won on a branch the current state's IK did
+        not reach, its first pose at q_first: the next click's IK tries it before the ready
+        configuration and the fallback seeds (nearby strokes on one side share a branch)."""
+        n = np.asarray(outward, dtype=np.float64) / np.linalg.norm(outward)
+        self._wins = [w for w in self._wins if np.max(np.abs(w[2] - q_first)) > 0.2] + [(np.array(q_current, float), n, np.array(q_first, float))]
+        self._wins = self._wins[-self.size :]
+
+    def wins(self, outward: np.ndarray, q_current: np.ndarray, most: int = 2) -> tuple[np.ndarray, ...]:
+        """Up to `most` remembered first-pose joints for this side and these joints, newest first."""
+        n = np.asarray(outward, dtype=np.float64) / np.linalg.norm(outward)
+        near = [q_first for q, normal, q_first in reversed(self._wins) if self._near(q, normal, np.asarray(q_current, float), n)]
+        return tuple(near[:most])
 
     def move(self, q_current: np.ndarray, ready: np.ndarray, tool: jm.Tool, joints: jm.JointLimits,
              timing: TimingSettings) -> tuple[np.ndarray, ...]:

@@ -9,10 +9,13 @@ Choosing the arm configuration ("branch"): a 6-joint arm reaches most poses in s
 the frame turned by pi (`comb_poses.turned_half`). IK seeded from the arm's current state picks
 the branch nearest to it; it is kept if the whole path is reachable and the Jacobian's smallest
 singular value stays above `min_singular_value` along it (away from the wrist singularity, where
-joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the ready configuration
-of this side of the head (`ready.py`) seeds the IK, then a fixed set of seeds spread over the
-joint ranges (continuous joints unwrapped toward the current state), and then the reachable but
-poorly conditioned branches, best conditioned first. Each reachable branch is timed and
+joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the first poses of the
+branches that won this side's earlier plans from the same rest position seed the IK (remembered
+in the `ReadyCache`: nearby strokes on one side share a branch, and finding it again from the
+seeds was the costliest IK of a plan), then the ready configuration of this side of the head
+(`ready.py`), then a fixed set of seeds spread over the joint ranges (continuous joints unwrapped
+toward the current state), and then the reachable but poorly conditioned branches, best
+conditioned first. Each reachable branch is timed and
 validated in turn, first with a straight joint move from the current state to the approach, then
 (if that leaves the workspace box or crosses the head) through the ready configuration; the
 first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s)
@@ -152,8 +155,10 @@ def branches(
     preferred: Callable[[], tuple[np.ndarray, ...]] = tuple,
     profile: PlanProfile | None = None,
     unreachable: list[tuple[np.ndarray, PathIK]] | None = None,
-) -> Iterator[tuple[np.ndarray, PathIK]]:
-    """Reachable candidate (targets, IK) pairs, best first; see the module docstring.
+    remembered: tuple[np.ndarray, ...] = (),
+) -> Iterator[tuple[np.ndarray, PathIK, str]]:
+    """Reachable candidate (targets, IK, origin) triples, best first; see the module docstring.
+    `origin`: where the branch's IK started ("current", "remembered", "ready", "seed").
 
     Yields reachable, well-conditioned branches from the current state, then from the seeds that
     `preferred()` returns (called only once the current state's branches are used up: the ready
@@ -164,7 +169,7 @@ def branches(
     """
     profile = profile or PlanProfile()
     frames = (poses, turned_half(poses))
-    weak: list[tuple[float, np.ndarray, PathIK]] = []
+    weak: list[tuple[float, np.ndarray, PathIK, str]] = []
     unreachable = [] if unreachable is None else unreachable
 
     def first_poses(start: np.ndarray) -> list[tuple[np.ndarray, ...]]:
@@ -189,17 +194,18 @@ def branches(
         if conditioning >= settings.min_singular_value:
             profile.ik_log.append(f"{origin}: offered")
             return result
-        weak.append((conditioning, targets, result))
+        weak.append((conditioning, targets, result, origin))
         profile.ik_log.append(f"{origin}: weak")
         return None
 
     for targets, first in zip(frames, first_poses(q_current)):
         if result := solve(targets, q_current, "current", first):
-            yield targets, result
-    for start in preferred():
-        for targets, first in zip(frames, first_poses(start)):
-            if result := solve(targets, start, "ready", first):
-                yield targets, result
+            yield targets, result, "current"
+    for origin, starts in (("remembered", lambda: remembered), ("ready", preferred)):
+        for start in starts():
+            for targets, first in zip(frames, first_poses(start)):
+                if result := solve(targets, start, origin, first):
+                    yield targets, result, origin
     seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
     continuous = ~settings.joints.bounded
     # Both frames' first pose from every seed in one batch (the seeds' slow convergence across the
@@ -226,9 +232,9 @@ def branches(
             results = solve_paths(targets, np.array(distinct), settings.tool, settings.joints, settings.ik)
         for result in results:
             if result := judged(targets, result, "seed"):
-                yield targets, result
-    for _, targets, result in sorted(weak, key=lambda item: -item[0]):
-        yield targets, result
+                yield targets, result, "seed"
+    for _, targets, result, origin in sorted(weak, key=lambda item: -item[0]):
+        yield targets, result, origin
 
 
 def closest_unreachable(
@@ -283,12 +289,13 @@ def plan_poses(
     ready = ready if ready is not None else ReadyCache()
     profile = profile or PlanProfile()
     pieces: dict[bytes, tuple[np.ndarray, ...]] = {}
+    outward = -comb.poses[0, :3, 2]  # the side of the head: the hair plane's normal, as every comb pose faces
 
     @functools.cache
     def ready_seeds() -> tuple[np.ndarray, ...]:
         """The ready configuration of this side of the head (ready.py), or nothing; on first use."""
         with profile.stage("ready"):
-            found = ready.configuration(-comb.poses[0, :3, 2], q_current, safety,
+            found = ready.configuration(outward, q_current, safety,
                                         fallback_seeds(settings.fallback_seeds, settings.joints),
                                         settings.tool, settings.ik, settings.timing)
         return () if found is None else (found,)
@@ -324,7 +331,8 @@ def plan_poses(
         if best is None or len(plan.violations) < len(best.violations):
             best = plan
 
-    for targets, ik in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable):
+    for targets, ik, origin in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable,
+                                        ready.wins(outward, q_current)):
         profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)
         q, stroke = ik.q, comb.stroke
@@ -352,6 +360,8 @@ def plan_poses(
             if plan.ok:
                 profile.won = attempt
                 profile.attempts.append(attempt + ": ok")
+                if origin != "current":
+                    ready.remember_win(outward, q_current, q[0])
                 return plan
             # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
             tail_start = len(trajectory.q) - tail_samples

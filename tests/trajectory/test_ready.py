@@ -88,3 +88,14 @@ def test_the_cached_move_to_the_ready_pose_is_the_timed_move():
     assert cache.move(jm.HOME_Q, q, SETTINGS.tool, SETTINGS.joints, SETTINGS.timing) is move
     expected = time_trajectory([np.array([jm.HOME_Q, q])], SETTINGS.tool, SETTINGS.joints, SETTINGS.timing)
     np.testing.assert_array_equal(move[0], expected.q)
+
+
+def test_remembered_wins_are_per_side_and_per_rest_position_newest_first():
+    cache, side, other_side = ReadyCache(), np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    a, b = jm.HOME_Q + 0.5, jm.HOME_Q - 0.5
+    cache.remember_win(side, jm.HOME_Q, a)
+    cache.remember_win(side, jm.HOME_Q, b)
+    cache.remember_win(side, jm.HOME_Q, a + 0.01)  # the same branch again: it replaces the older entry
+    np.testing.assert_array_equal(np.array(cache.wins(side, jm.HOME_Q)), [a + 0.01, b])
+    assert cache.wins(other_side, jm.HOME_Q) == () and cache.wins(side, jm.HOME_Q + 0.1) == ()
+    assert len(cache.wins(side, jm.HOME_Q, most=1)) == 1

@@ -128,3 +128,22 @@ def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit()
         assert validate(plan.trajectory.times, plan.trajectory.q, PlannerSettings().tool, with_body, jm.HOME_Q) == []
     else:
         assert ViolationKind.BODY_KEEP_OUT in {v.kind for v in plan.violations}
+
+
+def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration():
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    plane = fit_hair_plane(depth, depth > 0, hs.KINECT_K)
+
+    def request(start, end):
+        return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
+
+    cache = ReadyCache()
+    first = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY, ready=cache)
+    assert first.ok and "ready: offered" in first.profile.ik_log  # not reached from HOME: remembered
+    nearby = request((0.5, -0.5, 0.5), (0.7, -0.6, 0.0))
+    second = plan_stroke(*nearby, jm.HOME_Q, SAFETY, ready=cache)
+    assert second.ok and second.profile.ik_log[-1] == "remembered: offered", second.profile.ik_log
+    alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY)
+    assert "remembered" not in " ".join(alone.profile.ik_log)
+    np.testing.assert_allclose(second.ik.q, alone.ik.q, atol=1e-5)  # here the same branch either way
