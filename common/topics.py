@@ -46,7 +46,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           "A start point to plan from. Also served as a Zenoh query on the same key (reply: PathCandidate)."),
     Topic("path/candidate", m.PathCandidate, QoS.COMMAND, ("planner",), ("trajectory", "ui_bridge"),
           "A planned pixel path, or the reason there is none."),
-    Topic("arm/trajectory", m.TrajectoryPreview, QoS.COMMAND, ("trajectory",), ("arm_jaco", "ui_bridge"),
+    Topic("arm/trajectory", m.TrajectoryPreview, QoS.COMMAND, ("trajectory",), ("arm_jaco", "ui_bridge", "planner"),
           "The preview of what the arm would do; nothing moves until a Decision names its id and hash."),
     Topic("arm/decision", m.Decision, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco", "trajectory"),
           "Accept or reject a preview."),
