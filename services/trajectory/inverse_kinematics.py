@@ -263,7 +263,18 @@ def finish_path(result: PathIK) -> PathIK:
     """A path that solve_path stopped at its first failure (`until_failure`), walked to its end,
     as solve_path without until_failure would have solved it, but without solving its batch again;
     a complete path as it is."""
-    return result if result.problem is None else _walk(result.problem.solved(), until_failure=False)
+    return finish_paths([result])[0]
+
+
+def finish_paths(results: list[PathIK]) -> list[PathIK]:
+    """`finish_path` of each; the batches not yet solved (paths stopped at their first pose) are
+    solved together, one batch per target path, as `solve_paths` does."""
+    unsolved: dict[bytes, list[_PathSolve]] = {}
+    for r in results:
+        if r.problem is not None and r.problem.batch is None:
+            unsolved.setdefault(r.problem.targets.tobytes(), []).append(r.problem)
+    solved = {id(p): done for group in unsolved.values() for p, done in zip(group, _solve_together(group))}
+    return [r if r.problem is None else _walk(solved.get(id(r.problem), r.problem), until_failure=False) for r in results]
 
 
 def _walk(problem: _PathSolve, until_failure: bool) -> PathIK:

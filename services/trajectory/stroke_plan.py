@@ -48,7 +48,7 @@ import numpy as np
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_path, solve_batch, solve_path, solve_paths
+from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_path, solve_paths
 from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache
 from services.trajectory.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
@@ -242,16 +242,13 @@ def closest_unreachable(
 ) -> tuple[np.ndarray, PathIK]:
     """Of `branches`' unreachable attempts (targets, IK stopped at the first failure), the one with
     the fewest failed poses (the first among equals), walked to the end: the report of a stroke no
-    branch reaches. Each attempt's batch solve is reused, not repeated (`finish_path`)."""
-    profile = profile or PlanProfile()
-    best: tuple[np.ndarray, PathIK] | None = None
-    for targets, stopped in attempts:
-        with profile.stage("ik"):
-            result = finish_path(stopped)
-        if best is None or len(result.failures) < len(best[1].failures):
-            best = targets, result
-    assert best is not None, "no attempt to report on"
-    return best
+    branch reaches. Each attempt's batch solve is reused, not repeated, and those not yet solved
+    are solved together (`finish_paths`)."""
+    assert attempts, "no attempt to report on"
+    with (profile or PlanProfile()).stage("ik"):
+        finished = finish_paths([stopped for _, stopped in attempts])
+    best = min(range(len(attempts)), key=lambda k: len(finished[k].failures))  # the first among equals
+    return attempts[best][0], finished[best]
 
 
 def plan_stroke(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.trajectory import jaco_model as jm
-from services.trajectory.inverse_kinematics import IKFailure, IKSettings, finish_path, solve_batch, solve_path
+from services.trajectory.inverse_kinematics import IKFailure, IKSettings, finish_path, finish_paths, solve_batch, solve_path
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()
@@ -76,6 +76,19 @@ def test_a_path_stopped_at_its_first_failure_finishes_as_if_solved_whole():
     stopped = solve_path(far, seed, TOOL, until_failure=True)
     assert len(stopped.reports) == 1
     assert finish_path(stopped).reports == solve_path(far, seed, TOOL).reports
+
+
+def test_paths_finished_together_are_each_as_if_finished_alone():
+    targets = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
+    targets[:2, :3, 3] += [1.5, 0.0, 0.0]  # not even the first pose: their batches are solved when finishing
+    other = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
+    other[10:13, :3, 3] += [1.5, 0.0, 0.0]
+    seeds = _smooth_joint_path(30)[[0, 5, 9]]
+    stopped = [solve_path(t, s, TOOL, until_failure=True) for t in (targets, other) for s in seeds]
+    together = finish_paths(stopped)
+    for alone, mine in zip((finish_path(s) for s in stopped), together):
+        assert [(r.index, r.failure) for r in mine.reports] == [(r.index, r.failure) for r in alone.reports]
+        np.testing.assert_allclose(mine.q, alone.q, atol=1e-10)  # batching changes only rounding
 
 
 def test_joint_limit_is_named_when_it_blocks_the_target():
