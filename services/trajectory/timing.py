@@ -91,9 +91,12 @@ class TimedTrajectory:
 
 def densify(q: np.ndarray, max_step_rad: float = 0.02) -> np.ndarray:
     """Waypoints (K, 6) with joint-space points inserted so that no joint steps over max_step_rad."""
-    counts = np.maximum(1, np.ceil(np.max(np.abs(np.diff(q, axis=0)), axis=1) / max_step_rad).astype(int))
-    parts = [q[k] + (q[k + 1] - q[k]) * (np.arange(n) / n)[:, None] for k, n in enumerate(counts)]
-    return np.vstack(parts + [q[-1:]])
+    steps = np.diff(q, axis=0)
+    counts = np.maximum(1, np.ceil(np.max(np.abs(steps), axis=1) / max_step_rad).astype(int))
+    # Point j of the n between waypoints k and k+1 is q[k] + (q[k+1] - q[k]) * j / n, all at once.
+    k, n = np.repeat(np.arange(len(counts)), counts), np.repeat(counts, counts)
+    j = np.arange(len(k)) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.vstack([q[k] + steps[k] * (j / n)[:, None], q[-1:]])
 
 
 def _min_ratio(numerator: np.ndarray, denominator: np.ndarray) -> float:
