@@ -163,29 +163,36 @@ def solve_batch(
     rot_err = np.full(len(q), np.inf)
     checkpoint = np.full(len(q), np.inf)  # weighted error `stall_window` iterations ago
     eye = np.eye(6)
+    # The active poses' own arrays (q_a, goal) are kept compact and shrunk only when some finish:
+    # at the sizes IK sees, numpy's per-call overhead, not arithmetic, is most of an iteration.
+    q_a, goal = q.copy(), targets
     for iteration in range(settings.max_iterations + 1):
-        J, poses = jm.jacobian(q[active], tool)
-        dp, dr = _pose_errors(targets[active], poses)
-        pos_err[active] = np.sqrt(np.einsum("ij,ij->i", dp, dp))
-        rot_err[active] = np.sqrt(np.einsum("ij,ij->i", dr, dr))
-        done = (pos_err[active] < settings.converged_position_m) & (rot_err[active] < settings.converged_orientation_rad)
+        J, poses = jm.jacobian(q_a, tool)
+        dp, dr = _pose_errors(goal, poses)
+        pe, re = np.sqrt(np.einsum("ij,ij->i", dp, dp)), np.sqrt(np.einsum("ij,ij->i", dr, dr))
+        pos_err[active], rot_err[active] = pe, re
+        done = (pe < settings.converged_position_m) & (re < settings.converged_orientation_rad)
         if iteration % settings.stall_window == 0:
-            now = np.hypot(pos_err[active], settings.orientation_weight_m_per_rad * rot_err[active])
+            now = np.hypot(pe, settings.orientation_weight_m_per_rad * re)
             done |= now > (1.0 - settings.stall_fraction) * checkpoint[active]
             checkpoint[active] = now
-        active = active[~done]
-        if active.size == 0:
-            break
-        keep = ~done
-        Jw = J[keep] * weight[None, :, None]
-        error = (np.concatenate([dp[keep], dr[keep]], axis=1) * weight)[..., None]
+        if done.any():
+            q[active] = q_a
+            keep = ~done
+            active, q_a, goal, J, dp, dr = active[keep], q_a[keep], goal[keep], J[keep], dp[keep], dr[keep]
+            if active.size == 0:
+                break
+        Jw = J * weight[None, :, None]
+        error = (np.concatenate([dp, dr], axis=1) * weight)[..., None]
         # dq = J^T (J J^T + lambda^2 I)^-1 e: well behaved near singularities (the wrist aligned).
         damping = settings.min_damping + settings.error_damping * np.sum(error**2, axis=(1, 2))
         gram = Jw @ np.swapaxes(Jw, 1, 2) + damping[:, None, None] * eye
         dq = (np.swapaxes(Jw, 1, 2) @ np.linalg.solve(gram, error))[..., 0]
         biggest = np.max(np.abs(dq), axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step_rad / np.maximum(biggest, 1e-12))
-        q[active] = np.clip(q[active] + dq, lower, upper)
+        q_a = np.minimum(np.maximum(q_a + dq, lower), upper)
+    else:
+        q[active] = q_a
     at_limit = np.any(limits.bounded & ((q <= lower + 1e-9) | (q >= upper - 1e-9)), axis=1)
     return q, pos_err, rot_err, at_limit
 
