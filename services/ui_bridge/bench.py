@@ -9,8 +9,9 @@ Also the bridge's per-frame cost: mask overlay and JPEG of a live frame.
 Where a click's time goes, per stage, from the messages' own stamps (`stamp_ns`: when each was
 made, on this machine's clock, as is the page's `performance.timeOrigin`): the page and the bridge
 up to the path request; the planner up to its candidate; the trajectory service up to its preview
-(and, from its log, how long it spent planning and in each stage of `plan_stroke`); the bus, the
-bridge and the page up to the preview drawn.
+(and, from its log, how long it spent planning, waiting for a core and in each stage of
+`plan_stroke`); the bus, the bridge and the page up to the preview drawn, split where the page
+got the message.
 """
 
 from __future__ import annotations
@@ -177,6 +178,9 @@ def _breakdown(picks: list[dict], stamps: dict[str, dict], plans: dict[str, dict
         for name, ms in plans.get(path_id, {}).items():
             add(f"trajectory: {name} (service log)" if name in ("answer", "waited for a core", "plan", "plan CPU") else f"trajectory: {name} (plan stage)", ms)
         add(f"bus + bridge + page: {kind} made to drawn", (click_ns + m["t_verdict"] * 1e6 - t_answer) / 1e6)
+        if "t_verdict_msg" in m:
+            add(f"bus + bridge: {kind} made to the page's message", (click_ns + m["t_verdict_msg"] * 1e6 - t_answer) / 1e6)
+            add(f"page: that message to {kind} drawn", m["t_verdict"] - m["t_verdict_msg"])
     return [{"measure": f"{kind}s: {name}", **percentiles_ms(values)} for name, values in stages.items()]
 
 

@@ -98,6 +98,7 @@ function onText(msg) {
       m.path_ready = m.path_ready || !!msg.path;
       m.preview_ready = m.preview_ready || !!msg.preview;
       m.verdict_ready = m.verdict_ready || (!!msg.path && msg.phase !== "planning");   // the arm's preview, or why not
+      if (m.verdict_ready && m.t_verdict_msg === undefined) m.t_verdict_msg = performance.now() - m.t_click;   // arrived, not yet drawn
     }
     const last = metrics.picks[`c${clickSeq}`];
     if (last) last.answer_ready = true;   // the bridge's first word after the click, whatever it is
