@@ -64,6 +64,20 @@ def percentiles_ms(values: list[float]) -> dict:
             "max_ms": float(v.max())}
 
 
+def machine_speed_ms(steps: int = 3_000_000, repeats: int = 3) -> float:
+    """Best-of-`repeats` ms of a fixed pure-Python loop: how fast this machine ran just then. The
+    project's 2-core machine's speed swung about 2x within an hour on 15 Dec (226-254 ms here at
+    15:55 UTC), and every benchmark that shares its cores moved with it: compare runs whose figure
+    is alike."""
+    best = float("inf")
+    for _ in range(repeats):
+        began, total = time.perf_counter(), 0
+        for i in range(steps):
+            total += i * i
+        best = min(best, time.perf_counter() - began)
+    return best * 1e3
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -18,7 +18,7 @@ import threading
 import time
 from pathlib import Path
 
-from common.bench import percentiles_ms
+from common.bench import machine_speed_ms, percentiles_ms
 from common.bus import BusSettings, open_bus
 from common.messages import HairMask
 from common.topics import TOPICS, QoS
@@ -59,6 +59,7 @@ def bench_command(args: argparse.Namespace) -> dict:
     from services.ui_bridge.page_driver import SystemUnderTest
 
     seconds = max(5.0, float(getattr(args, "seconds", 5.0)))
+    speed_ms = machine_speed_ms()  # before anything of hairbot runs
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-system-") as tmp, \
             SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json") as sut:
         time.sleep(WARMUP_S)
@@ -70,5 +71,6 @@ def bench_command(args: argparse.Namespace) -> dict:
     notes = [f"`hairbot up` on the simulated default, every service on this machine; {WARMUP_S:.0f} s warm-up, "
              f"{got['seconds']:.1f} s measured; no page open and no stroke running",
              "targets: hair/mask >= 20 Hz beside the 30 Hz camera; frame to mask p95 <= 100 ms",
-             f"load average at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs"]
+             f"load average at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs",
+             f"this machine's speed just before: a 3-million-step Python loop took {speed_ms:.0f} ms (compare runs alike in this)"]
     return {"rows": rows, "notes": notes}

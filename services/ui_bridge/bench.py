@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Self
 
 
-from common.bench import percentiles_ms
+from common.bench import machine_speed_ms, percentiles_ms
 from common.bus import BusSettings, open_bus
 from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 from services.ui_bridge.page_driver import (
@@ -210,6 +210,7 @@ def bench_command(args: argparse.Namespace) -> dict:
     clicks = int(getattr(args, "clicks", None) or CLICKS)
     if clicks < 3:
         raise SystemExit(f"hairbot bench ui: --clicks must be at least 3, got {clicks}")
+    speed_ms = machine_speed_ms()  # before anything of hairbot runs
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-ui-") as tmp, \
             SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json") as sut, _BusTap(sut.endpoint) as tap:
         deadline = time.monotonic() + 60
@@ -260,6 +261,7 @@ def bench_command(args: argparse.Namespace) -> dict:
         f"the trajectory service searched for a ready configuration {searches} times, each when a mask arrived (not on a click)",
         "target: click to preview p95 <= 150 ms; browser frames/s >= 15 (the camera's rate is the ceiling)",
         f"load average during the run: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs",
+        f"this machine's speed just before: a 3-million-step Python loop took {speed_ms:.0f} ms (compare runs alike in this)",
     ]
     return {"rows": rows, "notes": notes}
 

@@ -41,3 +41,10 @@ def test_listener_measures_the_mask_rate_and_its_age(bus_settings):
     assert min(got["latency_ms"]) >= AGE_MS
     assert sorted(got["latency_ms"])[len(got["latency_ms"]) // 2] < AGE_MS + 30
     assert got["own_ms"] == pytest.approx([5.0] * len(got["own_ms"]))
+
+
+def test_the_machine_speed_probe_times_its_loop():
+    from common.bench import machine_speed_ms
+
+    short, long = machine_speed_ms(200_000, repeats=3), machine_speed_ms(800_000, repeats=3)
+    assert 0 < short < long and 2.0 < long / short < 8.0, (short, long)  # four times the steps, about four times the time
