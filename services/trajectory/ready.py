@@ -107,6 +107,9 @@ class ReadyCache:
     own: the ready pose is only an IK seed and a via point; the move to it was validated from
     (nearly) these joints, and every trajectory through it is validated again in full from the
     exact current state. "None found" is remembered too.
+
+    It also remembers the first pose of each branch that won a plan on a side (`remember_win`), for
+    the next click's IK there (`wins`), matched the same way.
     """
 
     def __init__(self, max_angle_rad: float = float(np.radians(3.0)), max_joint_rad: float = 1e-3, size: int = 16):

@@ -160,9 +160,9 @@ def branches(
     """Reachable candidate (targets, IK, origin) triples, best first; see the module docstring.
     `origin`: where the branch's IK started ("current", "remembered", "ready", "seed").
 
-    Yields reachable, well-conditioned branches from the current state, then from the seeds that
-    `preferred()` returns (called only once the current state's branches are used up: the ready
-    configuration costs ~0.1-0.3 s), then from the fallback seeds (nearest first), then the
+    Yields reachable, well-conditioned branches from the current state, then from the `remembered`
+    starts, then from the seeds that `preferred()` returns (called only once those are used up: the
+    ready configuration costs ~0.1-0.3 s), then from the fallback seeds (nearest first), then the
     remaining reachable ones by conditioning. An unreachable branch's IK stops at its first failed
     pose; (targets, that IK) of each go to `unreachable`, in order, for `closest_unreachable`.
     `profile` gets the IK time ("ik").
