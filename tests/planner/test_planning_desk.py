@@ -76,11 +76,17 @@ def test_strokes_end_at_their_length_on_the_hair(scene):
     assert lengths[1.0] > 0.3, "an uncapped stroke on this scene is long: the cut above did something"
 
 
-def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
-    desk = PlanningDesk(DeskSettings(field_hz=1000.0))
+def desk_ready_on_frame_20(scene, **settings) -> PlanningDesk:
+    """A desk refreshing on every chance, with frame 20's field built and ready."""
+    desk = PlanningDesk(DeskSettings(field_hz=1000.0, **settings))
     desk.add_frame(frame(scene, 20, T0))
     desk.add_mask(mask_of(scene, 20, T0))
     assert desk.refresh()
+    return desk
+
+
+def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
+    desk = desk_ready_on_frame_20(scene)
     desk.add_frame(frame(scene, 21, T0 + 400_000_000))
     desk.add_frame(frame(scene, 30, T0 + 800_000_000))
     desk.add_mask(mask_of(scene, 30, T0 + 800_000_000))
@@ -91,10 +97,7 @@ def test_a_click_near_the_ready_frame_is_planned_on_it(scene):
 
 
 def test_a_request_is_answered_on_the_ready_field_while_the_next_is_being_built(scene):
-    desk = PlanningDesk(DeskSettings(field_hz=1000.0))
-    desk.add_frame(frame(scene, 20, T0))
-    desk.add_mask(mask_of(scene, 20, T0))
-    assert desk.refresh()
+    desk = desk_ready_on_frame_20(scene)
     desk.add_frame(frame(scene, 21, T0 + 100_000_000))
     desk.add_mask(mask_of(scene, 21, T0 + 100_000_000))
     job = desk.refresh_job(now=time.monotonic() + 1)  # frame 21's field: built elsewhere, not yet done
@@ -112,10 +115,7 @@ def test_a_request_is_answered_on_the_ready_field_while_the_next_is_being_built(
 
 
 def test_refreshes_wait_for_the_sent_paths_trajectory_answer(scene):
-    desk = PlanningDesk(DeskSettings(field_hz=1000.0, hold_field_s=0.3))
-    desk.add_frame(frame(scene, 20, T0))
-    desk.add_mask(mask_of(scene, 20, T0))
-    assert desk.refresh()
+    desk = desk_ready_on_frame_20(scene, hold_field_s=0.3)
     desk.add_frame(frame(scene, 21, T0 + 100_000_000))
     desk.add_mask(mask_of(scene, 21, T0 + 100_000_000))
     now = time.monotonic() + 1
