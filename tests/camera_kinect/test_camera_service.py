@@ -200,5 +200,8 @@ def test_strokes_reach_the_simulated_hair_without_stalling_the_stream(router_env
             out = _stop(proc)
     assert changed > 0.002, "the combed hair looks different"
     gaps = np.diff([f.stamp_ns for f in during]) / 1e9
-    assert gaps.max() < 0.5, f"the stream stalled for {gaps.max():.2f} s while combing"
+    # Combing in the frame loop would stall it for the whole combing (1.8 s on a quiet 2-core machine,
+    # 15 Dec); in the background a frame may still wait for the combing thread's turn at the GIL
+    # (0.51 s once in CI under load).
+    assert gaps.max() < 1.0, f"the stream stalled for {gaps.max():.2f} s while combing"
     assert "combing the simulated hair" in out
