@@ -15,7 +15,7 @@ import numpy as np
 
 from services.segmenter.datasets import read_mask, read_rgb, sim_folder
 from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
-from services.segmenter.hair_roi import RoiBox, box_around
+from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
@@ -35,6 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    % RefinementConfig().addback_min_probability)
     p.add_argument("--upsampling", choices=UPSAMPLINGS, default="guided",
                    help="how the network's probability comes to full resolution (default %(default)s)")
+    p.add_argument("--box-margin", type=float, default=BOX_MARGIN, metavar="M",
+                   help="margin of the box the network sees, x the hair's size (default %(default)s; segment.py)")
     p.add_argument("--outline", action="store_true", help="with the weights' outline refiner (outline_refiner.py), as `[segmenter] outline = true`")
     p.set_defaults(func=run)
 
@@ -72,7 +74,7 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
         depth, K = _depth(files.rgb.parent)
         result = segmenter.segment_image(rgb, depth, K)
         ceilings["whole frame"].append(resolution_ceiling(truth, segmenter.input_size, RoiBox.whole(truth.shape)))
-        box = box_around(truth, segmenter.input_size, segmenter.roi_margin or 0.25)
+        box = box_around(truth, segmenter.input_size, BOX_MARGIN if segmenter.box_margin is None else segmenter.box_margin)
         ceilings["hair box"].append(resolution_ceiling(truth, segmenter.input_size, box or RoiBox.whole(truth.shape)))
         raw.append(mask_score(result.probability > 0.5, truth))
         refined.append(mask_score(result.mask, truth))
@@ -130,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     refinement = RefinementConfig() if args.addback_floor is None else RefinementConfig(addback_min_probability=args.addback_floor)
     segmenter = Segmenter.from_weights(weights, refinement=refinement, upsampling=upsampling_named(args.upsampling),
-                                       outline=args.outline)
+                                       outline=args.outline, box_margin=args.box_margin)
     table, tiles = evaluate(segmenter, data)
     if args.stream_frames > 1 and args.streams > 0:
         table["smoothing"] = smoothing_effect(segmenter, _samples(data, args.streams), args.stream_frames)

@@ -21,6 +21,11 @@ import cv2
 import numpy as np
 
 Size = tuple[int, int]  # (width, height)
+# The margin of the box the segmenter crops, x the hair's size, for weights trained on boxes.
+# Training drew margins of 0.5-1.8 x its own --roi-margin (0.25 for the shipped weights); the
+# tighter the box, the more network pixels the hair gets. With the shipped weights the held-out
+# val split scored IoU 0.940 with margins 0.10-0.20 and 0.937 with the training's 0.25.
+BOX_MARGIN = 0.15
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from common.messages import HairMask
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.segmenter.guided_upsampling import UPSAMPLINGS
+from services.segmenter.hair_roi import BOX_MARGIN
 
 
 @dataclass(kw_only=True)
@@ -25,6 +26,8 @@ class Settings:
     upsampling: str = spec("guided", choices=UPSAMPLINGS, doc="how the network's probability comes to full resolution")
     outline: bool = spec(False, doc="with guided upsampling, the weights' learned outline refinement (more exact; 5-12 ms more a frame on a CPU core)")
     max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
+    box_margin: float = spec(BOX_MARGIN, lo=0.0, hi=2.0,
+                             doc="margin of the box the network sees, x the hair's size (weights trained on boxes; about 0.6 x their --roi-margin)")
 
 
 def run(ctx: ServiceContext) -> None:
@@ -41,7 +44,8 @@ def run(ctx: ServiceContext) -> None:
     device = None if s.device == "auto" else torch.device(s.device)
     try:
         segmenter = Segmenter.from_weights(Path(s.weights) if s.weights else DEFAULT_WEIGHTS_PATH, device=device,
-                                           upsampling=upsampling_named(s.upsampling), outline=s.outline)
+                                           upsampling=upsampling_named(s.upsampling), outline=s.outline,
+                                           box_margin=s.box_margin)
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
     inbox = ctx.bus.inbox("camera/rgbd")

@@ -26,7 +26,7 @@ from torch import nn
 
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
-from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
+from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows
 from services.segmenter.outline_refiner import HALO_PX, OutlineRefiner, outline_from, refine_outline
@@ -72,12 +72,17 @@ class Segmenter:
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
         outline: OutlineRefiner | None = None,
         band: BandSettings = BandSettings(),
+        box_margin: float = BOX_MARGIN,
     ) -> None:
         """model: (1, 3, h, w) RGB in [0, 1] -> (1, 1, h, w) logits. input_size: (w, h) pixels.
-        The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes.
+        The model's `config.roi_margin` (0 when it has none) says whether it looks at hair boxes;
+        if so, `box_margin` x the hair's size is the margin of the box it sees (for weights
+        trained with another --roi-margin M, about 0.6 M).
         upsampling: how the probability comes to full resolution (None: bilinear). outline: the
         learned outline refinement after the guided upsampling (outline_refiner.py; needs it). band:
         where both run (outline_band.py)."""
+        if box_margin < 0.0:
+            raise ValueError(f"box_margin must be >= 0, got {box_margin}")
         if outline is not None and upsampling is None:
             raise ValueError("the outline refiner corrects the guided upsampling: use upsampling='guided'")
         self.input_size = input_size
@@ -87,7 +92,7 @@ class Segmenter:
         self.outline = outline
         self.band = band
         config = getattr(model, "config", None)
-        self.roi_margin = float(getattr(config, "roi_margin", 0.0))
+        self.box_margin = box_margin if getattr(config, "roi_margin", 0.0) > 0.0 else None  # None: whole frames
         self._network = prepare_for_inference(model, input_size, self.device)
         self._smoother = ExponentialMaskSmoother(smoothing)
         self._last_mask: np.ndarray | None = None  # stream mode: where the next box comes from
@@ -103,6 +108,7 @@ class Segmenter:
         smoothing: SmoothingConfig = SmoothingConfig(),
         upsampling: GuidedUpsampling | None = GuidedUpsampling(),
         outline: bool = False,
+        box_margin: float = BOX_MARGIN,
     ) -> Segmenter:
         """Load a weights file; the input size defaults to the one it was trained at. outline: use
         the file's outline refiner if it has one (and the upsampling is guided). Off by default: on
@@ -113,7 +119,7 @@ class Segmenter:
         size = input_size or (model.config.input_width, model.config.input_height)
         refiner = outline_from(payload, device) if outline and upsampling is not None else None
         return cls(model, input_size=size, device=device, refinement=refinement, smoothing=smoothing,
-                   upsampling=upsampling, outline=refiner)
+                   upsampling=upsampling, outline=refiner, box_margin=box_margin)
 
     def reset_stream(self) -> None:
         """Forget the stream: the next `segment_frame` starts the temporal filter (and the box) afresh."""
@@ -126,18 +132,18 @@ class Segmenter:
 
     def network_view(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[RoiBox, np.ndarray, np.ndarray]:
         """What the network looked at and saw: the box of the frame (the whole frame, or with
-        roi_margin > 0 the box around `prior`, a bool mask of where the hair was, or else around a
+        box-trained weights the box around `prior`, a bool mask of where the hair was, or else around a
         coarse pass; the whole frame when neither finds hair), that box resized to the input
         (h, w, 3) uint8, and its hair probability float32 (h, w)."""
         whole = RoiBox.whole(rgb.shape)
         box = None
-        if self.roi_margin > 0.0:
+        if self.box_margin is not None:
             if prior is not None:
-                box = box_around(prior, self.input_size, self.roi_margin)
+                box = box_around(prior, self.input_size, self.box_margin)
             if box is None:
                 coarse = (self.network_probability(rgb) > 0.5).astype(np.uint8)
                 coarse = cv2.resize(coarse, (whole.width, whole.height), interpolation=cv2.INTER_NEAREST)
-                box = box_around(coarse.astype(bool), self.input_size, self.roi_margin)
+                box = box_around(coarse.astype(bool), self.input_size, self.box_margin)
         if box is None:
             box = whole
         seen = crop_to_input(rgb, box, self.input_size)

@@ -28,6 +28,7 @@ from torch.utils.data import DataLoader
 from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
 from services.segmenter.datasets import SampleSource
 from services.segmenter.hair_roi import box_around
+from services.segmenter.lovasz_hinge import lovasz_hinge
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
 from services.segmenter.model import (
     CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, load_weights, save_weights,
@@ -41,7 +42,8 @@ from services.segmenter.squeezenet import load_imagenet_weights
 class TrainConfig:
     """Everything that shapes the result (saved in checkpoints; a resumed run must match).
     Input size in pixels; learning_rate: AdamW's, decayed to 0 by a cosine over all steps;
-    dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone.
+    dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone;
+    lovasz_weight: plus this x the Lovász hinge (lovasz_hinge.py), a surrogate of 1 - IoU per image.
     roi_margin: > 0, most samples show a box around the true hair with about this margin, as the
     segmenter crops at inference (hair_roi.py); 0, whole images only."""
 
@@ -52,14 +54,17 @@ class TrainConfig:
     learning_rate: float = 1e-3
     weight_decay: float = 1e-4
     dice_weight: float = 0.0
+    lovasz_weight: float = 0.0
     seed: int = 0
     augment: bool = True
     roi_margin: float = 0.25
     full_res_channels: int = 0
 
     def __post_init__(self) -> None:
-        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0 or self.dice_weight < 0.0:
-            raise ValueError("epochs and batch_size must be >= 1, learning_rate > 0, dice_weight >= 0")
+        if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0:
+            raise ValueError("epochs and batch_size must be >= 1 and learning_rate > 0")
+        if self.dice_weight < 0.0 or self.lovasz_weight < 0.0:
+            raise ValueError(f"loss weights must be >= 0, got dice {self.dice_weight}, lovasz {self.lovasz_weight}")
         if self.roi_margin < 0.0:
             raise ValueError(f"roi_margin must be >= 0, got {self.roi_margin}")
 
@@ -99,9 +104,13 @@ class NetworkSamples(torch.utils.data.Dataset):
         return image, torch.from_numpy(mask).float()[None]
 
 
-def segmentation_loss(logits: torch.Tensor, target: torch.Tensor, dice_weight: float) -> torch.Tensor:
-    """Binary cross-entropy on logits, plus dice_weight x (1 - soft Dice) averaged per image."""
+def segmentation_loss(logits: torch.Tensor, target: torch.Tensor, dice_weight: float,
+                      lovasz_weight: float = 0.0) -> torch.Tensor:
+    """Binary cross-entropy on logits, plus dice_weight x (1 - soft Dice) and lovasz_weight x the
+    Lovász hinge, both averaged per image."""
     loss = F.binary_cross_entropy_with_logits(logits, target)
+    if lovasz_weight > 0.0:
+        loss = loss + lovasz_weight * lovasz_hinge(logits, target)
     if dice_weight > 0.0:
         p = torch.sigmoid(logits).flatten(1)
         t = target.flatten(1)
@@ -192,7 +201,7 @@ def train(
         loader = DataLoader(train_samples, batch_size=config.batch_size, shuffle=True, generator=shuffle,
                             num_workers=workers, drop_last=False)
         bar = ProgressBar(f"epoch {epoch}/{config.epochs}", steps_per_epoch, progress_stream)
-        loss = _train_epoch(model, loader, optimizer, schedule, config.dice_weight, device, bar)
+        loss = _train_epoch(model, loader, optimizer, schedule, config, device, bar)
         iou, f1, by_style = evaluate(model, val_samples, val_metas, device, config.batch_size)
         report = EpochReport(epoch, loss, iou, f1, by_style, time.perf_counter() - started)
         is_best = not history or iou > max(r.val_iou for r in history)
@@ -204,13 +213,13 @@ def train(
 
 
 def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.Optimizer,
-                 schedule: torch.optim.lr_scheduler.LRScheduler, dice_weight: float, device: torch.device,
+                 schedule: torch.optim.lr_scheduler.LRScheduler, config: TrainConfig, device: torch.device,
                  bar: ProgressBar) -> float:
     """One pass over the training data; returns the mean loss per image."""
     model.train()
     total, seen = 0.0, 0
     for images, masks in loader:
-        loss = segmentation_loss(model(images.to(device)), masks.to(device), dice_weight)
+        loss = segmentation_loss(model(images.to(device)), masks.to(device), config.dice_weight, config.lovasz_weight)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -245,6 +254,7 @@ def _load_checkpoint(path: Path) -> dict:
         raise ValueError(f"{path} is not a training checkpoint (a last.pt written by train-segmenter)")
     state["train_config"].setdefault("roi_margin", 0.0)  # runs from before boxes saw whole images
     state["train_config"].setdefault("full_res_channels", 0)
+    state["train_config"].setdefault("lovasz_weight", 0.0)
     return state
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch import nn
 
-from services.segmenter.hair_roi import RoiBox, box_around, crop_to_input, paste_probability
+from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.segment import Segmenter
 
 INPUT = (96, 72)
@@ -84,7 +84,7 @@ def test_one_image_is_found_by_a_coarse_pass_then_looked_at_closely():
     seg = segmenter(0.25)
     truth = red_frame(260, 180)[..., 0] > 128
     result = seg.segment_image(red_frame(260, 180))
-    exact = box_around(truth, INPUT, 0.25)  # the coarse pass finds the hair to a few pixels
+    exact = box_around(truth, INPUT, BOX_MARGIN)  # the coarse pass finds the hair to a few pixels
     assert abs(result.roi.x - exact.x) <= 4 and abs(result.roi.y - exact.y) <= 4
     assert abs(result.roi.width - exact.width) <= 8 and result.roi.width < 320
     assert (result.mask & truth).sum() / (result.mask | truth).sum() > 0.97
@@ -95,12 +95,21 @@ def test_a_stream_looks_where_the_hair_was_in_the_previous_frame():
     first = seg.segment_frame(red_frame(260, 180), 0)
     seg._network.calls.clear()
     second = seg.segment_frame(red_frame(266, 183), 33_000_000)
-    assert second.roi == box_around(first.mask, INPUT, 0.25)
+    assert second.roi == box_around(first.mask, INPUT, BOX_MARGIN)
     assert len(seg._network.calls) == 1  # no coarse pass while the hair is tracked
     seg.reset_stream()
     seg._network.calls.clear()
     seg.segment_frame(red_frame(266, 183), 66_000_000)
     assert len(seg._network.calls) == 2  # a fresh stream finds the hair again
+
+
+def test_the_box_margin_is_the_segmenters_not_the_trainings():
+    seg = Segmenter(RedIsHair(0.25), input_size=INPUT, device=torch.device("cpu"), box_margin=0.6)
+    first = seg.segment_frame(red_frame(260, 180), 0)
+    assert seg.segment_frame(red_frame(260, 180), 33_000_000).roi == box_around(first.mask, INPUT, 0.6)
+    assert seg.segment_frame(red_frame(260, 180), 66_000_000).roi.width > box_around(first.mask, INPUT, BOX_MARGIN).width
+    with pytest.raises(ValueError, match="box_margin"):
+        Segmenter(RedIsHair(0.25), input_size=INPUT, device=torch.device("cpu"), box_margin=-0.1)
 
 
 def test_weights_without_boxes_see_the_whole_frame():
