@@ -46,13 +46,14 @@ OUTCOMES = ("Check the preview", "cannot", "No path", "did not answer", "No moti
 class _BusTap:
     """Counts camera frames and keeps the newest frame and hair mask; keeps the stamps and ids of
     every path request, path candidate and trajectory preview (`stamps`: topic -> request_id ->
-    (stamp_ns, path_id, ok)). One thread per inbox, so frames never delay the commands. The streams
+    (stamp_ns, path_id, ok)), and each candidate's own compute time (`compute_ms`: request_id -> ms). One thread per inbox, so frames never delay the commands. The streams
     have a session of their own, closed by `close_streams` before the clicks: decoding 30 frames a
     second here would take a share of the cores that the services under test then lack."""
 
     def __init__(self, endpoint: str):
         self.endpoint, self.frames, self.frame, self.mask = endpoint, 0, None, None
         self.stamps: dict[str, dict[str, tuple[int, str, bool]]] = {"path/request": {}, "path/candidate": {}, "arm/trajectory": {}}
+        self.compute_ms: dict[str, float] = {}
         self._stop, self._stop_streams = threading.Event(), threading.Event()
         self._streams_cm = None
 
@@ -77,6 +78,8 @@ class _BusTap:
                 if got is not None:
                     m = got.message
                     self.stamps[got.topic].setdefault(m.request_id, (m.stamp_ns, getattr(m, "path_id", ""), getattr(m, "ok", True)))
+                    if got.topic == "path/candidate":
+                        self.compute_ms.setdefault(m.request_id, m.compute_ms)
         self._threads = [threading.Thread(target=f, daemon=True) for f in (watch_streams, watch_commands)]
         for thread in self._threads:
             thread.start()
@@ -153,9 +156,10 @@ def _plan_log(log_path: Path) -> dict[str, dict[str, float]]:
     return found
 
 
-def _breakdown(picks: list[dict], stamps: dict[str, dict], plans: dict[str, dict[str, float]], ok: bool) -> list[dict]:
+def _breakdown(picks: list[dict], stamps: dict[str, dict], planned_ms: dict[str, float], plans: dict[str, dict[str, float]],
+               ok: bool) -> list[dict]:
     """Rows of per-stage times (ms) of the clicks whose answer from the arm, a preview (`ok`) or a
-    refusal, was drawn on the page."""
+    refusal, was drawn on the page. planned_ms: each candidate's compute time, by request id."""
     requests = sorted((stamp, rid) for rid, (stamp, _, _) in stamps["path/request"].items())
     stages: dict[str, list[float]] = {}
 
@@ -174,6 +178,8 @@ def _breakdown(picks: list[dict], stamps: dict[str, dict], plans: dict[str, dict
         t_answer, path_id, _ = stamps["arm/trajectory"][rid]
         add("page + bridge: click to path/request made", (t_request - click_ns) / 1e6)
         add("planner: path/request to path/candidate made", (t_candidate - t_request) / 1e6)
+        if rid in planned_ms:
+            add("planner: the answer's own compute (its compute_ms)", planned_ms[rid])
         add(f"trajectory: path/candidate to {kind} made", (t_answer - t_candidate) / 1e6)
         for name, ms in plans.get(path_id, {}).items():
             add(f"trajectory: {name} (service log)" if name in ("answer", "waited for a core", "plan", "plan CPU") else f"trajectory: {name} (plan stage)", ms)
@@ -236,7 +242,7 @@ def bench_command(args: argparse.Namespace) -> dict:
         time.sleep(0.5)  # the last log lines
         log = Path(tmp) / "logs" / "trajectory.log"
         plans = _plan_log(log)
-        stages = _breakdown(picks, tap.stamps, plans, ok=True) + _breakdown(picks, tap.stamps, plans, ok=False)
+        stages = [row for ok in (True, False) for row in _breakdown(picks, tap.stamps, tap.compute_ms, plans, ok)]
         searches = log.read_text(errors="replace").count("ready configuration for frame") if log.exists() else 0
     alone = _bridge_alone_fps(seconds)
     load = os.getloadavg()
