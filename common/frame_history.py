@@ -58,6 +58,12 @@ class FrameHistory:
         raise FrameUnavailable("stale_frame", f"frame {frame_seq} is no longer held (only the last "
                                               f"{self.history_s:g} s are): pick the point again")
 
+    def newest(self) -> RgbdFrame:
+        """The newest frame held, masked or not: what a page showing the live view shows."""
+        if not self._frames:
+            raise FrameUnavailable("no_frame", "no camera frame has arrived yet: is camera_kinect running?")
+        return next(reversed(self._frames.values()))
+
     def mask_for(self, frame: RgbdFrame) -> HairMask:
         """The newest mask of this frame or an earlier one within the lag; failing that, the first
         of a later frame within the lag (latest-only delivery may have skipped the frame's own)."""

@@ -1,13 +1,16 @@
 """The planner service's logic, free of the bus: recent frames and masks in, path candidates out.
 
 A request names the frame the user clicked on (or -1 for the latest) and is planned on that frame
-with its mask (common.frame_history). The orientation field of the latest frame is kept ready
-(refreshed at most `field_hz` times a second, 5); a request for a frame within `reuse_field_s` of the
-one whose field is ready is planned on that one instead (the candidate names it), so most requests
-only integrate a path: the field costs 25-50 ms a frame, a path well under 1 ms. The window is
-0.5 s: the page shows the newest frame, the ready field's frame is up to 0.2 s older plus the
-segmenter's and the refresh's delay, and with 0.25 s 7 of 24 clicks computed a field of their own
-(a throwaway script against `hairbot up`, 15 Dec). Over 0.5 s the simulated person's head moves
+with its mask (common.frame_history). The orientation field of the newest frame is kept ready,
+with the newest mask within the lag: what the page shows, the newest frame tinted with the latest
+mask (refreshed at most `field_hz` times a second, 5). A request for a frame within
+`reuse_field_s` of the one whose field is ready is planned on that one instead (the candidate names
+it), so most requests only integrate a path: the field costs 25-50 ms a frame, a path well under
+1 ms. The window is 0.5 s: the ready field's frame is up to 0.2 s older than the page's plus the
+refresh's own time, and with 0.25 s 7 of 24 clicks computed a field of their own (a throwaway
+script against `hairbot up`, 15 Dec). (Refreshing the newest frame that has a mask of its own
+instead put the ready field behind by the segmenter's lag too: on a loaded machine, 3-5 frames at
+5-7 frames/s, past the window, so most clicks built a field.) Over 0.5 s the simulated person's head moves
 3 mm (median; 95th percentile 4.5-6.4 mm, five sampled sways), so the start point moves as much.
 
 After a path is sent, refreshes wait until the trajectory service has answered it (`release`), at
@@ -94,11 +97,15 @@ class PlanningDesk:
         if now - self._last_refresh < 1.0 / self.s.field_hz:
             return None
         self._last_refresh = now
-        try:
-            frame = self.history.frame(-1)
+        try:  # the frame the page shows, with the mask it shows on it
+            frame = self.history.newest()
             mask = self.history.mask_for(frame)
         except FrameUnavailable:
-            return None
+            try:
+                frame = self.history.frame(-1)
+                mask = self.history.mask_for(frame)
+            except FrameUnavailable:
+                return None
         if self._is_ready(frame, mask):
             return None
         return functools.partial(self._build, frame, mask, self._refresh_scratch)

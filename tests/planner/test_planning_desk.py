@@ -114,6 +114,28 @@ def test_a_request_is_answered_on_the_ready_field_while_the_next_is_being_built(
     assert desk.refresh_job(now=time.monotonic() + 3) is None, "the latest frame's field is ready: nothing to do"
 
 
+def test_the_refresh_builds_the_frame_the_page_shows(scene):
+    """The newest frame with the newest mask within the lag, as the page tints it, not the newest
+    frame that has a mask of its own: a click on the page's frame then finds its field ready."""
+    desk = desk_ready_on_frame_20(scene)
+    for seq in (21, 22, 23):  # the segmenter has not caught up: no masks of their own
+        desk.add_frame(frame(scene, seq, T0 + (seq - 20) * 100_000_000))
+    desk.install(desk.refresh_job(now=time.monotonic() + 1)())
+    c = desk.answer(PathRequest(request_id="page", x=320, y=100, frame_seq=23))
+    assert c.ok and c.frame_seq == 23, "frame 23's field, with frame 20's mask, was ready"
+
+
+def test_without_a_mask_for_the_newest_frame_the_newest_masked_one_is_refreshed(scene):
+    desk = PlanningDesk(DeskSettings(field_hz=1000.0))
+    desk.add_frame(frame(scene, 20, T0))
+    desk.add_mask(mask_of(scene, 20, T0))
+    desk.add_frame(frame(scene, 30, T0 + 1_000_000_000))  # 1 s on: past the mask lag
+    job = desk.refresh_job()
+    assert job is not None
+    desk.install(job())
+    assert desk.answer(PathRequest(request_id="masked", x=320, y=100, frame_seq=20)).frame_seq == 20
+
+
 def test_refreshes_wait_for_the_sent_paths_trajectory_answer(scene):
     desk = desk_ready_on_frame_20(scene, hold_field_s=0.3)
     desk.add_frame(frame(scene, 21, T0 + 100_000_000))
