@@ -46,7 +46,8 @@ def projector_shadow(z_m: np.ndarray, fx: float, reach_px: int | None = None) ->
     if reach_px is None:
         longest = fx * BASELINE_M * (1.0 / float(depth.min()) - 1.0 / float(depth.max()))
         reach_px = min(int(np.ceil(longest)) + 2, z_m.shape[1])  # + 2: float32 rounding, never short
-    xp = (x - np.float32(fx * BASELINE_M) / depth).astype(np.float32)
+    xp = np.divide(np.float32(fx * BASELINE_M), depth, out=depth)  # in place: a live frame's budget is ~30 ms
+    np.subtract(x, xp, out=xp)
     right_min = cv2.erode(xp, np.ones((1, reach_px), np.uint8), anchor=(0, 0))  # min over [x, x + reach)
     blocked = np.zeros(xp.shape, dtype=bool)
     blocked[:, :-1] = xp[:, :-1] >= right_min[:, 1:] + np.float32(0.5)
@@ -59,16 +60,33 @@ def kinect_depth_mm(
     """One noisy Kinect v1 depth frame (uint16 mm, 0 = no depth) from clean depth (float32 m, inf or
     0 where nothing). dropout (H, W): each pixel's chance of returning nothing this frame; normal,
     uniform (H, W) float32: this frame's standard-normal and uniform [0, 1) random fields."""
+    # In place where it can be, with each step's float32 arithmetic in the order of the formulas
+    # above (axial_sigma_m, quantise_m): the camera renders this 30 times a second.
     valid = np.isfinite(clean_m) & (clean_m > 0)
-    z = np.where(valid, clean_m, np.float32(10.0)).astype(np.float32)
-    sensed = cv2.medianBlur(np.minimum(z * 1000.0, 65535).astype(np.uint16), 5)
-    sensed = sensed.astype(np.float32) * np.float32(1e-3)
-    sensed += axial_sigma_m(sensed) * normal
-    sensed = quantise_m(sensed)
+    z = np.where(valid, clean_m, np.float32(10.0)).astype(np.float32, copy=False)
+    scratch = np.multiply(z, np.float32(1000.0))
+    sensed = cv2.medianBlur(np.minimum(scratch, 65535, out=scratch).astype(np.uint16), 5).astype(np.float32)
+    sensed *= np.float32(1e-3)
+    sigma = np.subtract(sensed, np.float32(0.4), out=scratch)  # axial_sigma_m(sensed), then x normal
+    sigma_d = np.multiply(sigma, np.float32(0.0019))
+    sigma_d *= sigma
+    sigma_d += np.float32(0.0012)
+    sigma_d *= normal
+    sensed += sigma_d
+    steps = np.maximum(sensed, np.float32(1e-3), out=sigma_d)  # quantise_m(sensed)
+    np.divide(np.float32(_FB), steps, out=steps)
+    np.rint(steps, out=steps)
+    np.maximum(steps, np.float32(1.0), out=steps)
+    sensed = np.divide(np.float32(_FB), steps, out=sensed)
     kernel = np.ones((3, 3), np.uint8)
-    edges = (cv2.dilate(z, kernel) - cv2.erode(z, kernel)) > 0.04
-    holes = projector_shadow(z, fx) | (uniform < np.maximum(dropout, 0.5 * edges))
-    holes |= ~valid | (sensed < MIN_M) | (sensed > MAX_M)
-    out = (sensed * np.float32(1000.0) + np.float32(0.5)).astype(np.uint16)
+    edges = np.subtract(cv2.dilate(z, kernel), cv2.erode(z, kernel), out=scratch) > 0.04
+    holes = projector_shadow(z, fx)
+    holes |= uniform < np.maximum(dropout, np.float32(0.5) * edges)
+    holes |= ~valid
+    holes |= sensed < MIN_M
+    holes |= sensed > MAX_M
+    sensed *= np.float32(1000.0)
+    sensed += np.float32(0.5)
+    out = sensed.astype(np.uint16)
     out[holes] = 0
     return out

@@ -169,10 +169,12 @@ class LiveView:
             self.depth_normal[oy : oy + h, ox : ox + w],
             self.depth_uniform[oy : oy + h, ox : ox + w],
         )
+        clean_mm = np.multiply(clean, np.float32(1000.0))  # in place from here: no more full-frame temporaries
+        clean_mm += np.float32(0.5)
         return SimFrame(
             rgb=rgb_u8,
             depth_mm=depth_mm,
-            depth_clean_mm=np.minimum(clean * 1000.0 + 0.5, 65535).astype(np.uint16),
+            depth_clean_mm=np.minimum(clean_mm, 65535, out=clean_mm).astype(np.uint16),
             hair_mask=mask,
             orientation=orientation,
             orientation_confidence=confidence,
