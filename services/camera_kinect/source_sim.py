@@ -24,8 +24,9 @@ class SimSource:
         self.world.layers(self.view)  # the slow part (rasterising strands), once, before the stream starts
 
     def read(self, t: float) -> Capture:
-        f = self.world.render(self.view, t)
-        return Capture(f.rgb, f.depth_mm, f.K, f.T_base_cam)
+        rgb, depth_mm = self.world.sense(self.view, t)  # without the ground truth the camera does not send
+        camera = self.world.layers(self.view).camera
+        return Capture(rgb, depth_mm, camera.K.copy(), camera.T_base_cam.copy())
 
     def apply_stroke(self, poses: np.ndarray, times_s: np.ndarray, width_m: float, depth_m: float) -> None:
         """Comb a copy of the world in the background and swap it in: the stream never waits."""

@@ -126,12 +126,17 @@ class LiveView:
         h, w = self.layers.fg_alpha.shape
         return max(x0 - grow, 0), max(y0 - grow, 0), min(x1 + grow, w), min(y1 + grow, h)
 
-    def frame(
-        self, A: np.ndarray, plane: np.ndarray, t: float, view: str, T_base_head: np.ndarray, rng: np.random.Generator
-    ) -> SimFrame:
-        """Warp the person by A, put them in front of the room, add this frame's sensor noise.
+    def sense(self, A: np.ndarray, plane: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """What the camera senses at this motion: `frame`'s colour (uint8) and depth (uint16 mm),
+        from the same draws of `rng`, without the ground truth (2-3 ms of a live frame's ~12)."""
+        rgb_u8, depth_mm, _, _, _ = self._sensed(A, plane, rng)
+        return rgb_u8, depth_mm
 
-        Only the box around the person is warped and composited; the rest of the frame is the room."""
+    def _sensed(self, A: np.ndarray, plane: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
+        """Colour and Kinect depth, and what the ground truth is made of: the warped exact layer
+        (clean depth, orientation, confidence, dropout in the person's box), that box and the
+        clean depth of the whole frame. Only the box around the person is warped and composited;
+        the rest of the frame is the room."""
         layers = self.layers
         h, w = layers.fg_alpha.shape
         x0, y0, x1, y1 = self._moved_box(A)
@@ -152,15 +157,8 @@ class LiveView:
         dz = self.xs[box] * np.float32(plane[0]) + self.ys[box] * np.float32(plane[1]) + np.float32(plane[2])
         clean = layers.bg_depth_m.copy()
         clean[box] = np.where(person, exact[..., 0] + dz, clean[box])
-        mask = np.zeros((h, w), bool)
-        mask[box] = exact[..., 1] >= 0
-        orientation = np.full((h, w), np.nan, np.float32)
-        o = exact[..., 1] + np.float32(np.arctan2(A[1, 0], A[0, 0]))  # rotation is < 0.1 rad
-        np.subtract(o, np.float32(np.pi), out=o, where=o >= np.pi)
-        np.add(o, np.float32(np.pi), out=o, where=o < 0)
-        orientation[box] = np.where(mask[box], o, np.float32(np.nan))
-        confidence, dropout = np.zeros((h, w), np.float32), np.zeros((h, w), np.float32)
-        confidence[box], dropout[box] = exact[..., 2], exact[..., 3]
+        dropout = np.zeros((h, w), np.float32)
+        dropout[box] = exact[..., 3]
         oy, ox = (int(v) for v in rng.integers(0, _MARGIN, 2))
         depth_mm = kinect_depth_mm(
             clean,
@@ -169,6 +167,25 @@ class LiveView:
             self.depth_normal[oy : oy + h, ox : ox + w],
             self.depth_uniform[oy : oy + h, ox : ox + w],
         )
+        return rgb_u8, depth_mm, exact, box, clean
+
+    def frame(
+        self, A: np.ndarray, plane: np.ndarray, t: float, view: str, T_base_head: np.ndarray, rng: np.random.Generator
+    ) -> SimFrame:
+        """Warp the person by A, put them in front of the room, add this frame's sensor noise, and
+        warp the ground truth alike."""
+        rgb_u8, depth_mm, exact, box, clean = self._sensed(A, plane, rng)
+        camera = self.layers.camera
+        h, w = self.layers.fg_alpha.shape
+        mask = np.zeros((h, w), bool)
+        mask[box] = exact[..., 1] >= 0
+        orientation = np.full((h, w), np.nan, np.float32)
+        o = exact[..., 1] + np.float32(np.arctan2(A[1, 0], A[0, 0]))  # rotation is < 0.1 rad
+        np.subtract(o, np.float32(np.pi), out=o, where=o >= np.pi)
+        np.add(o, np.float32(np.pi), out=o, where=o < 0)
+        orientation[box] = np.where(mask[box], o, np.float32(np.nan))
+        confidence = np.zeros((h, w), np.float32)
+        confidence[box] = exact[..., 2]
         clean_mm = np.multiply(clean, np.float32(1000.0))  # in place from here: no more full-frame temporaries
         clean_mm += np.float32(0.5)
         return SimFrame(
@@ -178,8 +195,8 @@ class LiveView:
             hair_mask=mask,
             orientation=orientation,
             orientation_confidence=confidence,
-            K=layers.camera.K.copy(),
-            T_base_cam=layers.camera.T_base_cam.copy(),
+            K=camera.K.copy(),
+            T_base_cam=camera.T_base_cam.copy(),
             T_base_head=T_base_head,
             t=t,
             view=view,

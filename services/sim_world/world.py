@@ -122,11 +122,21 @@ class World:
 
     def render(self, view: str = "left", t: float = 0.0) -> SimFrame:
         """The Kinect frame of `view` at time t (s): fresh sensor noise, the head where it is at t."""
+        live, A, plane, rng = self._moment(view, t)
+        return live.frame(A, plane, t, view, self.head_pose(t), rng)
+
+    def sense(self, view: str = "left", t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """`render(view, t)`'s colour (uint8) and depth (uint16 mm) alone, the same to the bit,
+        without computing its ground truth: the simulated camera's frames."""
+        live, A, plane, rng = self._moment(view, t)
+        return live.sense(A, plane, rng)
+
+    def _moment(self, view: str, t: float) -> tuple[LiveView, np.ndarray, np.ndarray, np.random.Generator]:
+        """The view's live layers, their image motion at t, and the frame's noise generator."""
         layers = self.layers(view)
         live = self._live[view]
         A, plane = image_motion(layers, live.anchors, self.T_base_head_rest, self.motion.delta(t))
-        rng = self._rng("noise", _view_id(view), int(round(t * 1e6)) % (1 << 63))
-        return live.frame(A, plane, t, view, self.head_pose(t), rng)
+        return live, A, plane, self._rng("noise", _view_id(view), int(round(t * 1e6)) % (1 << 63))
 
     def apply_stroke(self, poses: np.ndarray, times_s: np.ndarray, width_m: float, depth_m: float) -> StrokeResult:
         """Comb the hair: poses (N, 4, 4) comb poses in the base frame at times_s (N,); width_m the

@@ -72,6 +72,15 @@ def test_sensor_noise_changes_between_frames_but_the_scene_does_not(still_world)
     assert not np.array_equal(a.rgb, b.rgb) and not np.array_equal(a.depth_mm, b.depth_mm)
 
 
+def test_the_camera_senses_what_a_rendered_frame_shows_to_the_bit(swaying_world):
+    """`sense` skips the ground truth, not the sensor: the same colour and depth, noise and sway included."""
+    for t in (0.0, 0.7, 2.0):
+        rgb, depth_mm = swaying_world.sense("left", t)
+        f = swaying_world.render("left", t)
+        assert np.array_equal(rgb, f.rgb) and np.array_equal(depth_mm, f.depth_mm)
+    assert not np.array_equal(swaying_world.sense("left", 0.0)[1], swaying_world.sense("left", 0.7)[1])
+
+
 def test_the_person_sways_and_the_ground_truth_moves_with_them(swaying_world):
     a, b = swaying_world.render("left", 0.0), swaying_world.render("left", 2.0)
     assert not np.allclose(a.T_base_head, b.T_base_head)
