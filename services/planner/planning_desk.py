@@ -10,8 +10,9 @@ it), so most requests only integrate a path: the field costs 25-50 ms a frame, a
 refresh's own time, and with 0.25 s 7 of 24 clicks computed a field of their own (a throwaway
 script against `hairbot up`, 15 Dec). (Refreshing the newest frame that has a mask of its own
 instead put the ready field behind by the segmenter's lag too: on a loaded machine, 3-5 frames at
-5-7 frames/s, past the window, so most clicks built a field.) Over 0.5 s the simulated person's head moves
-3 mm (median; 95th percentile 4.5-6.4 mm, five sampled sways), so the start point moves as much.
+5-7 frames/s, past the window, so most clicks built a field.) Over 0.5 s the simulated person's
+head moves 3 mm (median; 95th percentile 4.5-6.4 mm, five sampled sways), so the start point moves
+as much.
 
 After a path is sent, refreshes wait until the trajectory service has answered it (`release`), at
 most `hold_field_s`: that answer is what the person waits for, and on a 2-core machine a refresh

@@ -46,9 +46,10 @@ OUTCOMES = ("Check the preview", "cannot", "No path", "did not answer", "No moti
 class _BusTap:
     """Counts camera frames and keeps the newest frame and hair mask; keeps the stamps and ids of
     every path request, path candidate and trajectory preview (`stamps`: topic -> request_id ->
-    (stamp_ns, path_id, ok)), and each candidate's own compute time (`compute_ms`: request_id -> ms). One thread per inbox, so frames never delay the commands. The streams
-    have a session of their own, closed by `close_streams` before the clicks: decoding 30 frames a
-    second here would take a share of the cores that the services under test then lack."""
+    (stamp_ns, path_id, ok)), and each candidate's own compute time (`compute_ms`: request_id ->
+    ms). One thread per inbox, so frames never delay the commands. The streams have a session of
+    their own, closed by `close_streams` before the clicks: decoding 30 frames a second here would
+    take a share of the cores that the services under test then lack."""
 
     def __init__(self, endpoint: str):
         self.endpoint, self.frames, self.frame, self.mask = endpoint, 0, None, None
