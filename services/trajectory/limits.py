@@ -109,9 +109,13 @@ class BodyKeepOut:
 
     def intrusion(self, points: np.ndarray) -> np.ndarray:
         """How far (m) each point (..., 3) lies inside the cylinder; <= 0 outside."""
-        d = points - self.top
-        radial = np.hypot(d[..., 0] / self.half_depth_m, d[..., 1] / self.half_width_m)
-        return np.minimum(-d[..., 2], (1.0 - radial) * min(self.half_depth_m, self.half_width_m))
+        return self.intrusion_xyz(points[..., 0], points[..., 1], points[..., 2])
+
+    def intrusion_xyz(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """`intrusion` of points given as their coordinate arrays (each of one shape)."""
+        u, v = (x - self.top[0]) / self.half_depth_m, (y - self.top[1]) / self.half_width_m
+        radial = np.sqrt(u * u + v * v)  # np.hypot took 8x as long on the validator's ~90,000 points
+        return np.minimum(self.top[2] - z, (1.0 - radial) * min(self.half_depth_m, self.half_width_m))
 
 
 @dataclass(frozen=True)
@@ -149,21 +153,30 @@ class SkullKeepOut:
     def intrusion(self, points: np.ndarray) -> np.ndarray:
         """About how far (m) each point (..., 3) lies inside the cranium or the neck (exact on their
         surfaces); <= 0 outside both."""
-        axes = np.asarray(self.CRANIUM_AXES)
-        d = (points - self.centre - self.CRANIUM_OFFSET) / axes
-        k0 = np.linalg.norm(d, axis=-1)
-        cranium = -k0 * (k0 - 1.0) / np.maximum(np.linalg.norm(d / axes, axis=-1), 1e-9)
-        top, bottom, radius = (np.asarray(v, dtype=np.float64) for v in self.NECK)
-        axis = bottom - top
-        along = np.clip(((points - self.centre - top) @ axis) / (axis @ axis), 0.0, 1.0)
-        neck = radius - np.linalg.norm(points - self.centre - top - along[..., None] * axis, axis=-1)
+        points = np.asarray(points, dtype=np.float64)
+        return self.intrusion_xyz(points[..., 0], points[..., 1], points[..., 2])
+
+    def intrusion_xyz(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """`intrusion` of points given as their coordinate arrays (each of one shape)."""
+        local = [c - centre for c, centre in zip((x, y, z), self.centre)]  # head frame axes, at its centre
+        d = [(c - offset) / axis for c, offset, axis in zip(local, self.CRANIUM_OFFSET, self.CRANIUM_AXES)]
+        k0 = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+        scaled = [c / axis for c, axis in zip(d, self.CRANIUM_AXES)]
+        cranium = -k0 * (k0 - 1.0) / np.maximum(np.sqrt(scaled[0] ** 2 + scaled[1] ** 2 + scaled[2] ** 2), 1e-9)
+        top, bottom, radius = self.NECK
+        axis = [b - t for b, t in zip(bottom, top)]
+        rel = [c - t for c, t in zip(local, top)]
+        along = np.clip((rel[0] * axis[0] + rel[1] * axis[1] + rel[2] * axis[2]) / sum(a * a for a in axis), 0.0, 1.0)
+        off = [r - along * a for r, a in zip(rel, axis)]
+        neck = radius - np.sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2])
         return np.maximum(cranium, neck)
 
     def comb_intrusion(self, tool_poses: np.ndarray) -> np.ndarray:
         """(M,) the deepest of the tool origin and the two ends of the teeth, for tool poses (M, 4, 4)."""
-        ends = np.array([-1.0, 0.0, 1.0]) * self.comb_half_width_m
-        points = tool_poses[:, None, :3, 3] + ends[None, :, None] * tool_poses[:, None, :3, 0]
-        return np.max(self.intrusion(points), axis=1)
+        ends = np.array([-1.0, 0.0, 1.0])[:, None] * self.comb_half_width_m
+        # (3 points, M) per coordinate: numpy is ~10x slower over a last axis of 3
+        x, y, z = (tool_poses[None, :, axis, 3] + ends * tool_poses[None, :, axis, 0] for axis in range(3))
+        return np.max(self.intrusion_xyz(x, y, z), axis=0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -223,12 +236,17 @@ def _worst(
     return found
 
 
-def _link_points(frames: np.ndarray, per_segment: int = 5) -> np.ndarray:
-    """(M, P, 3) points along the polyline through the DH frame origins, frames (M, 7, 4, 4)."""
-    origins = frames[..., :3, 3]
-    t = np.linspace(0.0, 1.0, per_segment, endpoint=False)[:, None]
-    segments = [origins[:, i, None] + (origins[:, i + 1, None] - origins[:, i, None]) * t for i in range(jm.N_JOINTS)]
-    return np.concatenate(segments + [origins[:, -1:]], axis=1)
+def _link_points(frames: np.ndarray, per_segment: int = 5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Points along the polyline through the DH frame origins, frames (M, 7, 4, 4): their x, y and
+    z coordinates, each (P, M). Samples run along the last axis: numpy's loops over a short last
+    axis (the 3 coordinates, the ~30 points) cost ~10x as much per element."""
+    t = np.linspace(0.0, 1.0, per_segment, endpoint=False)[None, :, None]
+    out = []
+    for axis in range(3):
+        origin = np.ascontiguousarray(frames[:, :, axis, 3].T)  # (7, M)
+        along = (origin[:-1, None] + np.diff(origin, axis=0)[:, None] * t).reshape(-1, origin.shape[1])
+        out.append(np.concatenate([along, origin[-1:]]))
+    return out[0], out[1], out[2]
 
 
 def validate(
@@ -300,15 +318,17 @@ def _placement(frames: np.ndarray, tool_poses: np.ndarray, limits: SafetyLimits)
     # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
     outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
     found = _worst(ViolationKind.WORKSPACE, outside, outside, 0.0, per_joint=False)
-    links = _link_points(frames) if limits.head is not None or limits.body is not None else None
+    x, y, z = _link_points(frames) if limits.head is not None or limits.body is not None else (None, None, None)
     if limits.head is not None:
         head = limits.head
-        link_gap = np.min(np.linalg.norm(links - head.centre, axis=2), axis=1) - head.radius_m
+        cx, cy, cz = head.centre
+        nearest = np.min((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2, axis=0)  # squared: one root a sample
+        link_gap = np.sqrt(nearest) - head.radius_m
         tip_gap = np.linalg.norm(tips - head.centre, axis=1) - (head.radius_m - head.comb_depth_m)
         intrusion = -np.minimum(link_gap, tip_gap)[:, None]  # m inside the allowed surface
         found += _worst(ViolationKind.HEAD_KEEP_OUT, intrusion, intrusion, 0.0, per_joint=False)
     if limits.body is not None:
-        inside = np.max(limits.body.intrusion(links), axis=1)[:, None]
+        inside = np.max(limits.body.intrusion_xyz(x, y, z), axis=0)[:, None]
         found += _worst(ViolationKind.BODY_KEEP_OUT, inside, inside, 0.0, per_joint=False)
     if limits.skull is not None:
         inside = limits.skull.comb_intrusion(tool_poses)[:, None]

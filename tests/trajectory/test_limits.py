@@ -190,3 +190,28 @@ def test_bad_sampling_and_non_finite_angles():
     found = validate(times, broken, TOOL, _loose())
     assert _kinds(found) == {ViolationKind.SAMPLING} and found[0].sample == 7
     assert _kinds(validate(times, q[:, :5], TOOL, _loose())) == {ViolationKind.SAMPLING}
+
+
+def test_the_keep_outs_worst_values_are_those_of_the_points_one_by_one():
+    """The validator works on coordinate arrays with the samples last (for speed); its worst head,
+    body and skull values must be those of each link point and comb point taken on its own."""
+    rng = np.random.default_rng(5)
+    limits = SafetySettings().limits(0.05)
+    q = jm.HOME_Q + rng.normal(0.0, 0.8, (400, 6))
+    frames = jm.forward_kinematics_frames(q)
+    combs = frames[:, -1] @ TOOL.T_ee_tool
+    # The reference: 5 points per link segment (as the validator samples them), each point alone.
+    t = np.linspace(0.0, 1.0, 5, endpoint=False)
+    origins = frames[:, :, :3, 3]
+    links = [[o[i] + (o[i + 1] - o[i]) * s for i in range(jm.N_JOINTS) for s in t] + [o[-1]] for o in origins]
+    head, body, skull = limits.head, limits.body, limits.skull
+    head_in = [max(head.radius_m - min(np.linalg.norm(p - head.centre) for p in pts),
+                   head.radius_m - head.comb_depth_m - np.linalg.norm(c[:3, 3] - head.centre)) for pts, c in zip(links, combs)]
+    body_in = [max(float(body.intrusion(p)) for p in pts) for pts in links]
+    skull_in = [max(float(skull.intrusion(c[:3, 3] + e * c[:3, 0])) for e in (-0.03, 0.0, 0.03)) for c in combs]
+    found = {v.kind: v for v in pose_violations(q, TOOL, limits)}
+    for kind, values, allowance in ((ViolationKind.HEAD_KEEP_OUT, head_in, 0.0), (ViolationKind.BODY_KEEP_OUT, body_in, 0.0),
+                                    (ViolationKind.SKULL_KEEP_OUT, skull_in, skull.allowance_m)):
+        worst = int(np.argmax(values))
+        assert values[worst] > allowance, f"the random arms must violate {kind.value} for this test to mean anything"
+        assert found[kind].sample == worst and found[kind].value == pytest.approx(values[worst], abs=1e-12)
