@@ -19,8 +19,10 @@ from services.planner.path_integrator import FlowField, PathParams, trace_path
 from services.planner.path_metrics import cumulative_arc_length_m, hair_surface
 from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
+from services.planner.shock_filter import reach_px as shock_reach_px
 from services.planner.shock_filter import shock_filter
 from services.planner.structure_tensor import OrientationField, find_orientations
+from services.planner.structure_tensor import reach_px as tensor_reach_px
 
 METHODS = ("image", "straight", "mesh")
 
@@ -56,6 +58,24 @@ class MeshParams:
     bottom_band: float = 0.1
 
 
+def hair_orientations(grey: np.ndarray, hair: np.ndarray, scratch: Scratch) -> OrientationField:
+    """Algorithms 1 and 2 (shock filter, then orientations) on the hair's bounding box widened by
+    the two filters' reach: at every hair pixel the field is the whole frame's, to the bit (the
+    filters are local, and the box meets the frame's edges where the hair does, so borders are
+    handled alike), which is all the flow field reads. The hair covers about a quarter of a
+    Kinect frame: 6-8 ms of CPU instead of ~28 (simulated frames, 15 Dec). Elsewhere theta and
+    coherence are 0 (no orientation)."""
+    theta, coherence = np.zeros(grey.shape, np.float32), np.zeros(grey.shape, np.float32)
+    rows, cols = np.flatnonzero(hair.any(axis=1)), np.flatnonzero(hair.any(axis=0))
+    if len(rows) == 0:
+        return OrientationField(theta=theta, coherence=coherence)
+    reach = shock_reach_px() + tensor_reach_px()
+    box = (slice(max(rows[0] - reach, 0), rows[-1] + reach + 1), slice(max(cols[0] - reach, 0), cols[-1] + reach + 1))
+    found = find_orientations(shock_filter(np.ascontiguousarray(grey[box]), scratch=scratch), scratch=scratch)
+    theta[box], coherence[box] = found.theta, found.coherence
+    return OrientationField(theta=theta, coherence=coherence)
+
+
 class FramePlanner:
     """Planning state of one frame. rgb: (H, W, 3) uint8 RGB; mask: (H, W), nonzero = hair."""
 
@@ -86,10 +106,7 @@ class FramePlanner:
         # the smoothed surface: strand-scale depth steps would lengthen them.
         self._surface = None if depth is None or max_stroke_m is None else hair_surface(depth.depth_m, self.mask)
         grey = cv2.cvtColor(np.ascontiguousarray(rgb, np.uint8), cv2.COLOR_RGB2GRAY)
-        scratch = Scratch() if scratch is None else scratch
-        self.orientation: OrientationField = find_orientations(
-            shock_filter(grey, scratch=scratch), scratch=scratch
-        )
+        self.orientation: OrientationField = hair_orientations(grey, self.mask, Scratch() if scratch is None else scratch)
         self.flow = FlowField.from_orientation(self.orientation, self.mask)
         self._mesh: HairMesh | None = None
 

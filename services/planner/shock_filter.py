@@ -79,6 +79,12 @@ def _halo(k_delta: int, k_e: int, k_m: int) -> int:
     return max(K_GRADIENT // 2 + k_e // 2, k_delta // 2) + k_m // 2
 
 
+def reach_px(k_delta: int = K_DELTA, k_e: int = K_E, k_m: int = K_M, iterations: int = ITERATIONS) -> int:
+    """How far (px, along rows and columns alike: every kernel is square) the filter's output at a
+    pixel looks into its input."""
+    return iterations * _halo(k_delta, k_e, k_m)
+
+
 def shock_filter(
     grey: np.ndarray,
     k_delta: int = K_DELTA,

@@ -86,6 +86,11 @@ def orientation_from_tensor(j11: np.ndarray, j12: np.ndarray, j22: np.ndarray) -
     return OrientationField(theta=theta, coherence=coherence)
 
 
+def reach_px(k_delta: int = K_DELTA, k_e: int = K_E) -> int:
+    """How far (px, along rows and columns alike) the field at a pixel looks into the image."""
+    return k_delta // 2 + k_e // 2
+
+
 def find_orientations(
     grey: np.ndarray,
     k_delta: int = K_DELTA,
@@ -109,7 +114,7 @@ def find_orientations(
     map_row_strips(
         strip,
         img,
-        halo=k_delta // 2 + k_e // 2,
+        halo=reach_px(k_delta, k_e),
         outputs=[theta, coherence],
         workers=default_workers() if workers is None else workers,
         scratch=Scratch() if scratch is None else scratch,

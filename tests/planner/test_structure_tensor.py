@@ -69,3 +69,51 @@ def test_row_strips_match_single_thread(wavy_hair) -> None:
     two = find_orientations(wavy_hair.grey, workers=2)
     assert np.max(angle_error(one.theta, two.theta)) < 1e-5
     np.testing.assert_allclose(one.coherence, two.coherence, atol=1e-5)
+
+
+
+def _whole_frame(grey: np.ndarray):
+    return find_orientations(shock_filter(grey))
+
+
+def _hair_in(shape: tuple[int, int], rows: slice, cols: slice) -> np.ndarray:
+    """A blob of hair (an ellipse) filling the box rows x cols."""
+    ys, xs = np.mgrid[0 : shape[0], 0 : shape[1]]
+    cy, cx = (rows.start + rows.stop - 1) / 2, (cols.start + cols.stop - 1) / 2
+    ry, rx = (rows.stop - rows.start) / 2, (cols.stop - cols.start) / 2
+    return ((ys - cy) / ry) ** 2 + ((xs - cx) / rx) ** 2 <= 1.0
+
+
+@pytest.mark.parametrize("rows, cols", [(slice(150, 260), slice(200, 330)), (slice(0, 90), slice(0, 120)),
+                                        (slice(300, 480), slice(560, 640))], ids=["inside", "top-left corner", "bottom-right edges"])
+def test_the_field_on_the_hairs_box_is_the_whole_frames_at_every_hair_pixel(wavy_hair, rows, cols) -> None:
+    """The planner filters only the hair's bounding box widened by the filters' reach; at hair
+    pixels that must give the whole frame's field exactly, wherever the hair lies in the frame."""
+    from services.planner.frame_planner import hair_orientations
+    from services.planner.row_strips import Scratch
+
+    grey, hair = wavy_hair.grey, _hair_in(wavy_hair.grey.shape, rows, cols)
+    whole, mine = _whole_frame(grey), hair_orientations(grey, hair, Scratch())
+    assert np.array_equal(mine.theta[hair], whole.theta[hair])
+    assert np.array_equal(mine.coherence[hair], whole.coherence[hair])
+    assert not mine.coherence[:, : max(cols.start - 30, 0)].any() and not mine.coherence[:, cols.stop + 30 :].any()
+
+
+def test_a_box_narrower_than_the_filters_reach_changes_the_field(wavy_hair, monkeypatch) -> None:
+    """The check above can fail: with the box widened by less than the filters' reach, hair pixels
+    near the box's edge get other values."""
+    from services.planner import frame_planner
+    from services.planner.row_strips import Scratch
+
+    grey, hair = wavy_hair.grey, _hair_in(wavy_hair.grey.shape, slice(150, 260), slice(200, 330))
+    monkeypatch.setattr(frame_planner, "shock_reach_px", lambda: 4)
+    mine, whole = frame_planner.hair_orientations(grey, hair, Scratch()), _whole_frame(grey)
+    assert not np.array_equal(mine.theta[hair], whole.theta[hair])
+
+
+def test_no_hair_gives_no_orientation() -> None:
+    from services.planner.frame_planner import hair_orientations
+    from services.planner.row_strips import Scratch
+
+    field = hair_orientations(np.full((48, 64), 90, np.uint8), np.zeros((48, 64), bool), Scratch())
+    assert not field.theta.any() and not field.coherence.any()
