@@ -38,16 +38,29 @@ class WorldContact:
 
         self._world, self._width_m, self._model_type = world, width_m, ContactModel
         self._model = ContactModel(world.head, world.hair_layer())
-        # Head and neck lie within 0.32 m of the head centre (head.py, scale 1); add hair (<= 5 cm,
-        # hair_layer.py) and half the comb: beyond this the comb touches nothing, and the ~1 ms
-        # contact evaluation is skipped.
-        self._reach_m = 0.32 * world.head.params.scale + 0.05 + width_m / 2
+        # Where the comb touches nothing, the ~1 ms contact evaluation is skipped (the arm waits at
+        # HOME, 0.36 m from the head centre, most of the time): head.py's head is its skull, face
+        # and ears, all within 0.155 m of the head centre, and its neck, a capsule; smooth blends
+        # swell them by < 0.025 m. Add the hair (<= 5 cm, hair_layer.py) and half the comb.
+        params = world.head.params
+        size = params.scale * max(1.0, params.width)
+        self._skull_m = 0.155 * size
+        self._neck = (np.array([-0.018, 0.0, -0.06]) * params.scale, np.array([-0.022, 0.0, -0.26]) * params.scale, 0.056 * size)
+        self._clear_m = 0.025 * size + 0.05 + width_m / 2
         self._combing = threading.Lock()
+
+    def touches(self, T_base_comb: np.ndarray, T_base_head: np.ndarray) -> bool:
+        """False where the comb is too far from the head and neck to touch them or their hair."""
+        p = T_base_head[:3, :3].T @ (T_base_comb[:3, 3] - T_base_head[:3, 3])  # head frame
+        top, bottom, radius = self._neck
+        along = np.clip((p - top) @ (bottom - top) / ((bottom - top) @ (bottom - top)), 0.0, 1.0)
+        neck = float(np.linalg.norm(p - top - along * (bottom - top))) - radius
+        return min(float(np.linalg.norm(p)) - self._skull_m, neck) <= self._clear_m
 
     def __call__(self, T_base_comb: np.ndarray, t_s: float) -> float:
         """Force magnitude (N) on a comb at T_base_comb (4, 4) at world time t_s."""
         head = self._world.head_pose(t_s)
-        if np.linalg.norm(T_base_comb[:3, 3] - head[:3, 3]) > self._reach_m:
+        if not self.touches(T_base_comb, head):
             return 0.0
         return self._model.force(T_base_comb, head, self._width_m).force_n
 

@@ -60,6 +60,27 @@ def test_the_world_pushes_back_on_a_comb_pressed_into_the_head(world):
     assert contact(far, 0.0) == 0.0
 
 
+def test_the_contact_is_skipped_only_where_the_comb_touches_nothing(world):
+    """The sim skips the contact model where its head-and-neck bound says the comb is too far; the
+    model itself must give 0 N at every such pose, and the bound must skip the arm's HOME."""
+    contact = WorldContact(world)
+    head, rng = world.head_pose(0.0), np.random.default_rng(3)
+    # Half anywhere near the head, half 0-7 cm off its surface (head and neck), turned at random.
+    surface = world.head.project_to_surface(rng.normal(0.0, 0.1, (1500, 3)) * [1.0, 1.0, 1.5])
+    off = surface + world.head.normal(surface, scalp_only=True) * rng.uniform(0.0, 0.07, (1500, 1))
+    places = np.concatenate([head[:3, 3] + rng.uniform(-0.35, 0.35, (1500, 3)), off @ head[:3, :3].T + head[:3, 3]])
+    skipped = 0
+    for place in places:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = np.linalg.qr(rng.normal(size=(3, 3)))[0], place
+        if not contact.touches(T, head):
+            skipped += 1
+            assert contact._model.force(T, head, contact._width_m).force_n == 0.0
+    touching = [T for T in bench_strokes.press_poses(head, world.head, depth_m=0.005)[1:]]
+    assert all(contact.touches(T, head) for T in touching), "poses on the hair are evaluated"
+    assert skipped > 1000 and not contact.touches(jm.forward_kinematics(jm.HOME_Q, TOOL), head)
+
+
 def test_an_executed_stroke_combs_the_arms_own_world_in_the_background():
     from services.arm_jaco.backend import ExecutedStroke
     from services.sim_world.settings import SimSettings, build_world
