@@ -31,7 +31,7 @@ def run(ctx: ServiceContext) -> None:
     inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request", "arm/trajectory")
     ctx.bus.serve_queries("path/request", inbox)
     out = ctx.bus.publisher("path/candidate")
-    # The field is refreshed in a thread of its own, so a request never waits for one (25-50 ms);
+    # The field is refreshed in a thread of its own, so a request never waits for one (15-25 ms);
     # only this thread touches the desk, and takes each finished field from the thread.
     with ThreadPoolExecutor(1, thread_name_prefix="field") as fields:
         building: Future | None = None

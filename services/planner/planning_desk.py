@@ -5,7 +5,7 @@ with its mask (common.frame_history). The orientation field of the newest frame 
 with the newest mask within the lag: what the page shows, the newest frame tinted with the latest
 mask (refreshed at most `field_hz` times a second, 5). A request for a frame within
 `reuse_field_s` of the one whose field is ready is planned on that one instead (the candidate names
-it), so most requests only integrate a path: the field costs 25-50 ms a frame, a path well under
+it), so most requests only integrate a path: the field costs 15-25 ms a frame, a path well under
 1 ms. The window is 0.5 s: the ready field's frame is up to 0.2 s older than the page's plus the
 refresh's own time, and with 0.25 s 7 of 24 clicks computed a field of their own (a throwaway
 script against `hairbot up`, 15 Dec). (Refreshing the newest frame that has a mask of its own
@@ -16,7 +16,7 @@ as much.
 
 After a path is sent, refreshes wait until the trajectory service has answered it (`release`), at
 most `hold_field_s`: that answer is what the person waits for, and on a 2-core machine a refresh
-(25-50 ms of CPU) would take a core from it. The ready field stays: the hold is shorter than the
+(20-27 ms of CPU) would take a core from it. The ready field stays: the hold is shorter than the
 reuse window.
 """
 
