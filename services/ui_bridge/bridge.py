@@ -55,7 +55,7 @@ def compose(frame: RgbdFrame, mask: HairMask | None) -> tuple[bytes, ShownView]:
 
 class Bridge:
     def __init__(self, publish: Callable[[str, Message], Any], store: SettingsStore, log: logging.Logger,
-                 timing: SessionTiming | None = None, mask_max_age_s: float = 0.5,
+                 timing: SessionTiming | None = None, mask_max_age_s: float = 0.5, hold_view_s: float = 0.3,
                  clock: Callable[[], float] = time.monotonic):
         self._publish, self.store, self.log, self._clock = publish, store, log, clock
         self.settings, warning = store.load()
@@ -65,7 +65,7 @@ class Bridge:
         self.views = ShownViews()
         self.clients: dict[int, PageClient] = {}
         self.alive: set[str] = set()
-        self.mask_max_age_s = mask_max_age_s
+        self.mask_max_age_s, self.hold_view_s = mask_max_age_s, hold_view_s
         self._frame: RgbdFrame | None = None
         self._mask: HairMask | None = None
         self._packet: tuple[int, bytes] | None = None  # (frame seq, packet) of the newest composed view
@@ -203,9 +203,12 @@ class Bridge:
             self._offer_all("arm", self._arm_message())
 
     async def next_frame(self, have_seq: int) -> tuple[int, bytes] | None:
-        """The newest view as a packet, if its frame differs from `have_seq`; composed at most once per frame."""
+        """The newest view as a packet, if its frame differs from `have_seq`; composed at most once
+        per frame. None while a pick waits for its answer, for at most `hold_view_s`: on a small
+        machine the pages' video (composing, and the browser drawing it) takes cores from the
+        planning the person is waiting for."""
         frame = self._frame
-        if frame is None or frame.seq == have_seq:
+        if frame is None or frame.seq == have_seq or self._view_held():
             return None
         async with self._encoding:
             if self._packet is None or self._packet[0] != frame.seq:
@@ -219,6 +222,10 @@ class Bridge:
         return self._packet
 
     # --- internals ----------------------------------------------------------------------------
+
+    def _view_held(self) -> bool:
+        since = self.session.planning_since()
+        return since is not None and self._clock() - since < self.hold_view_s
 
     def _send(self, out: list[tuple[str, Message]]) -> None:
         for topic, message in out:

@@ -35,6 +35,7 @@ class Settings:
     token: str = spec("", max_len=256, doc="access token (>= 16 characters); required off loopback, then asked of every page")
     settings_file: str = spec("", doc="the user's force, speed and path method (JSON); default ~/.config/hairbot/ui_settings.json")
     mask_max_age_s: float = spec(0.5, lo=0.0, hi=5.0, doc="a hair mask older than its frame by more than this is not shown")
+    hold_view_s: float = spec(0.3, lo=0.0, hi=2.0, doc="after a pick the live view pauses until its answer, at most this long (0: never), so planning gets the cores")
     plan_timeout_s: float = spec(3.0, lo=0.1, hi=60, doc="how long to wait for the planner's path")
     preview_timeout_s: float = spec(5.0, lo=0.1, hi=60, doc="how long to wait for the trajectory preview after the path")
     start_timeout_s: float = spec(3.0, lo=0.1, hi=60, doc="how long after Accept the arm has to report the stroke started")
@@ -50,8 +51,8 @@ def run(ctx: ServiceContext) -> None:
     publishers = {name: ctx.bus.publisher(name) for name in OUTPUTS}
     store = SettingsStore(Path(s.settings_file).expanduser() if s.settings_file else default_settings_path())
     timing = SessionTiming(s.plan_timeout_s, s.preview_timeout_s, s.start_timeout_s)
-    server = WebServer(lambda: Bridge(lambda topic, msg: publishers[topic].put(msg), store, ctx.log, timing, s.mask_max_age_s),
-                       s.host, s.port, s.token)
+    server = WebServer(lambda: Bridge(lambda topic, msg: publishers[topic].put(msg), store, ctx.log, timing,
+                                      s.mask_max_age_s, s.hold_view_s), s.host, s.port, s.token)
     server.start()
     bridge = server.bridge
     assert bridge is not None

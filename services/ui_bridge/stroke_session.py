@@ -68,6 +68,10 @@ class StrokeSession:
         self.version = 0  # bumped on every change the page should see
         self._since = 0.0  # when the current wait began (monotonic s)
 
+    def planning_since(self) -> float | None:
+        """When the pick now waiting for its path and preview was made (monotonic s); None when none is."""
+        return self._since if self.phase == "planning" else None
+
     # --- the page's choices -------------------------------------------------------------------
 
     def pick(self, view: ShownView | None, x: float, y: float, settings: UserSettings, now: float, click_id: str = "") -> Out:

@@ -123,6 +123,35 @@ def test_a_pick_names_the_frame_shown_and_a_pick_off_the_hair_sends_nothing(tmp_
     run(body)
 
 
+def test_the_live_view_pauses_while_a_pick_waits_for_its_answer_and_not_longer(tmp_path):
+    """While the planner and the trajectory service work on a pick (at most hold_view_s), no new
+    view goes to the pages; the answer, or the end of the hold, lets the next one through."""
+    async def body():
+        b, sent, clock = make(tmp_path)
+        f = frame(7)
+        b.on_bus("camera/rgbd", f)
+        b.on_bus("hair/mask", mask_of(f))
+        await shown(b, 7)
+        page = b.connect(FakeSocket())
+        for answered in (True, False):
+            sent.clear()
+            b.on_page(page, json.dumps({"type": "pick", "x": ON_HAIR[0], "y": ON_HAIR[1], "frame_seq": 7}))
+            request = sent[0][1]
+            b.on_bus("camera/rgbd", frame(8))
+            clock.t += 0.1
+            assert await b.next_frame(7) is None, "held while the pick waits"
+            if answered:
+                b.on_bus("path/candidate", candidate(request))
+                assert await b.next_frame(7) is None, "a path alone is not the arm's answer"
+                b.on_bus("arm/trajectory", preview(request))
+            else:
+                clock.t += b.hold_view_s
+            got = await b.next_frame(7)
+            assert got is not None and got[0] == 8
+            b.on_page(page, json.dumps({"type": "try_another"}))
+    run(body)
+
+
 def test_a_down_service_blocks_picking_and_is_named(tmp_path):
     async def body():
         b, sent, _ = make(tmp_path, alive=set(SERVICE_ROLES) - {"planner"})
