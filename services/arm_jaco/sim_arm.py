@@ -24,6 +24,7 @@ import numpy as np
 
 from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
 from services.sim_world.contact import COMB_WIDTH_M
+from services.sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
 from services.trajectory import jaco_model as jm
 
 COMB_TEETH_M = 0.03  # the teeth's length: jaco_model.comb_tool()'s teeth_m
@@ -39,13 +40,14 @@ class WorldContact:
         self._world, self._width_m, self._model_type = world, width_m, ContactModel
         self._model = ContactModel(world.head, world.hair_layer())
         # Where the comb touches nothing, the ~1 ms contact evaluation is skipped (the arm waits at
-        # HOME, 0.36 m from the head centre, most of the time): head.py's head is its skull, face
-        # and ears, all within 0.155 m of the head centre, and its neck, a capsule; smooth blends
-        # swell them by < 0.025 m. Add the hair (<= 5 cm, hair_layer.py) and half the comb.
+        # HOME, 0.37 m from the head centre, most of the time): head.py's head is its skull, face
+        # and ears, all within HEAD_PARTS_REACH_M of the head centre, and its neck, a capsule;
+        # smooth blends swell them by < 0.025 m. Add the hair (<= 5 cm, hair_layer.py) and half the comb.
         params = world.head.params
         size = params.scale * max(1.0, params.width)
-        self._skull_m = 0.155 * size
-        self._neck = (np.array([-0.018, 0.0, -0.06]) * params.scale, np.array([-0.022, 0.0, -0.26]) * params.scale, 0.056 * size)
+        top, bottom, radius = NECK_CAPSULE
+        self._skull_m = HEAD_PARTS_REACH_M * size
+        self._neck = (np.array(top) * params.scale, np.array(bottom) * params.scale, radius * size)
         self._clear_m = 0.025 * size + 0.05 + width_m / 2
         self._combing = threading.Lock()
 

@@ -98,6 +98,10 @@ _HAIRLINE_AZ = np.radians([0, 40, 62, 78, 88, 100, 115, 130, 180])
 _HAIRLINE_Z = np.array([0.052, 0.048, 0.040, 0.010, -0.015, 0.018, 0.002, -0.045, -0.070])
 
 
+NECK_CAPSULE = ((-0.018, 0.0, -0.06), (-0.022, 0.0, -0.26), 0.056)  # ends and radius, unit head frame (m)
+HEAD_PARTS_REACH_M = 0.155  # every ellipsoid of `Head._parts` (skull, face, jaw, nose, ears) lies this near its centre
+
+
 class Head:
     """The head shape for one HeadParams; all methods take and return head-frame arrays."""
 
@@ -122,7 +126,7 @@ class Head:
         head = _smin(head, _ellipsoid(x, y, z, (0.045, 0.0, -0.095), (0.050, 0.045, 0.040)), 0.02)
         head = _smin(head, _ellipsoid(x, y, z, (0.090, 0.0, -0.032), (0.022, 0.011, 0.024)), 0.012)
         head = _smin(head, _ellipsoid(x, ya, z, (-0.008, 0.076, -0.012), (0.016, 0.010, 0.030)), 0.006)
-        head = _smin(head, _capsule(x, y, z, (-0.018, 0.0, -0.06), (-0.022, 0.0, -0.26), 0.056), 0.025)
+        head = _smin(head, _capsule(x, y, z, *NECK_CAPSULE), 0.025)
         k = s * min(1.0, w[1])
         if not torso:
             return head * k, None

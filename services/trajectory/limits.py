@@ -174,7 +174,7 @@ class SkullKeepOut:
     def comb_intrusion(self, tool_poses: np.ndarray) -> np.ndarray:
         """(M,) the deepest of the tool origin and the two ends of the teeth, for tool poses (M, 4, 4)."""
         ends = np.array([-1.0, 0.0, 1.0])[:, None] * self.comb_half_width_m
-        # (3 points, M) per coordinate: numpy is ~10x slower over a last axis of 3
+        # (3 points, M) per coordinate: numpy's loops over a last axis of 3 are slow
         x, y, z = (tool_poses[None, :, axis, 3] + ends * tool_poses[None, :, axis, 0] for axis in range(3))
         return np.max(self.intrusion_xyz(x, y, z), axis=0)
 
@@ -239,7 +239,8 @@ def _worst(
 def _link_points(frames: np.ndarray, per_segment: int = 5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Points along the polyline through the DH frame origins, frames (M, 7, 4, 4): their x, y and
     z coordinates, each (P, M). Samples run along the last axis: numpy's loops over a short last
-    axis (the 3 coordinates, the ~30 points) cost ~10x as much per element."""
+    axis (the 3 coordinates, the ~30 points) cost several times as much per element (a minimum
+    over the 31 points of 2750 samples: 10x)."""
     t = np.linspace(0.0, 1.0, per_segment, endpoint=False)[None, :, None]
     out = []
     for axis in range(3):

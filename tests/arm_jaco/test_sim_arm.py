@@ -97,3 +97,17 @@ def test_an_executed_stroke_combs_the_arms_own_world_in_the_background():
     worker.join(30)
     after = contact(middle, 0.0)
     assert before > 0.5 and after != before, "combed hair lies differently under the comb"
+
+
+def test_every_part_of_the_head_lies_within_the_reach_the_sim_arm_assumes():
+    """`HEAD_PARTS_REACH_M` bounds head.py's skull, face and ears (in the unit head): points just
+    beyond it, away from the neck (bounded on its own), are outside the head. (At 0.14 m, 163 of
+    ~18,000 such points are inside: the check can fail.)"""
+    from services.sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE, Head
+
+    directions = np.random.default_rng(1).normal(size=(20000, 3))
+    points = directions / np.linalg.norm(directions, axis=1, keepdims=True) * (HEAD_PARTS_REACH_M + 1e-3)
+    top, bottom, radius = (np.array(NECK_CAPSULE[0]), np.array(NECK_CAPSULE[1]), NECK_CAPSULE[2])
+    along = np.clip((points - top) @ (bottom - top) / ((bottom - top) @ (bottom - top)), 0.0, 1.0)
+    off_neck = np.linalg.norm(points - top - along[:, None] * (bottom - top), axis=1) > radius + 0.03
+    assert off_neck.sum() > 15000 and np.all(Head().scalp_sdf(points[off_neck]) > 0)
