@@ -59,6 +59,7 @@ class StrokeSession:
         self.notice, self.level = "Pick a start point on the hair.", "info"
         self.request: PathRequest | None = None
         self.click_id = ""  # the page's own id of the click that made `request` (for its latency metric)
+        self.last_pick = ""  # the page's id of the latest pick taken in, planned or refused: what `notice` answers
         self.candidate: PathCandidate | None = None
         self.preview: TrajectoryPreview | None = None
         self.preview_px: np.ndarray | None = None
@@ -76,6 +77,7 @@ class StrokeSession:
 
     def pick(self, view: ShownView | None, x: float, y: float, settings: UserSettings, now: float, click_id: str = "") -> Out:
         """A click or keyboard pick at pixel (x, y) of `view` (None: that frame is no longer held)."""
+        self.last_pick = click_id
         if self.phase == "running":
             return self.refuse("A stroke is running: wait for it to finish, or press STOP.")
         refusal = start_point_refusal(view, x, y)
@@ -190,7 +192,7 @@ class StrokeSession:
                 "trajectory_id": p.trajectory_id, "content_hash": p.content_hash, "duration_s": p.duration_s,
                 "peak_comb_speed": p.peak_comb_speed, "expected_force_n": p.expected_force_n,
                 "unreachable": len(p.unreachable), "comb_px": None if self.preview_px is None else _points(self.preview_px)},
-            "stroke_id": self.stroke_id, "running": self.phase == "running",
+            "stroke_id": self.stroke_id, "running": self.phase == "running", "answers": self.last_pick,
         }
 
     # --- internals ----------------------------------------------------------------------------

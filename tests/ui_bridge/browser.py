@@ -70,7 +70,11 @@ def click_on_view(page, x: float, y: float, *words: str, attempts: int = 10, tim
     for _ in range(attempts):
         page.wait_for_function("window.hairbot.metrics.mask === true", timeout=30_000)
         before = page.evaluate("window.hairbot.metrics.frames")
+        mine = f"c{page.evaluate('Object.keys(window.hairbot.metrics.picks).length') + 1}"
         click_pixel(page, x, y)
+        # The notice on show may still answer the click before (a CI run read an earlier click's
+        # "Check the preview" and went on while this click replaced it): wait for this one's.
+        page.wait_for_function(f"window.hairbot.metrics.answers === '{mine}'", timeout=timeout * 1000)
         text = wait_notice(page, NO_MASK, *words, timeout=timeout)
         if NO_MASK not in text:
             return text

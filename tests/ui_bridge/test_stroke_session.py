@@ -48,6 +48,15 @@ def test_a_click_off_the_hair_says_so_and_sends_nothing():
     assert s.phase == "pick" and s.level == "error" and "not on the hair" in s.notice
 
 
+def test_the_snapshot_names_the_pick_its_notice_answers_refused_or_planned():
+    """The page tells a notice about its latest click from one about the click before."""
+    s = StrokeSession()
+    s.pick(view(), *OFF_HAIR, SETTINGS, 0.0, click_id="c1")
+    assert s.snapshot()["answers"] == "c1" and "not on the hair" in s.notice
+    s.pick(view(), *ON_HAIR, SETTINGS, 0.0, click_id="c2")
+    assert s.snapshot()["answers"] == "c2" and s.phase == "planning"
+
+
 def test_a_click_on_a_frame_no_longer_held_sends_nothing():
     s = StrokeSession()
     assert s.pick(None, *ON_HAIR, SETTINGS, 0.0) == []

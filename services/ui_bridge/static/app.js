@@ -102,6 +102,7 @@ function onText(msg) {
     }
     const last = metrics.picks[`c${clickSeq}`];
     if (last) last.answer_ready = true;   // the bridge's first word after the click, whatever it is
+    metrics.answers = msg.answers;   // the pick the notice answers (a message sent before the click does not)
   }
   render();
 }
