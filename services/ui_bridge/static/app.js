@@ -100,9 +100,9 @@ function onText(msg) {
       m.verdict_ready = m.verdict_ready || (!!msg.path && msg.phase !== "planning");   // the arm's preview, or why not
       if (m.verdict_ready && m.t_verdict_msg === undefined) m.t_verdict_msg = performance.now() - m.t_click;   // arrived, not yet drawn
     }
-    const last = metrics.picks[`c${clickSeq}`];
-    if (last) last.answer_ready = true;   // the bridge's first word after the click, whatever it is
-    metrics.answers = msg.answers;   // the pick the notice answers (a message sent before the click does not)
+    const mine = metrics.picks[msg.answers];   // the pick the notice answers (not a message sent before it)
+    if (mine) mine.answer_ready = true;   // the bridge's first word on that click, whatever it is
+    metrics.answers = msg.answers;
   }
   render();
 }
