@@ -154,12 +154,8 @@ class Bridge:
             x, y, seq = float(msg["x"]), float(msg["y"]), int(msg["frame_seq"])
             if not (math.isfinite(x) and math.isfinite(y)):
                 raise ValueError("x and y must be finite")
-            blocked, click_id = health(self.alive).blocked["pick"], str(msg.get("click_id", ""))[:64]
-            if blocked:
-                self.session.last_pick = click_id
-                self.session.refuse(blocked)
-            else:
-                self._send(self.session.pick(self.views.get(seq), x, y, self.settings, now, click_id))
+            self._send(self.session.pick(self.views.get(seq), x, y, self.settings, now, str(msg.get("click_id", ""))[:64],
+                                         blocked=health(self.alive).blocked["pick"]))
         elif kind == "accept":
             blocked = health(self.alive).blocked["accept"]
             if blocked:

@@ -75,9 +75,13 @@ class StrokeSession:
 
     # --- the page's choices -------------------------------------------------------------------
 
-    def pick(self, view: ShownView | None, x: float, y: float, settings: UserSettings, now: float, click_id: str = "") -> Out:
-        """A click or keyboard pick at pixel (x, y) of `view` (None: that frame is no longer held)."""
+    def pick(self, view: ShownView | None, x: float, y: float, settings: UserSettings, now: float, click_id: str = "",
+             blocked: str = "") -> Out:
+        """A click or keyboard pick at pixel (x, y) of `view` (None: that frame is no longer held).
+        `blocked`: why picking is not possible now (a service it needs is down), or ""."""
         self.last_pick = click_id
+        if blocked:
+            return self.refuse(blocked)
         if self.phase == "running":
             return self.refuse("A stroke is running: wait for it to finish, or press STOP.")
         refusal = start_point_refusal(view, x, y)

@@ -62,6 +62,14 @@ def parse_packet(data):
     return json.loads(data[4:4 + n]), cv2.imdecode(np.frombuffer(data[4 + n:], np.uint8), cv2.IMREAD_COLOR)
 
 
+async def showing(b, seq):
+    """Frame `seq` with its mask on the bus, and the page's view of it (the header)."""
+    f = frame(seq)
+    b.on_bus("camera/rgbd", f)
+    b.on_bus("hair/mask", mask_of(f))
+    return (await shown(b, seq))[0]
+
+
 async def shown(b, seq):
     """The page's view of frame `seq` (as a page would get it), and the header."""
     got = await b.next_frame(-1)
@@ -111,10 +119,7 @@ def test_a_stale_mask_is_not_drawn_and_cannot_be_picked_on(tmp_path):
 def test_a_pick_names_the_frame_shown_and_a_pick_off_the_hair_sends_nothing(tmp_path):
     async def body():
         b, sent, _ = make(tmp_path)
-        f = frame(7)
-        b.on_bus("camera/rgbd", f)
-        b.on_bus("hair/mask", mask_of(f))
-        await shown(b, 7)
+        await showing(b, 7)
         page = b.connect(FakeSocket())
         b.on_page(page, json.dumps({"type": "pick", "x": OFF_HAIR[0], "y": OFF_HAIR[1], "frame_seq": 7}))
         assert sent == [] and "not on the hair" in b.session.notice
@@ -128,10 +133,7 @@ def test_the_live_view_pauses_while_a_pick_waits_for_its_answer_and_not_longer(t
     view goes to the pages; the answer, or the end of the hold, lets the next one through."""
     async def body():
         b, sent, clock = make(tmp_path)
-        f = frame(7)
-        b.on_bus("camera/rgbd", f)
-        b.on_bus("hair/mask", mask_of(f))
-        await shown(b, 7)
+        await showing(b, 7)
         page = b.connect(FakeSocket())
         for answered in (True, False):
             sent.clear()
@@ -155,12 +157,11 @@ def test_the_live_view_pauses_while_a_pick_waits_for_its_answer_and_not_longer(t
 def test_a_down_service_blocks_picking_and_is_named(tmp_path):
     async def body():
         b, sent, _ = make(tmp_path, alive=set(SERVICE_ROLES) - {"planner"})
-        f = frame(7)
-        b.on_bus("camera/rgbd", f)
-        b.on_bus("hair/mask", mask_of(f))
-        await shown(b, 7)
-        b.on_page(b.connect(FakeSocket()), json.dumps({"type": "pick", "x": ON_HAIR[0], "y": ON_HAIR[1], "frame_seq": 7}))
+        await showing(b, 7)
+        b.on_page(b.connect(FakeSocket()), json.dumps({"type": "pick", "x": ON_HAIR[0], "y": ON_HAIR[1], "frame_seq": 7,
+                                                       "click_id": "c5"}))
         assert sent == [] and "planner" in b.session.notice
+        assert b.session.snapshot()["answers"] == "c5", "the refusal names the pick it answers"
     run(body)
 
 
@@ -202,10 +203,7 @@ def test_settings_change_is_saved_published_and_shown_on_every_page(tmp_path):
 def test_heartbeat_follows_the_accepting_pages_pings(tmp_path):
     async def body():
         b, sent, clock = make(tmp_path)
-        f = frame(7)
-        b.on_bus("camera/rgbd", f)
-        b.on_bus("hair/mask", mask_of(f))
-        await shown(b, 7)
+        await showing(b, 7)
         page, other = b.connect(FakeSocket()), b.connect(FakeSocket())
         b.on_page(page, json.dumps({"type": "pick", "x": ON_HAIR[0], "y": ON_HAIR[1], "frame_seq": 7}))
         req = sent[-1][1]
