@@ -16,13 +16,15 @@ joint solution per pose plus a reachability report, never a silently shortened p
    larger than `max_joint_jump_rad` from a reached neighbour is reported as a flip.
 
 A planner trying many branches stops each at its first failed pose (`until_failure`); `finish_path`
-walks the one it reports on to the end, reusing steps 1 and 2.
+walks the one it reports on to the end, reusing steps 1 and 2. `solve_paths` solves many paths
+(branches) as one problem: their steps share batches, for numpy's per-call overhead.
 
 Errors: position in metres (tool origin), orientation as the angle (rad) of R_target R^T.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -112,15 +114,26 @@ class _PathSolve:
         return self if self.batch is not None else _solve_together([self])[0]
 
 
+def _shared(problems: list[_PathSolve]) -> _PathSolve:
+    """The first of problems that share one tool, limits and settings (one batch can hold only those)."""
+    head = problems[0]
+    assert all(p.tool is head.tool and p.limits is head.limits and p.settings is head.settings for p in problems), \
+        "problems solved together share one tool, limits and settings"
+    return head
+
+
 def _solve_together(problems: list[_PathSolve]) -> list[_PathSolve]:
-    """Step 2 of each problem (all of one path: same targets, tool, limits, settings) in one batch:
-    every pose solved from its problem's first pose's solution."""
-    head, n = problems[0], len(problems[0].targets)
-    starts = np.concatenate([np.repeat(p.first[0], n, axis=0) for p in problems])
-    solved = solve_batch(np.tile(head.targets, (len(problems), 1, 1)), starts, head.tool, head.limits, head.settings)
-    out = []
-    for j, problem in enumerate(problems):
-        batch = tuple(a[j * n : (j + 1) * n].copy() for a in solved)
+    """Step 2 of each problem in one batch (their paths may differ; tool, limits and settings are
+    the first's): every pose solved from its problem's first pose's solution."""
+    head = _shared(problems)
+    targets = np.concatenate([p.targets for p in problems])
+    starts = np.concatenate([np.repeat(p.first[0], len(p.targets), axis=0) for p in problems])
+    solved = solve_batch(targets, starts, head.tool, head.limits, head.settings)
+    out, at = [], 0
+    for problem in problems:
+        n = len(problem.targets)
+        batch = tuple(a[at : at + n].copy() for a in solved)
+        at += n
         for mine, first in zip(batch, problem.first):
             mine[0] = first[0]  # step 1's own answer for the first pose
         out.append(replace(problem, batch=batch))
@@ -219,50 +232,44 @@ def solve_path(
     tool: jm.Tool | None = None,
     limits: jm.JointLimits | None = None,
     settings: IKSettings | None = None,
-    first: tuple[np.ndarray, ...] | None = None,
     until_failure: bool = False,
 ) -> PathIK:
     """Joint solutions for tool poses `targets` (N, 4, 4) along a path, from q_seed (6,) in rad.
 
-    `first`: step 1's result (`solve_batch` of targets[:1] from q_seed, one row of each array) when
-    the caller solved it in one batch with other paths' first poses (numpy costs about the same).
     `until_failure`: stop at the first pose that fails, which settles that the path is unreachable
     (the reports then end there; a planner trying many branches needs no more, and most of the
     time of an unreachable branch went into poses after that one; `finish_path` walks on).
     """
-    limits = limits or jm.JointLimits()
-    settings = settings or IKSettings()
-    targets = np.asarray(targets, dtype=np.float64)
-    if first is None:
-        first = solve_batch(targets[:1], np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings)
-    problem = _PathSolve(targets, first, tool, limits, settings)
-    if until_failure and (stopped := _stopped_at_first(problem)) is not None:  # not even the first pose
-        return stopped
-    return _walk(problem.solved(), until_failure)
+    return solve_paths(targets, np.asarray(q_seed, dtype=np.float64)[None], tool, limits, settings, until_failure)[0]
 
 
 def solve_paths(
-    targets: np.ndarray,
+    targets: np.ndarray | Sequence[np.ndarray],
     seeds: np.ndarray,
     tool: jm.Tool | None = None,
     limits: jm.JointLimits | None = None,
     settings: IKSettings | None = None,
+    until_failure: bool = True,
 ) -> list[PathIK]:
-    """`solve_path(targets, seed, ..., until_failure=True)` for each of seeds (K, 6), with the K
-    paths' poses solved as one batch. Each pose iterates on its own, so stacking them changes
-    only rounding (joint angles agree within 1e-10 rad) and numpy's per-call overhead, which is
-    most of the time of short batches: 8 seeds on one stroke took 4-29 ms instead of 24-59 ms."""
+    """`solve_path(path, seed, ...)` for each of seeds (K, 6), with all K problems solved as one:
+    each step's poses in one batch, the walks in step (`_walk_all`). `targets`: one (N, 4, 4) path
+    for every seed, or K paths, one per seed (any lengths). Each pose iterates on its own, so
+    stacking them changes only rounding (joint angles agree within 1e-10 rad) and numpy's per-call
+    overhead, which is most of the time of short batches: 8 seeds on one stroke took 4-29 ms
+    instead of 24-59 ms."""
     limits = limits or jm.JointLimits()
     settings = settings or IKSettings()
-    targets = np.asarray(targets, dtype=np.float64)
     seeds = np.asarray(seeds, dtype=np.float64).reshape(-1, jm.N_JOINTS)
-    firsts = solve_batch(np.repeat(targets[:1], len(seeds), axis=0), seeds, tool, limits, settings)
-    problems = [_PathSolve(targets, tuple(a[k : k + 1] for a in firsts), tool, limits, settings) for k in range(len(seeds))]
-    out = {k: stopped for k, problem in enumerate(problems) if (stopped := _stopped_at_first(problem)) is not None}
+    paths = [np.asarray(targets, dtype=np.float64)] * len(seeds) if isinstance(targets, np.ndarray) and targets.ndim == 3 \
+        else [np.asarray(t, dtype=np.float64) for t in targets]
+    assert len(paths) == len(seeds), "one path per seed"
+    firsts = solve_batch(np.stack([path[0] for path in paths]), seeds, tool, limits, settings)
+    problems = [_PathSolve(path, tuple(a[k : k + 1] for a in firsts), tool, limits, settings) for k, path in enumerate(paths)]
+    out = {k: stopped for k, problem in enumerate(problems)
+           if until_failure and (stopped := _stopped_at_first(problem)) is not None}
     pending = [k for k in range(len(problems)) if k not in out]
     if pending:
-        for k, solved in zip(pending, _solve_together([problems[k] for k in pending])):
-            out[k] = _walk(solved, until_failure=True)
+        out.update(zip(pending, _walk_all(_solve_together([problems[k] for k in pending]), until_failure)))
     return [out[k] for k in range(len(problems))]
 
 
@@ -274,38 +281,58 @@ def finish_path(result: PathIK) -> PathIK:
 
 
 def finish_paths(results: list[PathIK]) -> list[PathIK]:
-    """`finish_path` of each; the batches not yet solved (paths stopped at their first pose) are
-    solved together, one batch per target path, as `solve_paths` does."""
-    unsolved: dict[bytes, list[_PathSolve]] = {}
-    for r in results:
-        if r.problem is not None and r.problem.batch is None:
-            unsolved.setdefault(r.problem.targets.tobytes(), []).append(r.problem)
-    solved = {id(p): done for group in unsolved.values() for p, done in zip(group, _solve_together(group))}
-    return [r if r.problem is None else _walk(solved.get(id(r.problem), r.problem), until_failure=False) for r in results]
+    """`finish_path` of each, all at once: the batches not yet solved (paths stopped at their first
+    pose) in one batch, then the walks in step; one such group per tool, limits and settings."""
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for k, r in enumerate(results):
+        if r.problem is not None:
+            groups.setdefault((id(r.problem.tool), id(r.problem.limits), id(r.problem.settings)), []).append(k)
+    finished = {}
+    for pending in groups.values():
+        problems = {k: results[k].problem for k in pending}
+        unsolved = [k for k in pending if problems[k].batch is None]
+        if unsolved:
+            problems.update(zip(unsolved, _solve_together([problems[k] for k in unsolved])))
+        finished.update(zip(pending, _walk_all([problems[k] for k in pending], until_failure=False)))
+    return [finished.get(k, r) for k, r in enumerate(results)]
 
 
-def _walk(problem: _PathSolve, until_failure: bool) -> PathIK:
-    """solve_path's steps 3 and 4, on a copy of the solved problem's batch."""
-    settings, continuous = problem.settings, ~problem.limits.bounded
-    targets, n = problem.targets, len(problem.targets)
-    q, pos_err, rot_err, at_limit = (a.copy() for a in problem.batch)
-    reports = [PoseReport(0, float(pos_err[0]), float(rot_err[0]), _failure(pos_err[0], rot_err[0], at_limit[0], settings))]
-    for i in range(1, n):
-        if until_failure and reports[-1].failure is not None:
+def _walk_all(problems: list[_PathSolve], until_failure: bool) -> list[PathIK]:
+    """solve_path's steps 3 and 4 for each solved problem (on copies of their batches), walked in
+    step: at each pose index the poses to solve again, one per path, go in one batch."""
+    head = _shared(problems)
+    settings, continuous = head.settings, ~head.limits.bounded
+    arrays = [tuple(a.copy() for a in p.batch) for p in problems]
+    reports = [[PoseReport(0, float(pe[0]), float(re[0]), _failure(pe[0], re[0], al[0], settings))] for _, pe, re, al in arrays]
+    for i in range(1, max(len(p.targets) for p in problems)):
+        live = [k for k, p in enumerate(problems) if i < len(p.targets) and not (until_failure and reports[k][-1].failure is not None)]
+        if not live:
             break
-        q[i] = _unwrap_to(q[i], q[i - 1], continuous)
-        failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
-        previous_reached = reports[-1].failure is None
-        jumps = np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
-        # Re-solve from the predecessor only where that is a good warm start (it was reached);
-        # inside an unreachable stretch a retry per pose would cost ~10 ms each and fail anyway.
-        if previous_reached and (failure is not None or jumps):
-            one = solve_batch(targets[i : i + 1], q[i - 1 : i], problem.tool, problem.limits, settings)
-            q[i], pos_err[i], rot_err[i], at_limit[i] = _unwrap_to(one[0][0], q[i - 1], continuous), one[1][0], one[2][0], one[3][0]
+        verdicts, again = {}, []
+        for k in live:
+            q, pos_err, rot_err, at_limit = arrays[k]
+            q[i] = _unwrap_to(q[i], q[i - 1], continuous)
             failure = _failure(pos_err[i], rot_err[i], at_limit[i], settings)
             jumps = np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad
-        # After an unreachable stretch there is no reached neighbour to flip away from.
-        if failure is None and previous_reached and jumps:
-            failure = IKFailure.JOINT_JUMP
-        reports.append(PoseReport(i, float(pos_err[i]), float(rot_err[i]), failure))
-    return PathIK(q, tuple(reports), problem if until_failure and len(reports) < n else None)
+            # Re-solve from the predecessor only where that is a good warm start (it was reached);
+            # inside an unreachable stretch a retry per pose would cost ~10 ms each and fail anyway.
+            if reports[k][-1].failure is None and (failure is not None or jumps):
+                again.append(k)
+            verdicts[k] = failure, jumps
+        if again:
+            one = solve_batch(np.stack([problems[k].targets[i] for k in again]), np.stack([arrays[k][0][i - 1] for k in again]),
+                              head.tool, head.limits, settings)
+            for j, k in enumerate(again):
+                q, pos_err, rot_err, at_limit = arrays[k]
+                q[i], pos_err[i], rot_err[i], at_limit[i] = _unwrap_to(one[0][j], q[i - 1], continuous), one[1][j], one[2][j], one[3][j]
+                verdicts[k] = (_failure(pos_err[i], rot_err[i], at_limit[i], settings),
+                               np.max(np.abs(q[i] - q[i - 1])) > settings.max_joint_jump_rad)
+        for k in live:
+            failure, jumps = verdicts[k]
+            # After an unreachable stretch there is no reached neighbour to flip away from.
+            if failure is None and reports[k][-1].failure is None and jumps:
+                failure = IKFailure.JOINT_JUMP
+            _, pos_err, rot_err, _ = arrays[k]
+            reports[k].append(PoseReport(i, float(pos_err[i]), float(rot_err[i]), failure))
+    return [PathIK(arrays[k][0], tuple(reports[k]), p if until_failure and len(reports[k]) < len(p.targets) else None)
+            for k, p in enumerate(problems)]

@@ -27,8 +27,9 @@ both of its transits; the move to the ready pose is timed once per cache), and e
 is validated in full by `limits.validate`. Before any timing, each branch's joint path and each
 transit's straight joint line are screened with the validator's per-pose checks
 (`limits.pose_violations`): timing is most of a plan's time, and a joint path that leaves the
-workspace box or crosses the head does so after timing too. A stroke's fallback seeds are
-solved as one IK batch (`solve_paths`). When a candidate fails one of the validator's
+workspace box or crosses the head does so after timing too. The branches of each kind of start
+(current, remembered, ready, fallback seeds), both frames of each, are solved as one IK problem
+(`solve_paths`): numpy's per-call overhead makes a batch of a few cost about what one does. When a candidate fails one of the validator's
 per-sample checks (joint range, comb speed, workspace, head, body, skull: they judge each sample or
 pair of neighbouring samples alone) at a sample of the approach, stroke or retreat, every
 trajectory through that branch fails it too, so its other transit is not tried.
@@ -48,7 +49,7 @@ import numpy as np
 from services.trajectory import jaco_model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_path, solve_paths
+from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
 from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache
 from services.trajectory.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
@@ -172,18 +173,19 @@ def branches(
     weak: list[tuple[float, np.ndarray, PathIK, str]] = []
     unreachable = [] if unreachable is None else unreachable
 
-    def first_poses(start: np.ndarray) -> list[tuple[np.ndarray, ...]]:
-        """Both frames' first pose solved from `start` in one batch: `solve_path`'s step 1 for each."""
+    def tier(paths: list[np.ndarray], starts: list[np.ndarray], origin: str) -> Iterator[tuple[np.ndarray, PathIK, str]]:
+        """The good ones of `paths` each solved from its start, all at once (`solve_paths`: for
+        numpy's per-call overhead a batch of a few branches costs about what one does)."""
+        if not paths:
+            return
         with profile.stage("ik"):
-            found = solve_batch(np.stack([f[0] for f in frames]), np.repeat(start[None], 2, axis=0), settings.tool,
-                                settings.joints, settings.ik)
-        return [tuple(a[k : k + 1] for a in found) for k in range(2)]
+            results = solve_paths(paths, np.array(starts), settings.tool, settings.joints, settings.ik)
+        for targets, result in zip(paths, results):
+            if result := judged(targets, result, origin):
+                yield targets, result, origin
 
-    def solve(targets: np.ndarray, start: np.ndarray, origin: str, first: tuple[np.ndarray, ...] | None = None) -> PathIK | None:
-        """IK from `start`: the result if good enough to offer now; otherwise kept for later."""
-        with profile.stage("ik"):
-            result = solve_path(targets, start, settings.tool, settings.joints, settings.ik, first, until_failure=True)
-        return judged(targets, result, origin)
+    def both_frames(starts: tuple[np.ndarray, ...], origin: str) -> Iterator[tuple[np.ndarray, PathIK, str]]:
+        return tier([f for _ in starts for f in frames], [s for s in starts for _ in frames], origin)
 
     def judged(targets: np.ndarray, result: PathIK, origin: str) -> PathIK | None:
         if not result.reachable:
@@ -198,14 +200,9 @@ def branches(
         profile.ik_log.append(f"{origin}: weak")
         return None
 
-    for targets, first in zip(frames, first_poses(q_current)):
-        if result := solve(targets, q_current, "current", first):
-            yield targets, result, "current"
-    for origin, starts in (("remembered", lambda: remembered), ("ready", preferred)):
-        for start in starts():
-            for targets, first in zip(frames, first_poses(start)):
-                if result := solve(targets, start, origin, first):
-                    yield targets, result, origin
+    yield from both_frames((q_current,), "current")
+    yield from both_frames(remembered, "remembered")
+    yield from both_frames(preferred(), "ready")
     seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
     continuous = ~settings.joints.bounded
     # Both frames' first pose from every seed in one batch (the seeds' slow convergence across the
@@ -213,26 +210,22 @@ def branches(
     with profile.stage("ik"):
         first = np.concatenate([np.repeat(f[:1], len(seeds), axis=0) for f in frames])
         solved = solve_batch(first, np.tile(seeds, (len(frames), 1)), settings.tool, settings.joints, settings.ik)
+    paths, starts = [], []
     for k, targets in enumerate(frames):
         q, pos_err, rot_err = (a[k * len(seeds) : (k + 1) * len(seeds)] for a in solved[:3])
-        starts = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
+        found = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
         # Unwrap continuous joints toward the current state, then try the nearest distinct ones.
-        starts = np.where(continuous, starts - np.round((starts - q_current) / (2 * np.pi)) * 2 * np.pi, starts)
-        starts = starts[np.argsort(np.max(np.abs(starts - q_current), axis=1))]
+        found = np.where(continuous, found - np.round((found - q_current) / (2 * np.pi)) * 2 * np.pi, found)
         distinct: list[np.ndarray] = []
-        for start in starts:
+        for start in found[np.argsort(np.max(np.abs(found - q_current), axis=1))]:
             if len(distinct) == settings.max_branches:
                 break
             if all(np.max(np.abs(start - other)) > 0.2 for other in distinct):
                 distinct.append(start)
-        if not distinct:
-            continue
-        # All at once: in one batch the seeds cost about two solved one by one (most are unreachable).
-        with profile.stage("ik"):
-            results = solve_paths(targets, np.array(distinct), settings.tool, settings.joints, settings.ik)
-        for result in results:
-            if result := judged(targets, result, "seed"):
-                yield targets, result, "seed"
+        paths += [targets] * len(distinct)
+        starts += distinct
+    # All at once: in one batch the seeds cost about two solved one by one (most are unreachable).
+    yield from tier(paths, starts, "seed")
     for _, targets, result, origin in sorted(weak, key=lambda item: -item[0]):
         yield targets, result, origin
 

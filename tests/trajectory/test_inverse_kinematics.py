@@ -129,3 +129,24 @@ def test_solve_paths_gives_what_solve_path_gives_seed_by_seed():
         assert [(r.index, r.failure) for r in a.reports] == [(r.index, r.failure) for r in b.reports]
         np.testing.assert_allclose(b.q, a.q, atol=1e-10)
         assert finish_path(b).reachable == finish_path(a).reachable
+
+
+def test_paths_of_their_own_solved_together_are_each_as_if_solved_alone():
+    # Different paths (lengths too) from different seeds in one problem, as a planner's branches:
+    # reachable, unreachable mid-path and unreachable from the first pose.
+    from services.trajectory.inverse_kinematics import solve_paths
+
+    smooth = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
+    mid = smooth.copy()
+    mid[10:13, :3, 3] += [1.5, 0.0, 0.0]
+    far = smooth[:12].copy()
+    far[:2, :3, 3] += [1.5, 0.0, 0.0]
+    flip = jm.forward_kinematics(_smooth_joint_path(20) + np.r_[0, 0, 0, 0, 0, 1.2] * (np.arange(20) >= 10)[:, None], TOOL)
+    paths, seeds = [smooth, mid, far, flip], _smooth_joint_path(30)[[0, 3, 6, 0]]
+    for until_failure in (True, False):
+        together = solve_paths(paths, seeds, TOOL, LIMITS, IKSettings(), until_failure=until_failure)
+        alone = [solve_path(t, s, TOOL, LIMITS, IKSettings(), until_failure=until_failure) for t, s in zip(paths, seeds)]
+        assert [r.reachable for r in alone] == [True, False, False, False]
+        for a, b in zip(alone, together):
+            assert [(r.index, r.failure) for r in a.reports] == [(r.index, r.failure) for r in b.reports]
+            np.testing.assert_allclose(b.q, a.q, atol=1e-10)
