@@ -110,9 +110,6 @@ class _PathSolve:
     settings: IKSettings
     batch: tuple[np.ndarray, ...] | None = None
 
-    def solved(self) -> _PathSolve:
-        return self if self.batch is not None else _solve_together([self])[0]
-
 
 def _shared(problems: list[_PathSolve]) -> _PathSolve:
     """The first of problems that share one tool, limits and settings (one batch can hold only those)."""

@@ -29,10 +29,11 @@ transit's straight joint line are screened with the validator's per-pose checks
 (`limits.pose_violations`): timing is most of a plan's time, and a joint path that leaves the
 workspace box or crosses the head does so after timing too. The branches of each kind of start
 (current, remembered, ready, fallback seeds), both frames of each, are solved as one IK problem
-(`solve_paths`): numpy's per-call overhead makes a batch of a few cost about what one does. When a candidate fails one of the validator's
-per-sample checks (joint range, comb speed, workspace, head, body, skull: they judge each sample or
-pair of neighbouring samples alone) at a sample of the approach, stroke or retreat, every
-trajectory through that branch fails it too, so its other transit is not tried.
+(`solve_paths`): numpy's per-call overhead makes a batch of a few cost about what one does. When
+a candidate fails one of the validator's per-sample checks (joint range, comb speed, workspace,
+head, body, skull: they judge each sample or pair of neighbouring samples alone) at a sample of
+the approach, stroke or retreat, every trajectory through that branch fails it too, so its other
+transit is not tried.
 `PlanProfile` records where the time went.
 """
 
