@@ -24,7 +24,7 @@ from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, re
 from services.segmenter.model import DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
 from services.segmenter.segment import Segmenter
 from services.segmenter.outline_training import OutlineTrainConfig, train_outline
-from services.segmenter.training import TrainConfig, checkpoint_config, train
+from services.segmenter.training import TrainConfig, best_pipeline_iou, checkpoint_config, train
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -196,6 +196,6 @@ def run_train(args: argparse.Namespace) -> int:
     history = train(train_set, val_set, config, args.out, resume=args.resume,
                     imagenet_weights=args.imagenet_weights, init_weights=args.init_weights,
                     device=device, workers=args.workers)
-    best = max(history, key=lambda r: r.val_iou)
-    print(f"best held-out IoU {best.val_iou:.4f} (F1 {best.val_f1:.4f}) at epoch {best.epoch}: {args.out / 'best.pt'}")
+    best = max(history, key=lambda r: best_pipeline_iou([r]))
+    print(f"best held-out IoU {best.pipeline_iou:.4f} through the segmenter at epoch {best.epoch}: {args.out / 'best.pt'}")
     return 0

@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from services.segmenter.datasets import read_mask, read_rgb, sim_folder
+from services.segmenter.datasets import SampleSource, read_mask, read_rgb, sim_folder
 from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
@@ -63,6 +63,13 @@ def resolution_ceiling(truth: np.ndarray, input_size: tuple[int, int], box: RoiB
     back = np.zeros_like(truth)
     back[box.slices] = cv2.resize(small, (box.width, box.height), interpolation=cv2.INTER_LINEAR) > 0.5
     return mask_score(back, truth).iou
+
+
+def pipeline_iou(segmenter, samples: SampleSource) -> float:
+    """Mean IoU of the segmenter's per-frame probability > 0.5 (the "raw" column: the box from a
+    coarse pass, the network, the guided upsampling) over `samples`."""
+    return mean_score(mask_score(segmenter.frame_probability(s.rgb)[0] > 0.5, s.mask)
+                      for s in (samples[i] for i in range(len(samples)))).iou
 
 
 def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:

@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 from services.segmenter.datasets import SampleSource
 from services.segmenter.guided_upsampling import guided_upsample
-from services.segmenter.metrics import mask_score, mean_score
+from services.segmenter.evaluation import pipeline_iou
 from services.segmenter.model import load_weights, save_weights
 from services.segmenter.outline_refiner import OutlineRefiner
 from services.segmenter.progress import ProgressBar
@@ -89,12 +89,6 @@ def _patch(sample: BoxSample, size: int, rng: np.random.Generator) -> tuple[torc
     return tuple(parts)
 
 
-def held_out_iou(segmenter: Segmenter, val_set: SampleSource) -> float:
-    """Mean IoU of the segmenter's probability > 0.5 (eval-segmenter's "raw") over the held-out images."""
-    samples = (val_set[i] for i in range(len(val_set)))
-    return mean_score(mask_score(segmenter.frame_probability(s.rgb)[0] > 0.5, s.mask) for s in samples).iou
-
-
 def train_outline(
     weights: Path, train_set: SampleSource, val_set: SampleSource, config: OutlineTrainConfig, out: Path,
     *, log: Callable[[str], None] = print, progress_stream: TextIO | None = sys.stderr,
@@ -119,7 +113,7 @@ def train_outline(
     refiner = OutlineRefiner(config.channels)
     optimizer = torch.optim.AdamW(refiner.parameters(), lr=config.learning_rate, weight_decay=1e-4)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=config.steps)
-    history = [(0, float("nan"), held_out_iou(segmenter, val_set))]
+    history = [(0, float("nan"), pipeline_iou(segmenter, val_set))]
     log(f"step 0: held-out IoU {history[0][2]:.4f} (guided upsampling alone)")
     best, losses = history[0][2], []
     bar = ProgressBar("outline: steps", config.steps, progress_stream, unit="patch")
@@ -140,7 +134,7 @@ def train_outline(
         bar.step(f"loss {np.mean(losses):.4f}", images=config.batch_size)
         if step % config.eval_every == 0 or step == config.steps:
             segmenter.outline = refiner.eval()
-            iou = held_out_iou(segmenter, val_set)
+            iou = pipeline_iou(segmenter, val_set)
             history.append((step, float(np.mean(losses)), iou))
             losses = []
             if iou > best:

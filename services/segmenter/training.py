@@ -2,6 +2,11 @@
 optionally plus Dice, AdamW with a cosine learning rate, IoU and F1 on the held-out split after
 every epoch, checkpoints that resume exactly, and a seed that fixes the run.
 
+The best epoch is the one whose whole per-frame pipeline scores best on the held-out split (the box
+from a coarse pass, the network, the guided upsampling: `hairbot eval-segmenter`'s raw IoU), not
+the network at its own resolution: fine-tuning the shipped weights on 2240 frames, the network's
+IoU picked epoch 3 (val 0.940 through the pipeline) where epoch 10 scored 0.943.
+
 Files in `out_dir`: `last.pt` (model, optimiser, schedule, epoch, history: what --resume reads),
 `best.pt` (weights of the epoch with the best held-out IoU: what `hairbot segment --weights` and
 the segmenter service load) and `history.json` (per-epoch loss and scores, readable).
@@ -12,7 +17,9 @@ shuffle order by (seed, epoch), so a resumed run sees the same data as an uninte
 
 from __future__ import annotations
 
+import copy
 import json
+import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -27,6 +34,7 @@ from torch.utils.data import DataLoader
 
 from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
 from services.segmenter.datasets import SampleSource
+from services.segmenter.evaluation import pipeline_iou
 from services.segmenter.hair_roi import box_around
 from services.segmenter.lovasz_hinge import lovasz_hinge
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
@@ -35,6 +43,7 @@ from services.segmenter.model import (
     weights_payload,
 )
 from services.segmenter.progress import ProgressBar
+from services.segmenter.segment import Segmenter
 from services.segmenter.squeezenet import load_imagenet_weights
 
 
@@ -127,6 +136,7 @@ class EpochReport:
     val_f1: float
     val_by_style: dict[str, tuple[float, float, int]]  # style -> (IoU, F1, images)
     seconds: float
+    pipeline_iou: float = float("nan")  # the held-out IoU through the segmenter (NaN: runs from before it)
 
 
 @torch.no_grad()
@@ -203,13 +213,21 @@ def train(
         bar = ProgressBar(f"epoch {epoch}/{config.epochs}", steps_per_epoch, progress_stream)
         loss = _train_epoch(model, loader, optimizer, schedule, config, device, bar)
         iou, f1, by_style = evaluate(model, val_samples, val_metas, device, config.batch_size)
-        report = EpochReport(epoch, loss, iou, f1, by_style, time.perf_counter() - started)
-        is_best = not history or iou > max(r.val_iou for r in history)
+        score = pipeline_iou(Segmenter(copy.deepcopy(model), input_size=size, device=device), val_set)
+        report = EpochReport(epoch, loss, iou, f1, by_style, time.perf_counter() - started, score)
+        is_best = score > best_pipeline_iou(history)
         history.append(report)
         _save(model, optimizer, schedule, config, history, out_dir, is_best)
-        log(f"epoch {epoch}/{config.epochs}: loss {report.train_loss:.4f}, held-out IoU {iou:.4f}, "
-            f"F1 {f1:.4f}{' (best)' if is_best else ''}, {report.seconds:.1f} s")
+        log(f"epoch {epoch}/{config.epochs}: loss {report.train_loss:.4f}, held-out IoU {score:.4f} through the "
+            f"segmenter{' (best)' if is_best else ''}, {iou:.4f} (F1 {f1:.4f}) at the network's resolution, "
+            f"{report.seconds:.1f} s")
     return history
+
+
+def best_pipeline_iou(history: Sequence[EpochReport]) -> float:
+    """The best held-out IoU through the segmenter so far; -inf before the first (or for runs from
+    before it was measured, whose next epoch then becomes the best)."""
+    return max((r.pipeline_iou for r in history if math.isfinite(r.pipeline_iou)), default=-math.inf)
 
 
 def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.Optimizer,

@@ -45,6 +45,37 @@ def test_checkpoints_are_written(full_run: tuple[Path, list[EpochReport]]) -> No
     assert checkpoint_config(out / "last.pt") == CONFIG
 
 
+def test_the_best_epoch_is_the_one_whose_pipeline_scores_best(full_run: tuple[Path, list[EpochReport]],
+                                                               blobs: FileDataset) -> None:
+    # best.pt is chosen by the held-out IoU through the segmenter (box, network, guided
+    # upsampling), and scoring the saved file so gives that epoch's figure again.
+    from services.segmenter.evaluation import pipeline_iou
+    from services.segmenter.segment import Segmenter
+
+    out, history = full_run
+    assert all(0.0 <= r.pipeline_iou <= 1.0 for r in history)
+    best = max(history, key=lambda r: r.pipeline_iou)
+    saved = Segmenter.from_weights(out / "best.pt", device=CPU)
+    assert pipeline_iou(saved, blobs.split(TEST)) == pytest.approx(best.pipeline_iou, abs=1e-6)
+    assert json.loads((out / "history.json").read_text())[best.epoch - 1]["pipeline_iou"] == pytest.approx(best.pipeline_iou)
+
+
+def test_best_pt_follows_the_pipelines_score_not_the_networks(blobs: FileDataset, tmp_path: Path,
+                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    import services.segmenter.training as training
+
+    scores = iter([0.5, 0.7, 0.6])  # the pipeline's held-out IoU after epochs 1, 2, 3
+    monkeypatch.setattr(training, "pipeline_iou", lambda segmenter, samples: next(scores))
+    best_after: dict[int, bytes] = {}
+
+    def keep_best(line: str) -> None:
+        best_after[int(line.split("/")[0].split()[-1])] = (tmp_path / "best.pt").read_bytes()
+
+    history = train(blobs.split(TRAIN), blobs.split(TEST), CONFIG, tmp_path, device=CPU, log=keep_best, progress_stream=None)
+    assert [r.pipeline_iou for r in history] == [0.5, 0.7, 0.6]
+    assert best_after[1] != best_after[2] == best_after[3] == (tmp_path / "best.pt").read_bytes()
+
+
 def test_interrupted_then_resumed_run_matches_the_uninterrupted_one(
     blobs: FileDataset, full_run: tuple[Path, list[EpochReport]], tmp_path: Path
 ) -> None:
@@ -61,6 +92,7 @@ def test_interrupted_then_resumed_run_matches_the_uninterrupted_one(
     assert [r.epoch for r in resumed] == [1, 2, 3]
     assert [r.train_loss for r in resumed] == pytest.approx([r.train_loss for r in reference], rel=1e-5)
     assert resumed[-1].val_iou == pytest.approx(reference[-1].val_iou, abs=1e-6)
+    assert [r.pipeline_iou for r in resumed] == pytest.approx([r.pipeline_iou for r in reference], abs=1e-6)
 
 
 def test_resume_refuses_another_configuration(full_run: tuple[Path, list[EpochReport]], blobs: FileDataset,
