@@ -27,6 +27,13 @@ from services.segmenter.outline_training import OutlineTrainConfig, train_outlin
 from services.segmenter.training import TrainConfig, best_pipeline_iou, checkpoint_config, train
 
 
+def _channels(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(c) for c in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected four comma-separated channel counts like 128,64,32,16, got {text!r}") from None
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -69,6 +76,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--full-res-channels", type=int, default=0, metavar="C",
                        help="a learned last step to the input's resolution with C channels (0: bilinear; "
                             "added at zero to --init-weights that lack it)")
+    train.add_argument("--decoder-channels", type=_channels, default=TrainConfig.decoder_channels, metavar="C16,C8,C4,C2",
+                       help="the decoder's widths at 1/16, 1/8, 1/4, 1/2 (default %(default)s); with --init-weights of "
+                            "other widths, only their encoder is taken")
     train.add_argument("--no-augment", action="store_true")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
@@ -190,7 +200,7 @@ def run_train(args: argparse.Namespace) -> int:
             input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
             dice_weight=args.dice_weight, lovasz_weight=args.lovasz_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
-            full_res_channels=args.full_res_channels,
+            full_res_channels=args.full_res_channels, decoder_channels=args.decoder_channels,
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,

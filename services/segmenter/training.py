@@ -68,8 +68,12 @@ class TrainConfig:
     augment: bool = True
     roi_margin: float = 0.25
     full_res_channels: int = 0
+    decoder_channels: tuple[int, int, int, int] = ModelConfig.decoder_channels  # at 1/16, 1/8, 1/4, 1/2
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "decoder_channels", tuple(int(c) for c in self.decoder_channels))
+        if len(self.decoder_channels) != 4 or min(self.decoder_channels) < 1:
+            raise ValueError(f"decoder_channels needs 4 counts >= 1 (at 1/16, 1/8, 1/4, 1/2), got {self.decoder_channels}")
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0:
             raise ValueError("epochs and batch_size must be >= 1 and learning_rate > 0")
         if self.dice_weight < 0.0 or self.lovasz_weight < 0.0:
@@ -180,7 +184,8 @@ def train(
     torch.manual_seed(config.seed)
     size = (config.input_width, config.input_height)
     model = HairSegNet(ModelConfig(input_width=config.input_width, input_height=config.input_height,
-                                   roi_margin=config.roi_margin, full_res_channels=config.full_res_channels))
+                                   roi_margin=config.roi_margin, full_res_channels=config.full_res_channels,
+                                   decoder_channels=config.decoder_channels))
     if imagenet_weights is not None and resume is None:
         load_imagenet_weights(model.encoder, imagenet_weights)
     if init_weights is not None and resume is None:
@@ -254,8 +259,9 @@ def _load_trained_weights(model: HairSegNet, path: Path) -> None:
     ours, theirs = model.config, trained.config
     # The network is fully convolutional: its weights fit any input size, so fine-tuning may change it.
     if theirs.decoder_channels != ours.decoder_channels:
-        raise ValueError(f"{path} has decoder channels {theirs.decoder_channels}, this network "
-                         f"{ours.decoder_channels}: fine-tuning needs the same")
+        # Another decoder (e.g. a wider one): their encoder, a decoder of our own from scratch.
+        model.encoder.load_state_dict(trained.encoder.state_dict())
+        return
     state = trained.state_dict()
     if theirs.full_res_channels != ours.full_res_channels:
         if theirs.full_res_channels:
@@ -273,6 +279,7 @@ def _load_checkpoint(path: Path) -> dict:
     state["train_config"].setdefault("roi_margin", 0.0)  # runs from before boxes saw whole images
     state["train_config"].setdefault("full_res_channels", 0)
     state["train_config"].setdefault("lovasz_weight", 0.0)
+    state["train_config"].setdefault("decoder_channels", ModelConfig.decoder_channels)
     return state
 
 
