@@ -176,7 +176,8 @@ def train(
 ) -> list[EpochReport]:
     """Train (or resume from a last.pt) and return the history of every epoch so far.
     init_weights: a trained segmenter (weights file or checkpoint) to fine-tune, e.g. the shipped
-    model on Figaro1k; its input size must be the config's.
+    model on Figaro1k, at any input size; with other decoder widths only its encoder is taken
+    (`_load_trained_weights`).
     workers: data-loading processes (the result does not depend on them)."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
