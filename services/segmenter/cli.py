@@ -34,6 +34,13 @@ def _channels(text: str) -> tuple[int, ...]:
         raise argparse.ArgumentTypeError(f"expected four comma-separated channel counts like 128,64,32,16, got {text!r}") from None
 
 
+def _dilations(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(d) for d in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated dilations like 1,2,1, got {text!r}") from None
+
+
 def _size(text: str) -> tuple[int, int]:
     try:
         width, height = (int(v) for v in text.lower().split("x"))
@@ -95,6 +102,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     outline.add_argument("--patch-px", type=int, default=defaults.patch_px)
     outline.add_argument("--lr", type=float, default=defaults.learning_rate)
     outline.add_argument("--channels", type=int, default=defaults.channels)
+    outline.add_argument("--dilations", type=_dilations, default=defaults.dilations, metavar="D1,D2,...",
+                         help="one per 3x3 convolution (default %s: a 9x9 view)" % ",".join(map(str, defaults.dilations)))
     outline.add_argument("--eval-every", type=int, default=defaults.eval_every, help="steps between held-out scores")
     outline.add_argument("--seed", type=int, default=defaults.seed)
     outline.set_defaults(func=run_train_outline)
@@ -132,7 +141,8 @@ def run_train_outline(args: argparse.Namespace) -> int:
         return 2
     try:
         config = OutlineTrainConfig(steps=args.steps, batch_size=args.batch_size, patch_px=args.patch_px,
-                                    learning_rate=args.lr, channels=args.channels, eval_every=args.eval_every,
+                                    learning_rate=args.lr, channels=args.channels, dilations=args.dilations,
+                                    eval_every=args.eval_every,
                                     seed=args.seed)
         history = train_outline(args.weights, *data, config, args.out)
     except (ValueError, WeightsNotFoundError) as error:

@@ -150,10 +150,11 @@ class WeightsNotFoundError(FileNotFoundError):
 
 def weights_payload(model: HairSegNet, outline: nn.Module | None = None) -> dict:
     """What a weights file holds: format tag, model config and the state_dict; with `outline`
-    (an outline_refiner.OutlineRefiner trained on this network's output) its width and state too."""
+    (an outline_refiner.OutlineRefiner trained on this network's output) its shape and state too."""
     payload = {"format": WEIGHTS_FORMAT, "config": asdict(model.config), "state_dict": model.state_dict()}
     if outline is not None:
-        payload["outline"] = {"channels": outline.channels, "state_dict": outline.state_dict()}
+        payload["outline"] = {"channels": outline.channels, "dilations": list(outline.dilations),
+                              "state_dict": outline.state_dict()}
     return payload
 
 

@@ -23,28 +23,32 @@ from torch import nn
 from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD
 
 _EPS = 1e-4  # probabilities are clipped to [eps, 1 - eps] before their logit
-HALO_PX = 4  # how far a refined pixel sees: a 3x3, a 3x3 dilated by 2, a 3x3 convolution
+DEFAULT_DILATIONS = (1, 2, 1)  # of the 3x3 convolutions: a 9x9 view
 
 
 class OutlineRefiner(nn.Module):
     """(rgb (N, 3, H, W) in [0, 1], guided (N, 1, H, W), bilinear (N, 1, H, W)) -> hair logits."""
 
-    def __init__(self, channels: int = 8) -> None:
+    def __init__(self, channels: int = 8, dilations: tuple[int, ...] = DEFAULT_DILATIONS) -> None:
+        """channels: of each 3x3 convolution; dilations: one per 3x3 convolution, in order."""
         super().__init__()
-        if channels < 1:
-            raise ValueError(f"the outline refiner needs >= 1 channel, got {channels}")
-        self.channels = channels
-        c = channels
-        self.body = nn.Sequential(
-            nn.Conv2d(5, c, 3, padding=1), nn.ReLU(inplace=True),
-            nn.Conv2d(c, c, 3, padding=2, dilation=2), nn.ReLU(inplace=True),
-            nn.Conv2d(c, c, 3, padding=1), nn.ReLU(inplace=True),
-            nn.Conv2d(c, 1, 1),
-        )
+        dilations = tuple(int(d) for d in dilations)
+        if channels < 1 or not dilations or min(dilations) < 1:
+            raise ValueError(f"the outline refiner needs >= 1 channel and dilations >= 1, got {channels}, {dilations}")
+        self.channels, self.dilations = channels, dilations
+        layers: list[nn.Module] = []
+        for i, d in enumerate(dilations):
+            layers += [nn.Conv2d(5 if i == 0 else channels, channels, 3, padding=d, dilation=d), nn.ReLU(inplace=True)]
+        self.body = nn.Sequential(*layers, nn.Conv2d(channels, 1, 1))
         nn.init.zeros_(self.body[-1].weight)
         nn.init.zeros_(self.body[-1].bias)
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    @property
+    def halo(self) -> int:
+        """How far a refined pixel sees, in pixels each way."""
+        return sum(self.dilations)
 
     def forward(self, rgb: torch.Tensor, guided: torch.Tensor, bilinear: torch.Tensor) -> torch.Tensor:
         x = torch.cat([(rgb - self.mean) / self.std, guided, bilinear], 1)
@@ -63,7 +67,7 @@ def refiner_inputs(colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray)
 def refine_outline(refiner: OutlineRefiner, colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray,
                    device: torch.device) -> np.ndarray:
     """The refined probability (N, S, S) float32 of N windows (see `refiner_inputs`); exact
-    `HALO_PX` in from a window's sides, where the convolutions' zero padding no longer reaches."""
+    `refiner.halo` in from a window's sides, where the convolutions' zero padding no longer reaches."""
     # Channels-last: oneDNN's few-channel convolutions at full resolution ran 2.6x faster so.
     inputs = [t.to(device).contiguous(memory_format=torch.channels_last) for t in refiner_inputs(colour, guided, bilinear)]
     with torch.inference_mode():
@@ -75,6 +79,6 @@ def outline_from(payload: dict, device: torch.device) -> OutlineRefiner | None:
     saved = payload.get("outline")
     if saved is None:
         return None
-    refiner = OutlineRefiner(int(saved["channels"]))
+    refiner = OutlineRefiner(int(saved["channels"]), tuple(saved.get("dilations", DEFAULT_DILATIONS)))
     refiner.load_state_dict(saved["state_dict"], strict=True)
     return refiner.to(device).eval().to(memory_format=torch.channels_last)

@@ -26,7 +26,7 @@ from services.segmenter.datasets import SampleSource
 from services.segmenter.guided_upsampling import guided_upsample
 from services.segmenter.evaluation import pipeline_iou
 from services.segmenter.model import load_weights, save_weights
-from services.segmenter.outline_refiner import OutlineRefiner
+from services.segmenter.outline_refiner import DEFAULT_DILATIONS, OutlineRefiner
 from services.segmenter.progress import ProgressBar
 from services.segmenter.segment import Segmenter
 
@@ -40,6 +40,7 @@ class OutlineTrainConfig:
     patch_px: int = 96
     learning_rate: float = 3e-3
     channels: int = 8
+    dilations: tuple[int, ...] = DEFAULT_DILATIONS
     eval_every: int = 250
     seed: int = 0
 
@@ -110,7 +111,7 @@ def train_outline(
         samples.append(box_sample(segmenter, sample.rgb, sample.mask))
         bar.step("", images=1)
     bar.close()
-    refiner = OutlineRefiner(config.channels)
+    refiner = OutlineRefiner(config.channels, config.dilations)
     optimizer = torch.optim.AdamW(refiner.parameters(), lr=config.learning_rate, weight_decay=1e-4)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=config.steps)
     history = [(0, float("nan"), pipeline_iou(segmenter, val_set))]

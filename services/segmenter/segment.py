@@ -29,7 +29,7 @@ from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows
-from services.segmenter.outline_refiner import HALO_PX, OutlineRefiner, outline_from, refine_outline
+from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
 
@@ -158,7 +158,7 @@ class Segmenter:
         if self.upsampling is None:
             return probability, box
         crop, bilinear = rgb[box.slices], probability[box.slices]  # a view: pasted into last
-        windows = Windows.band(bilinear, self.band, HALO_PX if self.outline is not None else 0)
+        windows = Windows.band(bilinear, self.band, self.outline.halo if self.outline is not None else 0)
         if len(windows):
             guided = guided_upsample(small, seen, crop, self.upsampling, windows)
             if self.outline is not None:

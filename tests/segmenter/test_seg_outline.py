@@ -29,15 +29,18 @@ def test_an_untrained_refiner_changes_nothing():
     np.testing.assert_allclose(refine_outline(OutlineRefiner(), colour, guided, bilinear, CPU), guided, atol=1e-5)
     with pytest.raises(ValueError):
         OutlineRefiner(0)
+    with pytest.raises(ValueError):
+        OutlineRefiner(8, (1, 0, 1))
 
 
 def test_the_refiner_travels_in_the_weights_file_and_the_segmenter_uses_it(tmp_path: Path):
-    refiner = OutlineRefiner(4).eval()
+    refiner = OutlineRefiner(4, (1, 3, 1, 2)).eval()
     torch.nn.init.normal_(refiner.body[-1].weight)  # no longer the identity
     save_weights(_network(), tmp_path / "with.pt", refiner)
     save_weights(_network(), tmp_path / "without.pt")
     assert outline_from(read_weights(tmp_path / "without.pt"), CPU) is None
     loaded = outline_from(read_weights(tmp_path / "with.pt"), CPU)
+    assert (loaded.channels, loaded.dilations, loaded.halo) == (4, (1, 3, 1, 2), 7)
     x = (torch.rand(1, 3, 20, 24), torch.rand(1, 1, 20, 24), torch.rand(1, 1, 20, 24))
     with torch.no_grad():
         assert torch.allclose(loaded(*x), refiner(*x), atol=1e-5)  # channels-last: same sums, other order

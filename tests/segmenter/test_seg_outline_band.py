@@ -9,7 +9,7 @@ import torch
 
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.outline_band import BandSettings, Windows
-from services.segmenter.outline_refiner import HALO_PX, OutlineRefiner, refine_outline
+from services.segmenter.outline_refiner import OutlineRefiner, refine_outline
 
 H, W = 150, 203  # not a multiple of the tile: the last tiles are partial
 
@@ -46,18 +46,20 @@ def test_the_band_covers_every_undecided_pixel_and_little_else():
     assert len(Windows.band(np.zeros((H, W), np.float32), settings, halo=4)) == 0
 
 
-def test_guided_upsampling_and_the_refiner_in_windows_equal_the_whole_box_at_the_tiles():
+@pytest.mark.parametrize("dilations", [(1, 2, 1), (1, 2, 4, 1)])
+def test_guided_upsampling_and_the_refiner_in_windows_equal_the_whole_box_at_the_tiles(dilations):
     rgb, seen, small = _scene()
     params = GuidedUpsampling(radius_px=4)
     bilinear = cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR)
-    refiner = OutlineRefiner(4).eval()
+    refiner = OutlineRefiner(4, dilations).eval()
+    halo = refiner.halo
     torch.manual_seed(0)
     torch.nn.init.normal_(refiner.body[-1].weight, std=0.5)  # a correction that is not zero
     whole_guided = guided_upsample(small, seen, rgb, params)
     whole = refine_outline(refiner, rgb[None], whole_guided[None], bilinear[None], torch.device("cpu"))[0]
-    windows = Windows.band(bilinear, BandSettings(tile_px=16), HALO_PX)
+    windows = Windows.band(bilinear, BandSettings(tile_px=16), halo)
     guided = guided_upsample(small, seen, rgb, params, windows)
-    assert guided.shape == (len(windows), 16 + 2 * HALO_PX, 16 + 2 * HALO_PX)
+    assert guided.shape == (len(windows), 16 + 2 * halo, 16 + 2 * halo)
     refined = refine_outline(refiner, windows.take(rgb), guided, windows.take(bilinear), torch.device("cpu"))
     out = np.full((H, W), -1.0, np.float32)
     windows.paste(out, refined)
@@ -65,7 +67,7 @@ def test_guided_upsampling_and_the_refiner_in_windows_equal_the_whole_box_at_the
     # The whole box's convolutions pad with zeros at its edge, the windows repeat the edge pixels:
     # compare away from it.
     inner = np.zeros((H, W), bool)
-    inner[HALO_PX:-HALO_PX, HALO_PX:-HALO_PX] = True
+    inner[halo:-halo, halo:-halo] = True
     assert pasted.sum() > 1000
     np.testing.assert_allclose(out[pasted & inner], whole[pasted & inner], atol=2e-3)
 
