@@ -72,7 +72,7 @@ def _geometry(box: RoiBox, size: Size, rng: np.random.Generator, config: Augment
     return np.hstack([linear, (centre_out - linear @ centre_in)[:, None]])
 
 
-def _colour(image: np.ndarray, rng: np.random.Generator, config: AugmentationConfig) -> np.ndarray:
+def _colour(image: np.ndarray, rng: np.random.Generator, config: AugmentationConfig, detail: int = 1) -> np.ndarray:
     hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
     hue_shift = rng.uniform(-config.hue_shift_deg, config.hue_shift_deg) / 2.0  # OpenCV: 2 deg/unit
     hsv[..., 0] = ((hsv[..., 0].astype(np.float32) + hue_shift) % 180.0).astype(np.uint8)
@@ -83,7 +83,7 @@ def _colour(image: np.ndarray, rng: np.random.Generator, config: AugmentationCon
     brightness = 255.0 * rng.uniform(-config.brightness, config.brightness)
     out = (out - out.mean()) * contrast + out.mean() + brightness
     if rng.random() < config.blur_probability:
-        out = cv2.GaussianBlur(out, (0, 0), rng.uniform(0.3, config.blur_sigma_px))
+        out = cv2.GaussianBlur(out, (0, 0), detail * rng.uniform(0.3, config.blur_sigma_px))
     if rng.random() < config.noise_probability:
         out += rng.normal(0.0, rng.uniform(0.0, config.noise_std), size=out.shape).astype(np.float32)
     return np.clip(out, 0, 255).astype(np.uint8)
@@ -96,12 +96,16 @@ def augment(
     rng: np.random.Generator,
     config: AugmentationConfig,
     box: RoiBox | None = None,
+    detail: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """A random variant of (rgb, mask), or of its `box`, at `size`; the mask stays aligned with the image."""
+    """A random variant of (rgb, mask), or of its `box`, at `size`; the mask stays aligned with the
+    image. detail: the same variant at `detail` x `size` (its blur scaled to match), for a loss at
+    a finer resolution than the network's (training.py)."""
+    size = (size[0] * detail, size[1] * detail)
     affine = _geometry(box or RoiBox.whole(rgb.shape), size, rng, config)
     # Reflecting at the border keeps zoomed-out images free of black frames the network could learn.
     image = cv2.warpAffine(rgb, affine, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101)
     labels = cv2.warpAffine(
         mask.astype(np.uint8), affine, size, flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REFLECT_101
     )
-    return _colour(image, rng, config), labels.astype(bool)
+    return _colour(image, rng, config, detail), labels.astype(bool)

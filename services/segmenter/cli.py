@@ -78,6 +78,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--dice-weight", type=float, default=0.0, help="loss = BCE + this x (1 - Dice)")
     train.add_argument("--lovasz-weight", type=float, default=0.0,
                        help="plus this x the Lovász hinge, a surrogate of 1 - IoU per image (lovasz_hinge.py)")
+    train.add_argument("--guided-weight", type=float, default=0.0,
+                       help="plus this x the squared error after the guided upsampling, at twice the input's "
+                            "resolution (what the segmenter scores; 0: off)")
     train.add_argument("--roi-margin", type=float, default=TrainConfig.roi_margin,
                        help="train on boxes around the hair with this margin, as the segmenter crops (0: whole images)")
     train.add_argument("--full-res-channels", type=int, default=0, metavar="C",
@@ -209,7 +212,8 @@ def run_train(args: argparse.Namespace) -> int:
         config = TrainConfig(
             input_width=args.input_size[0], input_height=args.input_size[1], epochs=args.epochs,
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
-            dice_weight=args.dice_weight, lovasz_weight=args.lovasz_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
+            dice_weight=args.dice_weight, lovasz_weight=args.lovasz_weight,
+            guided_weight=args.guided_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
             full_res_channels=args.full_res_channels, decoder_channels=args.decoder_channels,
         )
     device = torch.device(args.device) if args.device else None

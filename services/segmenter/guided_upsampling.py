@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+import torch
+import torch.nn.functional as F
 
 from services.segmenter.outline_band import Windows
 
@@ -88,3 +90,33 @@ def guided_upsample(
     full = np.einsum("nhwc,nhwc->nhw", coefficients[..., :3], colour) + coefficients[..., 3]
     np.clip(full, 0.0, 1.0, out=full)
     return full if windows is not None else full[0]
+
+
+def guided_upsample_tensor(small_p: torch.Tensor, small_rgb: torch.Tensor, big_rgb: torch.Tensor,
+                           params: GuidedUpsampling) -> torch.Tensor:
+    """`guided_upsample` for training (training.py), differentiable in `small_p`: probability
+    (N, 1, h, w), the network's input (N, 3, h, w) and the finer image (N, 3, H, W), colour float
+    in [0, 1] -> (N, 1, H, W), not clipped (a loss needs the gradient a clip would cut). The same
+    filter in torch: cv2's box filter is faster at inference, this one trains through."""
+    r = params.radius_px
+
+    def mean(x: torch.Tensor) -> torch.Tensor:  # cv2.boxFilter with BORDER_REFLECT, separably
+        x = torch.cat([x[..., :r, :].flip(-2), x, x[..., -r:, :].flip(-2)], -2)
+        x = torch.cat([x[..., :r].flip(-1), x, x[..., -r:].flip(-1)], -1)
+        return F.avg_pool2d(F.avg_pool2d(x, (2 * r + 1, 1), stride=1), (1, 2 * r + 1), stride=1)
+
+    guide = [small_rgb[:, i : i + 1] for i in range(3)]
+    mean_i = [mean(g) for g in guide]
+    mean_p = mean(small_p)
+    x, y, z = (mean(g * small_p) - m * mean_p for g, m in zip(guide, mean_i, strict=True))
+    rr, rg, rb, gg, gb, bb = (
+        mean(guide[i] * guide[j]) - mean_i[i] * mean_i[j] for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    )
+    rr, gg, bb = rr + params.eps, gg + params.eps, bb + params.eps
+    c_rr, c_rg, c_rb = gg * bb - gb * gb, gb * rb - rg * bb, rg * gb - gg * rb
+    c_gg, c_gb, c_bb = rr * bb - rb * rb, rb * rg - rr * gb, rr * gg - rg * rg
+    det = rr * c_rr + rg * c_rg + rb * c_rb
+    a = torch.cat([c_rr * x + c_rg * y + c_rb * z, c_rg * x + c_gg * y + c_gb * z, c_rb * x + c_gb * y + c_bb * z], 1) / det
+    b = mean_p - (a * torch.cat(mean_i, 1)).sum(1, keepdim=True)
+    coefficients = F.interpolate(mean(torch.cat([a, b], 1)), size=big_rgb.shape[-2:], mode="bilinear", align_corners=False)
+    return (coefficients[:, :3] * big_rgb).sum(1, keepdim=True) + coefficients[:, 3:]

@@ -7,8 +7,9 @@ edges, but most of the error left lies on the outline: on the held-out val split
 2 px of the true outline were 5.1 % of the union of predicted and true hair, all farther ones
 0.6 %. This refiner looks at the box's full-resolution colour, the guided probability and the
 bilinear one, and adds a correction to the guided probability's logit. Its last layer starts at
-zero, so an untrained refiner changes nothing. Three 3x3 convolutions (the second dilated) and a
-1x1, 8 channels: a 9x9 pixel view, ~1,500 multiply-adds a pixel.
+zero, so an untrained refiner changes nothing. By default three 3x3 convolutions (the second
+dilated by 2) and a 1x1, 8 channels: a 9x9 pixel view, ~1,500 multiply-adds a pixel; `dilations`
+(one per 3x3 convolution) widens the view, and `halo` says how far it reaches.
 
 Trained with the segmenter's network frozen (`hairbot train-outline`, outline_training.py) and
 saved in the same weights file (model.py), since it learns that network's errors.

@@ -27,6 +27,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TextIO
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -35,6 +36,7 @@ from torch.utils.data import DataLoader
 from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
 from services.segmenter.datasets import SampleSource
 from services.segmenter.evaluation import pipeline_iou
+from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample_tensor
 from services.segmenter.hair_roi import box_around
 from services.segmenter.lovasz_hinge import lovasz_hinge
 from services.segmenter.metrics import grouped_scores, mask_score, mean_score
@@ -54,7 +56,10 @@ class TrainConfig:
     dice_weight: loss = BCE + dice_weight x (1 - soft Dice), 0 = the paper's BCE alone;
     lovasz_weight: plus this x the Lovász hinge (lovasz_hinge.py), a surrogate of 1 - IoU per image.
     roi_margin: > 0, most samples show a box around the true hair with about this margin, as the
-    segmenter crops at inference (hair_roi.py); 0, whole images only."""
+    segmenter crops at inference (hair_roi.py); 0, whole images only.
+    guided_weight: plus this x the squared error, at GUIDED_DETAIL x the input's resolution, of the
+    probability brought there by the guided upsampling (guided_upsampling.py), as the segmenter
+    does: the network then learns what scores after it, where most of its error lies."""
 
     input_width: int = DEFAULT_INPUT_SIZE[0]
     input_height: int = DEFAULT_INPUT_SIZE[1]
@@ -64,6 +69,7 @@ class TrainConfig:
     weight_decay: float = 1e-4
     dice_weight: float = 0.0
     lovasz_weight: float = 0.0
+    guided_weight: float = 0.0
     seed: int = 0
     augment: bool = True
     roi_margin: float = 0.25
@@ -76,8 +82,9 @@ class TrainConfig:
             raise ValueError(f"decoder_channels needs 4 counts >= 1 (at 1/16, 1/8, 1/4, 1/2), got {self.decoder_channels}")
         if self.epochs < 1 or self.batch_size < 1 or self.learning_rate <= 0.0:
             raise ValueError("epochs and batch_size must be >= 1 and learning_rate > 0")
-        if self.dice_weight < 0.0 or self.lovasz_weight < 0.0:
-            raise ValueError(f"loss weights must be >= 0, got dice {self.dice_weight}, lovasz {self.lovasz_weight}")
+        if min(self.dice_weight, self.lovasz_weight, self.guided_weight) < 0.0:
+            raise ValueError(f"loss weights must be >= 0, got dice {self.dice_weight}, lovasz {self.lovasz_weight}, "
+                             f"guided {self.guided_weight}")
         if self.roi_margin < 0.0:
             raise ValueError(f"roi_margin must be >= 0, got {self.roi_margin}")
 
@@ -88,33 +95,58 @@ WHOLE_IMAGE_SHARE = 0.25
 # Training boxes take a margin of the configured one times a factor from this range, so the
 # network also copes with a box from a mask that was too small or too large.
 MARGIN_JITTER = (0.5, 1.8)
+# The guided loss's resolution, x the network's input: the held-out boxes (margin 0.15) are a
+# median 2.1x the input's width.
+GUIDED_DETAIL = 2
 
 
 class NetworkSamples(torch.utils.data.Dataset):
-    """Samples as network tensors: image float32 (3, h, w) in [0, 1], mask float32 (1, h, w)."""
+    """Samples as network tensors: image float32 (3, h, w) in [0, 1], mask float32 (1, h, w); with
+    detail > 1 also the same view at detail x (h, w), image and mask, of which the image is the
+    area-average (as the segmenter shrinks a box)."""
 
     def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None,
-                 seed: int, roi_margin: float = 0.0) -> None:
+                 seed: int, roi_margin: float = 0.0, detail: int = 1) -> None:
         self.samples, self.size, self.augmentation, self.seed = samples, size, augmentation, seed
-        self.roi_margin = roi_margin
+        self.roi_margin, self.detail = roi_margin, detail
         self.epoch = 0
 
     def __len__(self) -> int:
         return len(self.samples)
 
-    def __getitem__(self, index: int) -> tuple[torch.Tensor, torch.Tensor]:
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, ...]:
         sample = self.samples[index]
+        fine = (self.size[0] * self.detail, self.size[1] * self.detail)
         if self.augmentation is None:
             box = box_around(sample.mask, self.size, self.roi_margin) if self.roi_margin > 0.0 else None
-            rgb, mask = fit_to_input(sample.rgb, sample.mask, self.size, box)
+            rgb, mask = fit_to_input(sample.rgb, sample.mask, fine, box)
         else:
             rng = np.random.default_rng((self.seed, self.epoch, index))
             box = None
             if self.roi_margin > 0.0 and rng.random() >= WHOLE_IMAGE_SHARE:
                 box = box_around(sample.mask, self.size, self.roi_margin * rng.uniform(*MARGIN_JITTER))
-            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation, box)
-        image = torch.from_numpy(rgb).permute(2, 0, 1).float().div_(255.0)
-        return image, torch.from_numpy(mask).float()[None]
+            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation, box, self.detail)
+        if self.detail == 1:
+            return _tensor(rgb), _tensor(mask)
+        small_rgb = cv2.resize(rgb, self.size, interpolation=cv2.INTER_AREA)
+        small_mask = cv2.resize(mask.astype(np.uint8), self.size, interpolation=cv2.INTER_NEAREST)
+        return _tensor(small_rgb), _tensor(small_mask), _tensor(rgb), _tensor(mask)
+
+
+def _tensor(image: np.ndarray) -> torch.Tensor:
+    """uint8 (h, w, 3) colour -> float (3, h, w) in [0, 1]; a bool or 0/1 mask (h, w) -> float (1, h, w)."""
+    if image.ndim == 3:
+        return torch.from_numpy(image).permute(2, 0, 1).float().div_(255.0)
+    return torch.from_numpy(image.astype(np.float32))[None]
+
+
+def guided_loss(logits: torch.Tensor, images: torch.Tensor, fine_images: torch.Tensor,
+                fine_masks: torch.Tensor) -> torch.Tensor:
+    """Mean squared error of the network's probability after the segmenter's guided upsampling
+    (its default settings) at the finer resolution. Squared rather than cross-entropy: the guided
+    output is an affine fit that can leave [0, 1], and a clip there would stop its gradient."""
+    upsampled = guided_upsample_tensor(torch.sigmoid(logits), images, fine_images, GuidedUpsampling())
+    return F.mse_loss(upsampled, fine_masks)
 
 
 def segmentation_loss(logits: torch.Tensor, target: torch.Tensor, dice_weight: float,
@@ -206,7 +238,8 @@ def train(
         history = [EpochReport(**report) for report in state["history"]]
         log(f"resumed from {resume} after epoch {len(history)}")
     augmentation = AugmentationConfig() if config.augment else None
-    train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin)
+    detail = GUIDED_DETAIL if config.guided_weight > 0.0 else 1
+    train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin, detail)
     val_samples = NetworkSamples(val_set, size, None, config.seed, config.roi_margin)
     val_metas = [val_set.meta(i) for i in range(len(val_set))]
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -242,8 +275,12 @@ def _train_epoch(model: HairSegNet, loader: DataLoader, optimizer: torch.optim.O
     """One pass over the training data; returns the mean loss per image."""
     model.train()
     total, seen = 0.0, 0
-    for images, masks in loader:
-        loss = segmentation_loss(model(images.to(device)), masks.to(device), config.dice_weight, config.lovasz_weight)
+    for batch in loader:
+        images, masks, *fine = (t.to(device) for t in batch)
+        logits = model(images)
+        loss = segmentation_loss(logits, masks, config.dice_weight, config.lovasz_weight)
+        if fine:
+            loss = loss + config.guided_weight * guided_loss(logits, images, *fine)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -280,6 +317,7 @@ def _load_checkpoint(path: Path) -> dict:
     state["train_config"].setdefault("roi_margin", 0.0)  # runs from before boxes saw whole images
     state["train_config"].setdefault("full_res_channels", 0)
     state["train_config"].setdefault("lovasz_weight", 0.0)
+    state["train_config"].setdefault("guided_weight", 0.0)
     state["train_config"].setdefault("decoder_channels", ModelConfig.decoder_channels)
     return state
 

@@ -55,3 +55,13 @@ def test_colour_jitter_changes_colour_not_geometry() -> None:
     plain, plain_labels = fit_to_input(rgb, mask, (80, 60))
     assert np.array_equal(labels, plain_labels)
     assert np.abs(image.astype(int) - plain.astype(int)).mean() > 2.0
+
+
+def test_a_finer_variant_is_the_same_view_at_twice_the_size() -> None:
+    rgb, mask = red_square_on_green()
+    config = AugmentationConfig(**NO_COLOUR)
+    image, labels = augment(rgb, mask, (96, 72), np.random.default_rng(4), config)
+    fine_image, fine_labels = augment(rgb, mask, (96, 72), np.random.default_rng(4), config, detail=2)
+    assert fine_image.shape == (144, 192, 3) and fine_labels.shape == (144, 192)
+    halved = fine_labels.reshape(72, 2, 96, 2).mean(axis=(1, 3)) > 0.5
+    assert (halved == labels).mean() > 0.98

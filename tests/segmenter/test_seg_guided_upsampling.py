@@ -61,3 +61,22 @@ def test_settings_are_validated() -> None:
     assert upsampling_named("guided") == GuidedUpsampling() and upsampling_named("bilinear") is None
     with pytest.raises(ValueError, match="one of"):
         upsampling_named("bicubic")
+
+
+def test_the_torch_twin_equals_the_inference_filter_and_trains_through() -> None:
+    import torch
+
+    from services.segmenter.guided_upsampling import guided_upsample_tensor
+
+    rgb, truth = _scene()
+    small = cv2.GaussianBlur(cv2.resize(truth.astype(np.float32), (W // 4, H // 4), interpolation=cv2.INTER_AREA), (0, 0), 1.5)
+    seen = cv2.resize(rgb, (W // 4, H // 4), interpolation=cv2.INTER_AREA)
+    params = GuidedUpsampling(radius_px=4)
+    colour = lambda a: torch.from_numpy(a.astype(np.float32) / 255.0).permute(2, 0, 1)[None]  # noqa: E731
+    p = torch.from_numpy(small)[None, None].requires_grad_()
+    out = guided_upsample_tensor(p, colour(seen), colour(rgb), params)
+    assert out.shape == (1, 1, H, W)
+    # float32 variances near eps in the flat regions: the two box filters' sums differ by ~1e-3 there.
+    np.testing.assert_allclose(out[0, 0].clamp(0, 1).detach().numpy(), guided_upsample(small, seen, rgb, params), atol=3e-3)
+    ((out - torch.from_numpy(truth.astype(np.float32))) ** 2).mean().backward()
+    assert p.grad is not None and p.grad.abs().sum() > 0

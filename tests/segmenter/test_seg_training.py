@@ -11,7 +11,9 @@ import torch
 
 from services.segmenter.datasets import TEST, TRAIN, FileDataset, sim_folder
 from services.segmenter.model import HairSegNet, ModelConfig, load_weights, save_weights
-from services.segmenter.training import EpochReport, TrainConfig, checkpoint_config, segmentation_loss, train
+from services.segmenter.training import (
+    EpochReport, NetworkSamples, TrainConfig, checkpoint_config, guided_loss, segmentation_loss, train,
+)
 
 CONFIG = TrainConfig(input_width=64, input_height=48, epochs=3, batch_size=8, learning_rate=3e-3, dice_weight=0.5)
 CPU = torch.device("cpu")
@@ -153,6 +155,27 @@ def test_bce_and_dice_terms_by_hand() -> None:
     assert segmentation_loss(logits, target, 0.5).item() == pytest.approx(math.log(2) + 0.5 * (1 - dice))
     confident = torch.where(target > 0, 20.0, -20.0)
     assert segmentation_loss(confident, target, 1.0).item() < 1e-6
+
+
+def test_the_guided_loss_scores_the_probability_after_the_guided_upsampling(blobs: FileDataset, tmp_path: Path) -> None:
+    import cv2
+    import numpy as np
+
+    from services.segmenter.augmentation import AugmentationConfig
+
+    samples = NetworkSamples(blobs.split(TRAIN), (64, 48), AugmentationConfig(), seed=0, roi_margin=0.25, detail=2)
+    image, mask, fine_image, fine_mask = samples[0]
+    assert image.shape == (3, 48, 64) and fine_image.shape == (3, 96, 128) and fine_mask.shape == (1, 96, 128)
+    area = cv2.resize(fine_image.permute(1, 2, 0).numpy(), (64, 48), interpolation=cv2.INTER_AREA)
+    np.testing.assert_allclose(image.permute(1, 2, 0).numpy(), area, atol=1 / 255 + 1e-6)  # as the segmenter shrinks
+    # The truth itself, as the network's logits, scores near zero; the wrong mask does not.
+    truth_logits = torch.where(mask[None] > 0.5, 12.0, -12.0)
+    right = guided_loss(truth_logits, image[None], fine_image[None], fine_mask[None]).item()
+    wrong = guided_loss(-truth_logits, image[None], fine_image[None], fine_mask[None]).item()
+    assert right < 0.05 < 0.2 < wrong
+    guided = TrainConfig(**{**CONFIG.__dict__, "epochs": 1, "guided_weight": 2.0})
+    history = train(blobs.split(TRAIN), blobs.split(TEST), guided, tmp_path / "guided", device=CPU, progress_stream=None)
+    assert math.isfinite(history[0].train_loss) and checkpoint_config(tmp_path / "guided" / "last.pt").guided_weight == 2.0
 
 
 def test_empty_held_out_split_is_refused(blobs: FileDataset, tmp_path: Path) -> None:
