@@ -16,7 +16,7 @@ import numpy as np
 from services.segmenter.datasets import SampleSource, read_mask, read_rgb, sim_folder
 from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around
-from services.segmenter.metrics import grouped_scores, mask_score, mean_score
+from services.segmenter.metrics import grouped_scores, isolated_error, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
 
@@ -65,6 +65,15 @@ def resolution_ceiling(truth: np.ndarray, input_size: tuple[int, int], box: RoiB
     return mask_score(back, truth).iou
 
 
+def perfect_network_ceiling(segmenter, rgb: np.ndarray, truth: np.ndarray) -> float:
+    """IoU of the segmenter's own full-resolution steps (guided upsampling, the outline refiner
+    if on) given a perfect network: the true mask area-averaged to the input over the box the
+    segmenter chose. What a better network alone could reach with these steps."""
+    box, seen, _ = segmenter.network_view(rgb)
+    small = cv2.resize(truth[box.slices].astype(np.float32), segmenter.input_size, interpolation=cv2.INTER_AREA)
+    return mask_score(segmenter.full_resolution(rgb, box, seen, small) > 0.5, truth).iou
+
+
 def pipeline_iou(segmenter, samples: SampleSource) -> float:
     """Mean IoU of the segmenter's per-frame probability > 0.5 (the "raw" column: the box from a
     coarse pass, the network, the guided upsampling) over `samples`."""
@@ -74,7 +83,8 @@ def pipeline_iou(segmenter, samples: SampleSource) -> float:
 
 def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
     raw, refined, metas, tiles = [], [], [], []
-    ceilings: dict[str, list[float]] = {"whole frame": [], "hair box": []}
+    ceilings: dict[str, list[float]] = {"whole frame": [], "hair box": [], "perfect network": []}
+    isolated: list[float] = []
     for i, files in enumerate(data.files):
         rgb = read_rgb(files.rgb)
         truth = read_mask(files.mask, rgb.shape[:2])
@@ -83,6 +93,8 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
         ceilings["whole frame"].append(resolution_ceiling(truth, segmenter.input_size, RoiBox.whole(truth.shape)))
         box = box_around(truth, segmenter.input_size, BOX_MARGIN if segmenter.box_margin is None else segmenter.box_margin)
         ceilings["hair box"].append(resolution_ceiling(truth, segmenter.input_size, box or RoiBox.whole(truth.shape)))
+        ceilings["perfect network"].append(perfect_network_ceiling(segmenter, rgb, truth))
+        isolated.append(isolated_error(result.probability > 0.5, truth))
         raw.append(mask_score(result.probability > 0.5, truth))
         refined.append(mask_score(result.mask, truth))
         metas.append(data.meta(i))
@@ -91,7 +103,7 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
             cv2.drawContours(tile, cv2.findContours(truth.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)[0], -1, (255, 200, 0), 2)
             tiles.append(cv2.resize(tile, (320, 240)))
     table = {"all": {"raw": mean_score(raw).__dict__, "refined": mean_score(refined).__dict__},
-             "ceiling": {k: float(np.mean(v)) for k, v in ceilings.items()}}
+             "ceiling": {k: float(np.mean(v)) for k, v in ceilings.items()}, "isolated_error": float(np.mean(isolated))}
     for key in ("style", "color", "view"):
         r, f = grouped_scores(raw, metas, key), grouped_scores(refined, metas, key)
         table[key] = {v: {"raw": r[v].__dict__, "refined": f[v].__dict__} for v in f}
@@ -118,7 +130,13 @@ def markdown(table: dict, split: str, weights: str) -> str:
         c = table["ceiling"]
         lines += ["", "Resolution ceiling (the true masks through the network's input size and back bilinearly, mean "
                   "IoU: the most a perfect network could score with bilinear upsampling; the guided upsampling can "
-                  f"pass it): whole frame {c['whole frame']:.3f}, box around the hair {c['hair box']:.3f}."]
+                  f"pass it): whole frame {c['whole frame']:.3f}, box around the hair {c['hair box']:.3f}. With a perfect "
+                  "network (the true mask area-averaged to the input over the segmenter's own box) and this upsampling: "
+                  f"{c['perfect network']:.3f}."]
+    if "isolated_error" in table:
+        lines += ["", f"Raw error at isolated true pixels (a label that disagrees with >= 5 of its 8 neighbours; no smooth "
+                  f"outline matches them): {table['isolated_error']:.4f} of the union per image, against "
+                  f"{1.0 - table['all']['raw']['iou']:.4f} for all of the raw error."]
     if "smoothing" in table:
         sm = table["smoothing"]
         lines += ["", f"Temporal smoothing under frame-to-frame noise ({sm['streams']} still streams of {sm['frames']} noisy "

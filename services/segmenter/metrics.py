@@ -58,3 +58,19 @@ def grouped_scores(
         if key in meta:
             groups[meta[key]].append(score)
     return {value: mean_score(group) for value, group in sorted(groups.items())}
+
+
+def isolated_error(predicted: np.ndarray, truth: np.ndarray) -> float:
+    """Share of the union |P | G| that is wrong at isolated true pixels: pixels whose true label
+    disagrees with at least 5 of their 8 neighbours (a lone pixel of hair where strands thin out, a
+    hole inside the hair). A smooth outline cannot match them; in the simulator they are where a
+    strand covers half a pixel or not. 0 for empty masks."""
+    union = int(np.count_nonzero(predicted | truth))
+    if union == 0:
+        return 0.0
+    padded = np.pad(truth, 1, mode="edge").astype(np.uint8)
+    height, width = truth.shape
+    neighbours = sum(padded[1 + dy : 1 + dy + height, 1 + dx : 1 + dx + width]
+                     for dy in (-1, 0, 1) for dx in (-1, 0, 1) if dy or dx)
+    isolated = np.where(truth, neighbours <= 3, neighbours >= 5)
+    return int(np.count_nonzero((predicted != truth) & isolated)) / union

@@ -151,12 +151,18 @@ class Segmenter:
 
     def frame_probability(self, rgb: np.ndarray, prior: np.ndarray | None = None) -> tuple[np.ndarray, RoiBox]:
         """Hair probability float32 (H, W) of the frame, and the box the network looked at
-        (`network_view`), brought to full resolution: bilinearly, then along the outline (the
-        band of outline_band.py) by the guided upsampling and the outline refiner, if set."""
+        (`network_view`), brought to full resolution (`full_resolution`)."""
         box, seen, small = self.network_view(rgb, prior)
+        return self.full_resolution(rgb, box, seen, small), box
+
+    def full_resolution(self, rgb: np.ndarray, box: RoiBox, seen: np.ndarray, small: np.ndarray) -> np.ndarray:
+        """A probability `small` (h, w) at the network's input of the frame's `box`, whose pixels
+        the network saw as `seen` (`network_view`), in the frame (H, W) float32: bilinearly, then
+        along the outline (the band of outline_band.py) by the guided upsampling and the outline
+        refiner, if set."""
         probability = paste_probability(small, box, rgb.shape)
         if self.upsampling is None:
-            return probability, box
+            return probability
         crop, bilinear = rgb[box.slices], probability[box.slices]  # a view: pasted into last
         windows = Windows.band(bilinear, self.band, self.outline.halo if self.outline is not None else 0)
         if len(windows):
@@ -164,7 +170,7 @@ class Segmenter:
             if self.outline is not None:
                 guided = refine_outline(self.outline, windows.take(crop), guided, windows.take(bilinear), self.device)
             windows.paste(probability[box.slices], guided)
-        return probability, box
+        return probability
 
     def _infer(self, small: np.ndarray) -> np.ndarray:
         tensor = torch.from_numpy(small).to(self.device).permute(2, 0, 1)[None].float().div_(255.0)

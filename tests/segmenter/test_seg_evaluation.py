@@ -27,6 +27,8 @@ def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path)
     for scores in (table["all"]["raw"], table["all"]["refined"]):
         assert 0.0 <= scores["iou"] <= scores["f1"] <= 1.0
     assert "| all | all | 5 |" in (out / "eval.md").read_text() and (out / "overlays.png").stat().st_size > 1000
+    assert 0.0 <= table["ceiling"]["perfect network"] <= 1.0 and 0.0 <= table["isolated_error"] <= 1.0 - table["all"]["raw"]["iou"]
+    assert "With a perfect network" in (out / "eval.md").read_text()
     assert hairbot(["eval-segmenter", "--sim-dir", str(data), "--split", "nope", "--weights", str(weights),
                     "--out", str(out)]) == 1
 
@@ -43,3 +45,22 @@ def test_the_resolution_ceiling_of_a_thin_strand_is_higher_in_a_box_around_it():
     whole = resolution_ceiling(truth, (192, 144), RoiBox.whole(truth.shape))
     boxed = resolution_ceiling(truth, (192, 144), box_around(truth, (192, 144), 0.25))
     assert whole < boxed <= 1.0 and boxed > 0.97
+
+
+def test_a_perfect_network_through_the_guided_upsampling_scores_near_one():
+    import cv2
+    import numpy as np
+
+    from services.segmenter.evaluation import perfect_network_ceiling
+    from services.segmenter.segment import Segmenter
+
+    truth = np.zeros((240, 320), dtype=bool)
+    cv2.ellipse(truth.view(np.uint8), (160, 110), (70, 60), 0, 0, 360, 1, -1)
+    rgb = np.where(truth[..., None], np.uint8([60, 40, 30]), np.uint8([220, 190, 170])).astype(np.uint8)
+    torch.manual_seed(0)
+    segmenter = Segmenter(HairSegNet(ModelConfig(input_width=64, input_height=48)), input_size=(64, 48),
+                          device=torch.device("cpu"))
+    assert perfect_network_ceiling(segmenter, rgb, truth) > 0.99  # colour edges sharpen it back
+    bilinear = Segmenter(HairSegNet(ModelConfig(input_width=64, input_height=48)), input_size=(64, 48),
+                         device=torch.device("cpu"), upsampling=None)
+    assert 0.9 < perfect_network_ceiling(bilinear, rgb, truth) < perfect_network_ceiling(segmenter, rgb, truth)

@@ -41,3 +41,20 @@ def test_mean_and_grouped_scores() -> None:
     assert list(groups) == ["curly"]
     assert groups["curly"].iou == pytest.approx(0.75) and groups["curly"].count == 2
     assert np.isnan(mean_score([]).iou)
+
+
+def test_isolated_error_counts_only_lone_true_pixels() -> None:
+    from services.segmenter.metrics import isolated_error
+
+    truth = np.zeros((40, 40), bool)
+    truth[10:30, 10:30] = True
+    truth[20, 20] = False  # a hole inside the hair
+    truth[5, 35] = True  # a lone hair pixel outside it
+    smooth = np.zeros_like(truth)
+    smooth[10:30, 10:30] = True  # the outline right, the hole and the lone pixel missed
+    assert isolated_error(smooth, truth) == pytest.approx(2 / 401)
+    # An outline one pixel off: 40 wrong pixels, of which only the hole, the lone pixel and the
+    # square's two left corners (5 of their 8 neighbours are not hair) are isolated.
+    shifted = np.roll(smooth, 1, axis=1)
+    assert isolated_error(shifted, truth) == pytest.approx(4 / (400 + 20 + 1))
+    assert isolated_error(truth, truth) == 0.0 and isolated_error(np.zeros_like(truth), np.zeros_like(truth)) == 0.0
