@@ -1,6 +1,7 @@
 """Training loop for the hair segmentation network: binary cross-entropy (the paper's loss),
-optionally plus Dice, the Lovász hinge and a loss after the guided upsampling, AdamW with a cosine learning rate, IoU and F1 on the held-out split after
-every epoch, checkpoints that resume exactly, and a seed that fixes the run.
+optionally plus Dice, the Lovász hinge and a loss after the guided upsampling; AdamW with a cosine
+learning rate, IoU and F1 on the held-out split after every epoch, checkpoints that resume
+exactly, and a seed that fixes the run.
 
 The best epoch is the one whose whole per-frame pipeline scores best on the held-out split (the box
 from a coarse pass, the network, the guided upsampling: `hairbot eval-segmenter`'s raw IoU), not
