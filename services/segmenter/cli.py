@@ -27,18 +27,17 @@ from services.segmenter.outline_training import OutlineTrainConfig, train_outlin
 from services.segmenter.training import TrainConfig, best_pipeline_iou, checkpoint_config, train
 
 
-def _channels(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(c) for c in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected four comma-separated channel counts like 128,64,32,16, got {text!r}") from None
-
-
-def _dilations(text: str) -> tuple[int, ...]:
-    try:
-        return tuple(int(d) for d in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated dilations like 1,2,1, got {text!r}") from None
+def _integers(example: str, count: int | None = None):
+    """An argparse type: comma-separated integers like `example` (exactly `count` of them, if given)."""
+    def parse(text: str) -> tuple[int, ...]:
+        try:
+            values = tuple(int(v) for v in text.split(","))
+        except ValueError:
+            values = ()
+        if not values or (count is not None and len(values) != count):
+            raise argparse.ArgumentTypeError(f"expected {f'{count} ' if count else ''}comma-separated integers like {example}, got {text!r}")
+        return values
+    return parse
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -86,7 +85,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--full-res-channels", type=int, default=0, metavar="C",
                        help="a learned last step to the input's resolution with C channels (0: bilinear; "
                             "added at zero to --init-weights that lack it)")
-    train.add_argument("--decoder-channels", type=_channels, default=TrainConfig.decoder_channels, metavar="C16,C8,C4,C2",
+    train.add_argument("--decoder-channels", type=_integers("128,64,32,16", 4), default=TrainConfig.decoder_channels, metavar="C16,C8,C4,C2",
                        help="the decoder's widths at 1/16, 1/8, 1/4, 1/2 (default %(default)s); with --init-weights of "
                             "other widths, only their encoder is taken")
     train.add_argument("--no-augment", action="store_true")
@@ -105,7 +104,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     outline.add_argument("--patch-px", type=int, default=defaults.patch_px)
     outline.add_argument("--lr", type=float, default=defaults.learning_rate)
     outline.add_argument("--channels", type=int, default=defaults.channels)
-    outline.add_argument("--dilations", type=_dilations, default=defaults.dilations, metavar="D1,D2,...",
+    outline.add_argument("--dilations", type=_integers("1,2,1"), default=defaults.dilations, metavar="D1,D2,...",
                          help="one per 3x3 convolution (default %s: a 9x9 view)" % ",".join(map(str, defaults.dilations)))
     outline.add_argument("--eval-every", type=int, default=defaults.eval_every, help="steps between held-out scores")
     outline.add_argument("--seed", type=int, default=defaults.seed)

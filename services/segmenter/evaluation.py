@@ -15,7 +15,7 @@ import numpy as np
 
 from services.segmenter.datasets import SampleSource, read_mask, read_rgb, sim_folder
 from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
-from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around
+from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input
 from services.segmenter.metrics import grouped_scores, isolated_error, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
 from services.segmenter.smoothing_study import smoothing_effect
@@ -65,11 +65,11 @@ def resolution_ceiling(truth: np.ndarray, input_size: tuple[int, int], box: RoiB
     return mask_score(back, truth).iou
 
 
-def perfect_network_ceiling(segmenter, rgb: np.ndarray, truth: np.ndarray) -> float:
+def perfect_network_ceiling(segmenter, rgb: np.ndarray, truth: np.ndarray, box: RoiBox) -> float:
     """IoU of the segmenter's own full-resolution steps (guided upsampling, the outline refiner
-    if on) given a perfect network: the true mask area-averaged to the input over the box the
-    segmenter chose. What a better network alone could reach with these steps."""
-    box, seen, _ = segmenter.network_view(rgb)
+    if on) given a perfect network: the true mask area-averaged to the input over `box`, the box
+    the segmenter chose (`SegmentationResult.roi`). What a better network alone could reach."""
+    seen = crop_to_input(rgb, box, segmenter.input_size)
     small = cv2.resize(truth[box.slices].astype(np.float32), segmenter.input_size, interpolation=cv2.INTER_AREA)
     return mask_score(segmenter.full_resolution(rgb, box, seen, small) > 0.5, truth).iou
 
@@ -93,7 +93,7 @@ def evaluate(segmenter, data) -> tuple[dict, list[np.ndarray]]:
         ceilings["whole frame"].append(resolution_ceiling(truth, segmenter.input_size, RoiBox.whole(truth.shape)))
         box = box_around(truth, segmenter.input_size, BOX_MARGIN if segmenter.box_margin is None else segmenter.box_margin)
         ceilings["hair box"].append(resolution_ceiling(truth, segmenter.input_size, box or RoiBox.whole(truth.shape)))
-        ceilings["perfect network"].append(perfect_network_ceiling(segmenter, rgb, truth))
+        ceilings["perfect network"].append(perfect_network_ceiling(segmenter, rgb, truth, result.roi))
         isolated.append(isolated_error(result.probability > 0.5, truth))
         raw.append(mask_score(result.probability > 0.5, truth))
         refined.append(mask_score(result.mask, truth))

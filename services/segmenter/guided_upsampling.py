@@ -46,6 +46,28 @@ def upsampling_named(name: str) -> GuidedUpsampling | None:
     return GuidedUpsampling() if name == "guided" else None
 
 
+def _ridge_fit(mean, guide: list, p, eps: float) -> tuple[list, object]:
+    """Per-pixel coefficients ([a_r, a_g, a_b], b) of the ridge fit q = a . guide + b of `p` over
+    the windows that `mean` averages, before their own window average. `guide`: the three colour
+    channels. Elementwise arithmetic only, so numpy arrays (inference) and torch tensors
+    (training) share it."""
+    mean_i = [mean(g) for g in guide]
+    mean_p = mean(p)
+    x, y, z = (mean(g * p) - m * mean_p for g, m in zip(guide, mean_i, strict=True))
+    # The colour covariance, symmetric 3x3 per pixel, plus eps on its diagonal.
+    rr, rg, rb, gg, gb, bb = (
+        mean(guide[i] * guide[j]) - mean_i[i] * mean_i[j] for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+    )
+    rr, gg, bb = rr + eps, gg + eps, bb + eps
+    # Its inverse by cofactors (per pixel; it is positive definite, so never singular).
+    c_rr, c_rg, c_rb = gg * bb - gb * gb, gb * rb - rg * bb, rg * gb - gg * rb
+    c_gg, c_gb, c_bb = rr * bb - rb * rb, rb * rg - rr * gb, rr * gg - rg * rg
+    det = rr * c_rr + rg * c_rg + rb * c_rb
+    a = [(c_rr * x + c_rg * y + c_rb * z) / det, (c_rg * x + c_gg * y + c_gb * z) / det,
+         (c_rb * x + c_gb * y + c_bb * z) / det]
+    return a, mean_p - sum(ai * mi for ai, mi in zip(a, mean_i, strict=True))
+
+
 def guided_coefficients(guide: np.ndarray, p: np.ndarray, radius_px: int, eps: float) -> tuple[np.ndarray, np.ndarray]:
     """Window-averaged coefficients (a (h, w, 3), b (h, w)) of q = a . guide + b that fit `p`
     (h, w) float32 from `guide` (h, w, 3) float32 in [0, 1] in every (2r + 1)^2 window."""
@@ -54,24 +76,8 @@ def guided_coefficients(guide: np.ndarray, p: np.ndarray, radius_px: int, eps: f
     def mean(x: np.ndarray) -> np.ndarray:
         return cv2.boxFilter(x, -1, size, borderType=cv2.BORDER_REFLECT)
 
-    mean_i = mean(guide)  # (h, w, 3): boxFilter works per channel
-    mean_p = mean(p)
-    cov_ip = mean(guide * p[..., None]) - mean_i * mean_p[..., None]
-    # The colour covariance, symmetric 3x3 per pixel, plus eps on its diagonal.
-    rr, rg, rb, gg, gb, bb = (
-        mean(guide[..., i] * guide[..., j]) - mean_i[..., i] * mean_i[..., j]
-        for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-    )
-    rr, gg, bb = rr + eps, gg + eps, bb + eps
-    # Its inverse by cofactors (per pixel, vectorised; it is positive definite, so never singular).
-    c_rr, c_rg, c_rb = gg * bb - gb * gb, gb * rb - rg * bb, rg * gb - gg * rb
-    c_gg, c_gb, c_bb = rr * bb - rb * rb, rb * rg - rr * gb, rr * gg - rg * rg
-    det = rr * c_rr + rg * c_rg + rb * c_rb
-    x, y, z = cov_ip[..., 0], cov_ip[..., 1], cov_ip[..., 2]
-    a = np.stack([c_rr * x + c_rg * y + c_rb * z, c_rg * x + c_gg * y + c_gb * z, c_rb * x + c_gb * y + c_bb * z], -1)
-    a /= det[..., None]
-    b = mean_p - np.einsum("hwc,hwc->hw", a, mean_i)
-    return mean(a), mean(b)
+    a, b = _ridge_fit(mean, [guide[..., i] for i in range(3)], p, eps)
+    return mean(np.stack(a, -1)), mean(b)
 
 
 def guided_upsample(
@@ -97,7 +103,7 @@ def guided_upsample_tensor(small_p: torch.Tensor, small_rgb: torch.Tensor, big_r
     """`guided_upsample` for training (training.py), differentiable in `small_p`: probability
     (N, 1, h, w), the network's input (N, 3, h, w) and the finer image (N, 3, H, W), colour float
     in [0, 1] -> (N, 1, H, W), not clipped (a loss needs the gradient a clip would cut). The same
-    filter in torch: cv2's box filter is faster at inference, this one trains through."""
+    fit (`_ridge_fit`) with a torch box filter: cv2's is faster at inference, this one trains through."""
     r = params.radius_px
 
     def mean(x: torch.Tensor) -> torch.Tensor:  # cv2.boxFilter with BORDER_REFLECT, separably
@@ -105,18 +111,6 @@ def guided_upsample_tensor(small_p: torch.Tensor, small_rgb: torch.Tensor, big_r
         x = torch.cat([x[..., :r].flip(-1), x, x[..., -r:].flip(-1)], -1)
         return F.avg_pool2d(F.avg_pool2d(x, (2 * r + 1, 1), stride=1), (1, 2 * r + 1), stride=1)
 
-    guide = [small_rgb[:, i : i + 1] for i in range(3)]
-    mean_i = [mean(g) for g in guide]
-    mean_p = mean(small_p)
-    x, y, z = (mean(g * small_p) - m * mean_p for g, m in zip(guide, mean_i, strict=True))
-    rr, rg, rb, gg, gb, bb = (
-        mean(guide[i] * guide[j]) - mean_i[i] * mean_i[j] for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
-    )
-    rr, gg, bb = rr + params.eps, gg + params.eps, bb + params.eps
-    c_rr, c_rg, c_rb = gg * bb - gb * gb, gb * rb - rg * bb, rg * gb - gg * rb
-    c_gg, c_gb, c_bb = rr * bb - rb * rb, rb * rg - rr * gb, rr * gg - rg * rg
-    det = rr * c_rr + rg * c_rg + rb * c_rb
-    a = torch.cat([c_rr * x + c_rg * y + c_rb * z, c_rg * x + c_gg * y + c_gb * z, c_rb * x + c_gb * y + c_bb * z], 1) / det
-    b = mean_p - (a * torch.cat(mean_i, 1)).sum(1, keepdim=True)
-    coefficients = F.interpolate(mean(torch.cat([a, b], 1)), size=big_rgb.shape[-2:], mode="bilinear", align_corners=False)
+    a, b = _ridge_fit(mean, [small_rgb[:, i : i + 1] for i in range(3)], small_p, params.eps)
+    coefficients = F.interpolate(mean(torch.cat([*a, b], 1)), size=big_rgb.shape[-2:], mode="bilinear", align_corners=False)
     return (coefficients[:, :3] * big_rgb).sum(1, keepdim=True) + coefficients[:, 3:]

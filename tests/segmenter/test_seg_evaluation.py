@@ -60,7 +60,9 @@ def test_a_perfect_network_through_the_guided_upsampling_scores_near_one():
     torch.manual_seed(0)
     segmenter = Segmenter(HairSegNet(ModelConfig(input_width=64, input_height=48)), input_size=(64, 48),
                           device=torch.device("cpu"))
-    assert perfect_network_ceiling(segmenter, rgb, truth) > 0.99  # colour edges sharpen it back
+    box = segmenter.segment_image(rgb).roi
+    guided = perfect_network_ceiling(segmenter, rgb, truth, box)
+    assert guided > 0.99  # colour edges sharpen it back
     bilinear = Segmenter(HairSegNet(ModelConfig(input_width=64, input_height=48)), input_size=(64, 48),
                          device=torch.device("cpu"), upsampling=None)
-    assert 0.9 < perfect_network_ceiling(bilinear, rgb, truth) < perfect_network_ceiling(segmenter, rgb, truth)
+    assert 0.9 < perfect_network_ceiling(bilinear, rgb, truth, box) < guided
