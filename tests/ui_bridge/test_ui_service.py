@@ -136,7 +136,9 @@ def test_pick_accept_heartbeat_and_the_page_going_silent(bridge, world):
         page.frozen = False
         await asyncio.sleep(0.4)
         times = [t for t, _ in world.of("ui/heartbeat", since=hiccup_at - 0.3)]
-        assert max(np.diff(times)) > 0.2, "heartbeats went on while the page was silent"
+        # Beats come every 0.1 s; a 0.45 s silence against the 0.3 s lapse pauses them for ~0.15-0.25 s
+        # on top of that (the lapse is checked every 0.1 s), so a gap past 0.15 s is the pause.
+        assert max(np.diff(times)) > 0.15, "heartbeats went on while the page was silent"
         assert times[-1] > hiccup_at + 0.6, "heartbeats did not resume with the pings"
         page.frozen = True  # for good: heartbeats stop at once, STOP follows past the arm's watchdog
         frozen_at = time.monotonic()
