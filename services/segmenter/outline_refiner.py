@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from services.segmenter.model import IMAGENET_MEAN, IMAGENET_STD
@@ -51,10 +52,20 @@ class OutlineRefiner(nn.Module):
         """How far a refined pixel sees, in pixels each way."""
         return sum(self.dilations)
 
-    def forward(self, rgb: torch.Tensor, guided: torch.Tensor, bilinear: torch.Tensor) -> torch.Tensor:
+    def forward(self, rgb: torch.Tensor, guided: torch.Tensor, bilinear: torch.Tensor, *, valid: bool = False) -> torch.Tensor:
+        """valid: no zero padding, so the logits are `halo` smaller on every side, each from real
+        pixels only. In the band's 24 px windows that is 42 % fewer multiply-adds than padding and
+        dropping the same rim."""
         x = torch.cat([(rgb - self.mean) / self.std, guided, bilinear], 1)
+        if valid:
+            for layer in self.body:
+                x = F.conv2d(x, layer.weight, layer.bias, dilation=layer.dilation) if isinstance(layer, nn.Conv2d) else layer(x)
+            h = self.halo
+            guided = guided[..., h : guided.shape[-2] - h, h : guided.shape[-1] - h]
+        else:
+            x = self.body(x)
         g = guided.clamp(_EPS, 1.0 - _EPS)
-        return torch.log(g / (1.0 - g)) + self.body(x)
+        return torch.log(g / (1.0 - g)) + x
 
 
 def refiner_inputs(colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray) -> tuple[torch.Tensor, ...]:
@@ -67,12 +78,12 @@ def refiner_inputs(colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray)
 
 def refine_outline(refiner: OutlineRefiner, colour: np.ndarray, guided: np.ndarray, bilinear: np.ndarray,
                    device: torch.device) -> np.ndarray:
-    """The refined probability (N, S, S) float32 of N windows (see `refiner_inputs`); exact
-    `refiner.halo` in from a window's sides, where the convolutions' zero padding no longer reaches."""
+    """The refined probability of N windows (see `refiner_inputs`) at their centres: (N, S - 2 halo,
+    S - 2 halo) float32, from the windows' own pixels alone (no zero padding)."""
     # Channels-last: oneDNN's few-channel convolutions at full resolution ran 2.6x faster so.
     inputs = [t.to(device).contiguous(memory_format=torch.channels_last) for t in refiner_inputs(colour, guided, bilinear)]
     with torch.inference_mode():
-        return torch.sigmoid(refiner(*inputs))[:, 0].cpu().numpy()
+        return torch.sigmoid(refiner(*inputs, valid=True))[:, 0].cpu().numpy()
 
 
 def outline_from(payload: dict, device: torch.device) -> OutlineRefiner | None:

@@ -26,7 +26,8 @@ def test_an_untrained_refiner_changes_nothing():
     rng = np.random.default_rng(0)
     colour = rng.integers(0, 255, (3, 24, 24, 3), dtype=np.uint8)
     guided, bilinear = rng.uniform(0.01, 0.99, (2, 3, 24, 24)).astype(np.float32)
-    np.testing.assert_allclose(refine_outline(OutlineRefiner(), colour, guided, bilinear, CPU), guided, atol=1e-5)
+    refined = refine_outline(OutlineRefiner(), colour, guided, bilinear, CPU)  # the 16x16 centres
+    np.testing.assert_allclose(refined, guided[:, 4:-4, 4:-4], atol=1e-5)
     with pytest.raises(ValueError):
         OutlineRefiner(0)
     with pytest.raises(ValueError):

@@ -9,7 +9,7 @@ import torch
 
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.outline_band import BandSettings, Windows
-from services.segmenter.outline_refiner import OutlineRefiner, refine_outline
+from services.segmenter.outline_refiner import OutlineRefiner, refine_outline, refiner_inputs
 
 H, W = 150, 203  # not a multiple of the tile: the last tiles are partial
 
@@ -31,6 +31,16 @@ def test_resampling_matches_a_resize_of_the_whole_box():
     small = cv2.GaussianBlur(small, (0, 0), 2.0)  # smooth, as the guided filter's coefficients are
     whole = Windows.whole((H, W)).resample(small)[0]
     np.testing.assert_allclose(whole, cv2.resize(small, (W, H), interpolation=cv2.INTER_LINEAR), atol=2e-3)
+
+
+def test_windows_repeat_the_box_edge_beyond_it():
+    image = np.random.default_rng(2).integers(0, 255, (H, W, 3), dtype=np.uint8)
+    bilinear = np.full((H, W), 0.5, np.float32)  # every tile undecided, the partial last ones too
+    windows = Windows.band(bilinear, BandSettings(tile_px=16), halo=5)
+    rows = np.clip(windows.ys, 0, H - 1)
+    cols = np.clip(windows.xs, 0, W - 1)
+    np.testing.assert_array_equal(windows.take(image), image[rows[:, :, None], cols[:, None, :]])
+    np.testing.assert_array_equal(windows.take(image[..., 0]), image[..., 0][rows[:, :, None], cols[:, None, :]])
 
 
 def test_the_band_covers_every_undecided_pixel_and_little_else():
@@ -56,11 +66,14 @@ def test_guided_upsampling_and_the_refiner_in_windows_equal_the_whole_box_at_the
     torch.manual_seed(0)
     torch.nn.init.normal_(refiner.body[-1].weight, std=0.5)  # a correction that is not zero
     whole_guided = guided_upsample(small, seen, rgb, params)
-    whole = refine_outline(refiner, rgb[None], whole_guided[None], bilinear[None], torch.device("cpu"))[0]
+    with torch.no_grad():  # the whole box, zero-padded at its edge
+        whole_inputs = refiner_inputs(rgb[None], whole_guided[None], bilinear[None])
+        whole = torch.sigmoid(refiner(*whole_inputs))[0, 0].numpy()
     windows = Windows.band(bilinear, BandSettings(tile_px=16), halo)
     guided = guided_upsample(small, seen, rgb, params, windows)
     assert guided.shape == (len(windows), 16 + 2 * halo, 16 + 2 * halo)
     refined = refine_outline(refiner, windows.take(rgb), guided, windows.take(bilinear), torch.device("cpu"))
+    assert refined.shape == (len(windows), 16, 16)  # the tiles: the windows less their halo
     out = np.full((H, W), -1.0, np.float32)
     windows.paste(out, refined)
     pasted = out >= 0
