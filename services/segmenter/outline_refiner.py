@@ -54,8 +54,8 @@ class OutlineRefiner(nn.Module):
 
     def forward(self, rgb: torch.Tensor, guided: torch.Tensor, bilinear: torch.Tensor, *, valid: bool = False) -> torch.Tensor:
         """valid: no zero padding, so the logits are `halo` smaller on every side, each from real
-        pixels only. In the band's 24 px windows that is 42 % fewer multiply-adds than padding and
-        dropping the same rim."""
+        pixels only (the segmenter's windows; in its 24 px ones 42 % fewer multiply-adds than
+        padding and dropping the same rim). Padded, the default, for training's patches."""
         x = torch.cat([(rgb - self.mean) / self.std, guided, bilinear], 1)
         if valid:
             for layer in self.body:
