@@ -37,10 +37,12 @@ def test_windows_repeat_the_box_edge_beyond_it():
     image = np.random.default_rng(2).integers(0, 255, (H, W, 3), dtype=np.uint8)
     bilinear = np.full((H, W), 0.5, np.float32)  # every tile undecided, the partial last ones too
     windows = Windows.band(bilinear, BandSettings(tile_px=16), halo=5)
-    rows = np.clip(windows.ys, 0, H - 1)
-    cols = np.clip(windows.xs, 0, W - 1)
+    rows, cols = windows.ys, windows.xs  # clamped to the box: past its edges they repeat them
+    assert (rows == 0).sum(axis=1).max() == 6 and (cols == W - 1).sum(axis=1).max() > 1
     np.testing.assert_array_equal(windows.take(image), image[rows[:, :, None], cols[:, None, :]])
     np.testing.assert_array_equal(windows.take(image[..., 0]), image[..., 0][rows[:, :, None], cols[:, None, :]])
+    with pytest.raises(ValueError, match="centres"):  # whole windows, not their centres
+        windows.paste(np.zeros((H, W), np.float32), windows.take(image[..., 0]).astype(np.float32))
 
 
 def test_the_band_covers_every_undecided_pixel_and_little_else():
