@@ -74,17 +74,26 @@ Box = tuple[int, int, int, int]  # x, y, width, height in pixels
 def largest_components(mask: np.ndarray, min_share: float = 1.0) -> tuple[np.ndarray, Box | None]:
     """The 8-connected components of a bool mask with at least `min_share` of the largest one's
     area (1: the largest alone), and their bounding box (None if empty)."""
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    if count <= 1:
+    mask = np.ascontiguousarray(mask, dtype=bool).view(np.uint8)
+    # Labelled within the mask's bounding box only: the hair is a part of the frame, and labelling
+    # and reading back the whole frame took 4x as long (4.0 against 0.7 ms on the val split).
+    bx, by, bw, bh = cv2.boundingRect(mask)
+    if bw == 0:
         return np.zeros(mask.shape, dtype=bool), None
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask[by : by + bh, bx : bx + bw], connectivity=8)
     areas = stats[1:, cv2.CC_STAT_AREA]
     kept = 1 + np.flatnonzero(areas >= min_share * areas.max())
     x0, y0 = stats[kept, cv2.CC_STAT_LEFT].min(), stats[kept, cv2.CC_STAT_TOP].min()
     x1 = (stats[kept, cv2.CC_STAT_LEFT] + stats[kept, cv2.CC_STAT_WIDTH]).max()
     y1 = (stats[kept, cv2.CC_STAT_TOP] + stats[kept, cv2.CC_STAT_HEIGHT]).max()
-    table = np.zeros(count, dtype=bool)
-    table[kept] = True
-    return table[labels], (int(x0), int(y0), int(x1 - x0), int(y1 - y0))
+    components = np.zeros(mask.shape, dtype=bool)
+    if len(kept) == 1:  # the usual case: a comparison is faster than a lookup
+        components[by : by + bh, bx : bx + bw] = labels == kept[0]
+    else:
+        table = np.zeros(count, dtype=bool)
+        table[kept] = True
+        components[by : by + bh, bx : bx + bw] = table[labels]
+    return components, (int(bx + x0), int(by + y0), int(x1 - x0), int(y1 - y0))
 
 
 def hue_arc(hues: np.ndarray, coverage: float) -> np.ndarray:

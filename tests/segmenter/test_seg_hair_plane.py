@@ -23,6 +23,19 @@ def test_backprojection_through_the_intrinsics() -> None:
     assert np.allclose(points[0], [100 * 1.0 / 500, -100 * 1.0 / 500, 1.0])
 
 
+def test_backprojection_subsamples_in_row_order() -> None:
+    rng = np.random.default_rng(1)
+    K = np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]])
+    mask = rng.random((480, 640)) < 0.3
+    depth = rng.integers(0, 1500, (480, 640)).astype(np.uint16)  # ~0.07 % without depth
+    rows, cols = np.nonzero(mask & (depth > 0))
+    step = rows.size // 5000
+    points = backproject(mask, depth, K, 0.001, max_points=5000)
+    z = depth[rows[::step], cols[::step]] * 0.001
+    assert np.allclose(points, np.column_stack([(cols[::step] - 319.5) * z / 525, (rows[::step] - 239.5) * z / 525, z]))
+    assert backproject(np.zeros((480, 640), bool), depth, K, 0.001).shape == (0, 3)
+
+
 def test_tilted_plane_with_outliers() -> None:
     rng = np.random.default_rng(0)
     xy = rng.uniform(-0.15, 0.15, (3000, 2))

@@ -69,6 +69,27 @@ def test_pieces_nearly_as_large_as_the_largest_are_kept() -> None:
     assert box == (30, 20, 25, 20)
 
 
+def whole_frame_components(mask: np.ndarray, min_share: float) -> np.ndarray:
+    """The reference: every pixel of the frame labelled, as before labelling moved to the mask's box."""
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    return np.isin(labels, 1 + np.flatnonzero(areas >= min_share * areas.max()))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_labelling_in_the_masks_box_matches_the_whole_frame(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    mask = np.zeros((120, 160), bool)
+    y0, x0 = rng.integers(0, 60), rng.integers(0, 80)
+    mask[y0 : y0 + 50, x0 : x0 + 70] = rng.random((50, 70)) < 0.55  # many pieces, ties included
+    for share in (1.0, 0.2, 0.01):
+        kept, (x, y, w, h) = largest_components(mask, share)
+        reference = whole_frame_components(mask, share)
+        assert (kept == reference).all()
+        ys, xs = np.nonzero(reference)
+        assert (x, y, w, h) == (xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+
+
 def test_hue_arc_wraps_around_red() -> None:
     hues = np.array([176, 177, 178, 179, 0, 1, 2, 3] * 10 + [90], np.uint8)
     table = hue_arc(hues, coverage=0.95)
