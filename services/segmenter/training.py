@@ -36,6 +36,7 @@ from torch.utils.data import DataLoader
 
 from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
 from services.segmenter.datasets import SampleSource
+from services.segmenter.decoder_widening import can_widen, widened_state
 from services.segmenter.evaluation import pipeline_iou
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample_tensor
 from services.segmenter.hair_roi import box_around
@@ -209,8 +210,8 @@ def train(
 ) -> list[EpochReport]:
     """Train (or resume from a last.pt) and return the history of every epoch so far.
     init_weights: a trained segmenter (weights file or checkpoint) to fine-tune, e.g. the shipped
-    model on Figaro1k, at any input size; with other decoder widths only its encoder is taken
-    (`_load_trained_weights`).
+    model on Figaro1k, at any input size; a wider decoder grows from its decoder, a narrower one
+    takes only its encoder (`_load_trained_weights`).
     workers: data-loading processes (the result does not depend on them)."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
@@ -297,11 +298,15 @@ def _load_trained_weights(model: HairSegNet, path: Path) -> None:
     trained = load_weights(path, torch.device("cpu"))
     ours, theirs = model.config, trained.config
     # The network is fully convolutional: its weights fit any input size, so fine-tuning may change it.
-    if theirs.decoder_channels != ours.decoder_channels:
-        # Another decoder (e.g. a wider one): their encoder, a decoder of our own from scratch.
+    if theirs.decoder_channels == ours.decoder_channels:
+        state = trained.state_dict()
+    elif can_widen(theirs.decoder_channels, ours.decoder_channels):
+        # A wider decoder: theirs grown into it, computing what theirs did (decoder_widening.py).
+        state = widened_state(trained, model)
+    else:
+        # A narrower one: their encoder, a decoder of our own from scratch.
         model.encoder.load_state_dict(trained.encoder.state_dict())
         return
-    state = trained.state_dict()
     if theirs.full_res_channels != ours.full_res_channels:
         if theirs.full_res_channels:
             raise ValueError(f"{path} has a full-resolution step of {theirs.full_res_channels} channels; "

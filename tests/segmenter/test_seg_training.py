@@ -129,22 +129,29 @@ def test_fine_tuning_starts_from_the_trained_weights(full_run: tuple[Path, list[
     resized = train(blobs.split(TRAIN), blobs.split(TEST), larger, tmp_path / "larger", init_weights=out / "best.pt",
                     device=CPU, progress_stream=None)
     assert resized[0].train_loss < 0.8 * fresh[0].train_loss
-    # ... and another decoder takes only their encoder: its own decoder starts from scratch.
+    # ... a wider decoder grows from theirs and starts where they were (decoder_widening.py) ...
     from services.segmenter.training import _load_trained_weights
 
-    torch.manual_seed(0)
+    trained_net = load_weights(out / "best.pt", CPU)
+    trained = trained_net.state_dict()
     wider = HairSegNet(ModelConfig(input_width=64, input_height=48, decoder_channels=(160, 80, 40, 20)))
-    untouched = {k: v.clone() for k, v in wider.state_dict().items()}
     _load_trained_weights(wider, out / "best.pt")
-    trained = load_weights(out / "best.pt", CPU).state_dict()
-    for key, value in wider.state_dict().items():
+    image = torch.rand(1, 3, 48, 64)
+    with torch.no_grad():
+        assert torch.allclose(wider.eval()(image), trained_net(image), atol=1e-5)
+    # ... and a narrower one takes only their encoder: its own decoder starts from scratch.
+    torch.manual_seed(0)
+    narrower = HairSegNet(ModelConfig(input_width=64, input_height=48, decoder_channels=(64, 32, 16, 8)))
+    untouched = {k: v.clone() for k, v in narrower.state_dict().items()}
+    _load_trained_weights(narrower, out / "best.pt")
+    for key, value in narrower.state_dict().items():
         expected = trained[key] if key.startswith("encoder.") else untouched[key]
         assert torch.equal(value, expected), key
     widened = train(blobs.split(TRAIN), blobs.split(TEST), TrainConfig(**{**one_epoch.__dict__, "decoder_channels": [160, 80, 40, 20]}),
                     tmp_path / "wider", init_weights=out / "best.pt", device=CPU, progress_stream=None)
     assert load_weights(tmp_path / "wider" / "best.pt", CPU).config.decoder_channels == (160, 80, 40, 20)
     assert checkpoint_config(tmp_path / "wider" / "last.pt").decoder_channels == (160, 80, 40, 20)
-    assert math.isfinite(widened[0].train_loss)
+    assert widened[0].train_loss < 0.8 * fresh[0].train_loss, "the wider network starts trained too"
 
 
 def test_bce_and_dice_terms_by_hand() -> None:
