@@ -4,9 +4,9 @@ A trained network's decoder is grown to more channels at each scale so that the 
 computes exactly what the trained one did: every trained weight is copied into the top-left block
 of the larger tensor, and the weights from the new channels into the trained outputs are zero. The
 new channels keep their fresh random weights (and BatchNorm's neutral start), so they learn from
-the first step while the output does not move. Grown from the shipped network (1.5x as wide),
-it reached val 0.946 in 30 epochs, where a 1.5x decoder from scratch had stayed at 0.941 (model
-card): the trained decoder is not thrown away.
+the first step while the output does not move. Grown 1.5x from the shipped network it reached
+val 0.946 in 30 epochs (as the same-size network fine-tuned alike did), where a 1.5x decoder from
+scratch had stayed at 0.941 (model card): the trained decoder is not thrown away.
 """
 
 from __future__ import annotations
