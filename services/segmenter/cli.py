@@ -87,7 +87,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                             "added at zero to --init-weights that lack it)")
     train.add_argument("--decoder-channels", type=_integers("128,64,32,16", 4), default=TrainConfig.decoder_channels, metavar="C16,C8,C4,C2",
                        help="the decoder's widths at 1/16, 1/8, 1/4, 1/2 (default %(default)s); with --init-weights of "
-                            "narrower widths, theirs grows into it unchanged; of wider ones, only their encoder is taken")
+                            "narrower widths, theirs grows into it unchanged; otherwise only their encoder is taken")
     train.add_argument("--no-augment", action="store_true")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")

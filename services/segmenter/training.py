@@ -304,7 +304,7 @@ def _load_trained_weights(model: HairSegNet, path: Path) -> None:
         # A wider decoder: theirs grown into it, computing what theirs did (decoder_widening.py).
         state = widened_state(trained, model)
     else:
-        # A narrower one: their encoder, a decoder of our own from scratch.
+        # Narrower at some scale: their encoder, a decoder of our own from scratch.
         model.encoder.load_state_dict(trained.encoder.state_dict())
         return
     if theirs.full_res_channels != ours.full_res_channels:

@@ -45,7 +45,7 @@ def test_the_wider_network_computes_what_the_trained_one_did(full_res_channels: 
     assert torch.equal(wider.up2.fuse.weight[:4, 8:12], trained.up2.fuse.weight[:, 4:8])
 
 
-def test_a_wider_network_learns_where_the_trained_one_could_not_move() -> None:
+def test_the_new_channels_get_a_gradient_into_the_output() -> None:
     trained = _trained()
     wider = HairSegNet(ModelConfig(input_width=64, input_height=48, decoder_channels=(24, 16, 12, 8)))
     wider.load_state_dict(widened_state(trained, wider))
