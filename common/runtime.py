@@ -1,6 +1,6 @@
 """The one shape every service has: parse config, open the bus, run the loop, shut down on a signal.
 
-A service is a module `services/NAME/main.py` with a `Settings` dataclass (its config section)
+A service is a module (`services/NAME/main.py`) with a `Settings` dataclass (its config section)
 and `run(ctx: ServiceContext)`, a loop that returns once `ctx.running()` turns false. `serve()`
 wraps it: config, logging, one Zenoh session, a liveliness token, stats once a second, rerun,
 and SIGINT/SIGTERM handling (a second signal, or 2 s without the loop returning, ends the process).
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import importlib
 import json
 import logging
 import os
@@ -28,7 +27,6 @@ from common.errors import ConfigError, HairbotError
 from common.messages import ServiceStats
 from common.wire import spec
 
-SERVICES = ("camera_kinect", "segmenter", "planner", "trajectory", "arm_jaco", "ui_bridge")
 SHUTDOWN_GRACE_S = 2.0
 
 
@@ -148,12 +146,6 @@ def consume(ctx: ServiceContext) -> None:
         inbox.get(timeout=0.1)
 
 
-def service_module(name: str) -> ModuleType:
-    if name not in SERVICES:
-        raise ConfigError(f"unknown service {name!r}; services: {', '.join(SERVICES)}")
-    return importlib.import_module(f"services.{name}.main")
-
-
 def _publish_stats(ctx: ServiceContext) -> None:
     pub = ctx.bus.publisher("service/stats")
     c = ctx.bus.counters
@@ -177,9 +169,8 @@ def _install_signals(stop: threading.Event, log: logging.Logger) -> None:
     signal.signal(signal.SIGTERM, on_signal)
 
 
-def serve(name: str, config: Config) -> int:
-    """Run service `name` until a signal; returns the process exit code."""
-    module = service_module(name)
+def serve(name: str, module: ModuleType, config: Config) -> int:
+    """Run service `name`, whose main module is `module`, until a signal; returns the exit code."""
     log = setup_logging(name, config.section("log", LogSettings))
     try:
         settings = config.section(name, module.Settings)

@@ -1,6 +1,6 @@
 """Every topic of the bus: its message, quality of service, publishers and subscribers.
 
-This table is the public contract; `docs/bus.md` is generated from it (`python -m common.docs`) and
+This table is the public contract; `docs/bus.md` is generated from it (`python -m tools.docs`) and
 a test keeps the two in step.
 """
 

@@ -31,7 +31,7 @@ def wait_port(port: int, timeout: float = 10.0) -> None:
 
 
 def hairbot(*args: str) -> list[str]:
-    return [sys.executable, "-m", "common.cli", *args]
+    return [sys.executable, "-m", "tools.cli", *args]
 
 
 @pytest.fixture(scope="module")

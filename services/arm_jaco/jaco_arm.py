@@ -24,7 +24,7 @@ import numpy as np
 from common.errors import HardwareUnavailable
 from services.arm_jaco.backend import ArmBackend, JointReading
 from services.arm_jaco.kinova_sdk import KinovaSDK
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 
 SDK_HINT = ("set [arm_jaco] jaco_sdk_path to Kinova.API.USBCommandLayerUbuntu.so of the Kinova SDK 5.x "
             "(kinova-ros ships it in kinova_driver/lib/<arch>)")

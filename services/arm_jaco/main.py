@@ -17,7 +17,7 @@ from services.arm_jaco.arm_driver import (
 )
 from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.backend import ArmBackend
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco.safety_settings import SafetySettings
 
 
 @dataclass(kw_only=True)
@@ -42,7 +42,7 @@ def open_backend(s: Settings, config: Config) -> ArmBackend:
     dt = 1.0 / CONTROL_RATE_HZ
     if s.backend == "sim":
         from services.arm_jaco.sim_arm import SimArm, WorldContact
-        from services.sim_world.settings import SimSettings, build_world
+        from sim_world.settings import SimSettings, build_world
 
         contact = WorldContact(build_world(config.section("sim", SimSettings)))
         return SimArm(contact, dt=dt, on_stroke=contact.comb)

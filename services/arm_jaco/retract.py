@@ -15,10 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.inverse_kinematics import solve_path
-from services.trajectory.limits import SafetyLimits, validate
-from services.trajectory.timing import TimingSettings, time_trajectory
+from common.jaco import model as jm
+from common.jaco.inverse_kinematics import solve_path
+from common.jaco.limits import SafetyLimits, validate
+from common.jaco.timing import TimingSettings, time_trajectory
 
 STEP_M = 0.005
 MAX_JOINT_STEP_RAD = 0.1  # per 5 mm step of the comb; more is a jump to another configuration

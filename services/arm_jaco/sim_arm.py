@@ -7,7 +7,7 @@ velocity) can still be met without overshoot, then to a change of at most accele
 the previous cycle's. A validated trajectory is within those limits, so the arm follows it
 exactly; a command that is not (a jump) is followed as fast as the limits allow, without ringing.
 
-Force: the contact model of services/sim_world (`World.contact_force`'s model) at the comb's pose,
+Force: the contact model of sim_world/ (`World.contact_force`'s model) at the comb's pose,
 with the head where it is at that moment of the simulated world's clock (Unix time in seconds, the
 clock of message stamps). After each run the executed comb poses go to the world (`WorldContact.comb`),
 in a background thread (about 1.5 s per stroke) so the control loop never waits; the contact model
@@ -23,19 +23,19 @@ from collections.abc import Callable
 import numpy as np
 
 from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
-from services.sim_world.contact import COMB_WIDTH_M
-from services.sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
-from services.trajectory import jaco_model as jm
+from sim_world.contact import COMB_WIDTH_M
+from sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
+from common.jaco import model as jm
 
 COMB_TEETH_M = 0.03  # the teeth's length: jaco_model.comb_tool()'s teeth_m
 _LIMIT_SLACK = 1.0 + 1e-6  # the validator's relative tolerance: validated motion is never clamped
 
 
 class WorldContact:
-    """Force on the comb from a simulated World (services/sim_world/world.py); strokes comb its hair."""
+    """Force on the comb from a simulated World (sim_world/world.py); strokes comb its hair."""
 
     def __init__(self, world, width_m: float = COMB_WIDTH_M) -> None:
-        from services.sim_world.contact import ContactModel
+        from sim_world.contact import ContactModel
 
         self._world, self._width_m, self._model_type = world, width_m, ContactModel
         self._model = ContactModel(world.head, world.hair_layer())

@@ -1,7 +1,7 @@
 """The driver's own check of an accepted trajectory, with the reasons in plain words.
 
 The planner validated the trajectory already; the driver checks again with the same validator
-(`services.trajectory.limits.validate`) against the arm's *current* measured joints, because it
+(`common.jaco.limits.validate`) against the arm's *current* measured joints, because it
 trusts no sender: joint ranges, velocity, acceleration and jerk by finite differences of the
 samples it would play, comb speed, the workspace box, the head keep-out sphere, the torso
 keep-out (shoulders and chest) and the keep-out for the comb's teeth (skull and neck) of [safety], the maximum duration,
@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from common.messages import TrajectoryPreview
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, validate
+from common.jaco import model as jm
+from common.jaco.limits import SafetyLimits, Violation, ViolationKind, validate
 
 
 def describe(v: Violation, dt: float) -> str:

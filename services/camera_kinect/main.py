@@ -33,7 +33,7 @@ def open_source(s: Settings, config: Config) -> FrameSource:
     calibration = load_calibration(s.calibration) if s.calibration else None
     if s.source == "sim":
         from services.camera_kinect.source_sim import SimSource
-        from services.sim_world.settings import SimSettings
+        from sim_world.settings import SimSettings
 
         return SimSource(config.section("sim", SimSettings), s.rate_hz)
     if s.source == "replay":

@@ -11,7 +11,7 @@ import threading
 import numpy as np
 
 from services.camera_kinect.sources import Capture
-from services.sim_world.settings import SimSettings, build_world
+from sim_world.settings import SimSettings, build_world
 
 
 class SimSource:

@@ -25,7 +25,7 @@ import torch
 from torch import nn
 
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
-from services.segmenter.hair_plane import HairPlane, backproject, fit_hair_plane
+from common.hair_plane import HairPlane, backproject, fit_hair_plane
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows

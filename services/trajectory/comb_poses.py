@@ -31,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 from services.trajectory.depth_lookup import back_project, lookup_depth, smooth_along_path, to_base
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.limits import SkullKeepOut
+from common.jaco.limits import SkullKeepOut
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -2,7 +2,7 @@
 
 What the trajectory service knows is the hair surface the camera measured and where the plan puts
 the comb's teeth. Each comb pose of the stroke is checked at the tips the simulator's contact
-model tests (`services.sim_world.contact.tip_offsets`, across the comb's width): a tip is
+model tests (`sim_world.contact.tip_offsets`, across the comb's width): a tip is
 projected into the depth image, the measured surface on that ray is found as the path's depth is
 (`depth_lookup.lookup_depth`), and the tip's depth below it is taken along the teeth. On a curved
 head the ends of a straight comb sit shallower than its middle, which this sees and the planned
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.sim_world.contact import COMB_WIDTH_M, tip_force_n, tip_offsets
+from sim_world.contact import COMB_WIDTH_M, tip_force_n, tip_offsets
 from services.trajectory.depth_lookup import MissingDepthError, back_project, lookup_depth, to_base
 
 # The default scene's medium hair: the sim's layer is 2.9-5.0 cm thick (p10-p90 over the hair the

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from common.runtime import ServiceContext, queued_ns
 from common.wire import spec
 from services.trajectory.preview_desk import PreviewDesk
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco.safety_settings import SafetySettings
 
 
 @dataclass(kw_only=True)

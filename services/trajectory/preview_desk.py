@@ -21,8 +21,8 @@ from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.limits import SafetyLimits
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco.limits import SafetyLimits
+from common.jaco.safety_settings import SafetySettings
 from services.trajectory.ready import ReadyCache
 from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke, timed_within
 

@@ -19,11 +19,11 @@ import pickle
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 from services.trajectory.comb_poses import turned_half
-from services.trajectory.inverse_kinematics import IKSettings, solve_batch
-from services.trajectory.limits import HeadKeepOut, SafetyLimits, validate
-from services.trajectory.timing import TimingSettings, time_piece, time_trajectory
+from common.jaco.inverse_kinematics import IKSettings, solve_batch
+from common.jaco.limits import HeadKeepOut, SafetyLimits, validate
+from common.jaco.timing import TimingSettings, time_piece, time_trajectory
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 _BACK = np.array([-1.0, 0.0, 0.0])  # the person faces +x

@@ -47,13 +47,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from services.trajectory.hair_plane import HairPlane
-from services.trajectory.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
-from services.trajectory.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
+from common.jaco.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
+from common.jaco.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache
-from services.trajectory.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
+from common.jaco.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
 
 # The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
 # piece that fails one alone fails it inside any trajectory. (Derivatives are not among them: at a

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.trajectory.jaco_model import comb_tool, forward_kinematics
+from common.jaco.model import comb_tool, forward_kinematics
 
 _COMB = comb_tool()
 

@@ -3,7 +3,7 @@
 Composed on the server because the bridge already holds both images and one JPEG per frame is the
 cheapest thing to send and decode (a separate PNG mask and in-browser blending would double the
 decoding work of a slow tablet). Only the mask's bounding box is blended, and the outline is drawn
-solid so the hair's edge reads at arm's length. Measured: `python -m services.ui_bridge.bench`
+solid so the hair's edge reads at arm's length. Measured: `python -m benchmarks.ui`
 (row `compose + jpeg`).
 """
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from common.messages import TrajectoryPreview
-from services.arm_jaco import bench_strokes
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import SafetyLimits, validate
-from services.trajectory.safety_settings import SafetySettings
-from services.trajectory.timing import TimedTrajectory, time_trajectory
+from benchmarks import arm_strokes as bench_strokes
+from common.jaco import model as jm
+from common.jaco.limits import SafetyLimits, validate
+from common.jaco.safety_settings import SafetySettings
+from common.jaco.timing import TimedTrajectory, time_trajectory
 
 TOOL = jm.comb_tool()
 LIMITS: SafetyLimits = SafetySettings().limits(0.05)
@@ -20,7 +20,7 @@ LIMITS: SafetyLimits = SafetySettings().limits(0.05)
 
 @pytest.fixture(scope="package")
 def world():
-    from services.sim_world.settings import SimSettings, build_world
+    from sim_world.settings import SimSettings, build_world
 
     return build_world(SimSettings(motion=0.0))  # a still head: forces repeat exactly
 

@@ -10,13 +10,13 @@ import pytest
 
 from common.errors import HardwareUnavailable
 from common.messages import Decision, Heartbeat, Stop, UserSettings
-from services.arm_jaco import bench_strokes
+from benchmarks import arm_strokes as bench_strokes
 from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
 from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
 from services.arm_jaco.stop_ramp import stop_cycles
-from services.trajectory import jaco_model as jm
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
 
 from .conftest import LIMITS, TOOL, crafted, into_the_chest, out_of_the_box, slow_move
 

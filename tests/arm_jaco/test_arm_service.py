@@ -202,8 +202,8 @@ class FakePlannerAndTrajectory:
 
 
 def stroke(router_env, *args, **kw):
-    """`hairbot stroke ARGS` as a process (python -m, until common/cli.py registers the command)."""
-    return subprocess.Popen([sys.executable, "-m", "services.arm_jaco.stroke_client", *args], cwd=REPO, env=router_env,
+    """`hairbot stroke ARGS` as a process (python -m, until tools/cli.py registers the command)."""
+    return subprocess.Popen([sys.executable, "-m", "tools.stroke_client", *args], cwd=REPO, env=router_env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 

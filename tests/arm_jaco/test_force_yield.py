@@ -1,6 +1,5 @@
 """Force yield on numbers: how the offset follows the force."""
 
-import numpy as np
 import pytest
 
 from services.arm_jaco.force_yield import ForceYield, YieldSettings

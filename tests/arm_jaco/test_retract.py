@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from services.arm_jaco.retract import plan_retract, retract_direction
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 
 from .conftest import LIMITS, TOOL
 

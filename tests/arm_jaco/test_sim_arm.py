@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.arm_jaco import bench_strokes
+from benchmarks import arm_strokes as bench_strokes
 from services.arm_jaco.sim_arm import SimArm, WorldContact
-from services.trajectory import jaco_model as jm
+from common.jaco import model as jm
 
 from .conftest import TOOL, slow_move
 
@@ -83,8 +83,8 @@ def test_the_contact_is_skipped_only_where_the_comb_touches_nothing(world):
 
 def test_an_executed_stroke_combs_the_arms_own_world_in_the_background():
     from services.arm_jaco.backend import ExecutedStroke
-    from services.sim_world.settings import SimSettings, build_world
-    from services.sim_world.strokes import surface_stroke, to_base
+    from sim_world.settings import SimSettings, build_world
+    from sim_world.strokes import surface_stroke, to_base
 
     world = build_world(SimSettings(motion=0.0))  # its own: combing changes the hair
     on_head = surface_stroke(world.head, world.style, np.array([0.0, 0.08, 0.05]), 0.08, 0.01)
@@ -103,7 +103,7 @@ def test_every_part_of_the_head_lies_within_the_reach_the_sim_arm_assumes():
     """`HEAD_PARTS_REACH_M` bounds head.py's skull, face and ears (in the unit head): points just
     beyond it, away from the neck (bounded on its own), are outside the head. (At 0.14 m, 163 of
     ~18,000 such points are inside: the check can fail.)"""
-    from services.sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE, Head
+    from sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE, Head
 
     directions = np.random.default_rng(1).normal(size=(20000, 3))
     points = directions / np.linalg.norm(directions, axis=1, keepdims=True) * (HEAD_PARTS_REACH_M + 1e-3)

@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 
 from services.arm_jaco.trajectory_check import check_trajectory
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import SkullKeepOut
+from common.jaco import model as jm
+from common.jaco.limits import SkullKeepOut
 
 from .conftest import LIMITS, TOOL, crafted, into_the_chest, out_of_the_box, slow_move
 

@@ -18,7 +18,7 @@ from common.bus import open_bus
 from common.errors import ConfigError, HardwareUnavailable
 from common.messages import RgbdFrame
 from services.camera_kinect.calibration import load_calibration
-from services.camera_kinect.fakenect_dump import write_fakenect_dump
+from tools.fakenect_dump import write_fakenect_dump
 from services.camera_kinect.kinect_depth import mm_to_raw11, raw11_to_mm
 from tests.conftest import REPO, hairbot
 
@@ -70,7 +70,7 @@ def test_sim_frames_at_the_camera_rate(router_env, bus_settings):
 
 
 def test_replay_source_publishes_the_recorded_frames(router_env, bus_settings, tmp_path):
-    from common.bench_bus import synthetic_frame
+    from benchmarks.bus import synthetic_frame
     from common.recording import McapRecorder
 
     rec = McapRecorder(tmp_path / "cam.mcap", ["camera/rgbd"])
@@ -133,8 +133,8 @@ def _write_calibration(path: Path, K=None, T=None) -> Path:
 @pytest.mark.skipif(FAKENECT_DIR is None, reason="Debian's libfreenect (fakenect) not installed (.ci/run installs it)")
 def test_kinect_source_through_libfreenect_and_fakenect(router_env, bus_settings, tmp_path):
     pytest.importorskip("freenect", reason="the [kinect] extra is not installed (.ci/run installs it)")
-    from services.sim_world.style import HairStyle
-    from services.sim_world.world import World
+    from sim_world.style import HairStyle
+    from sim_world.world import World
 
     world = World(HairStyle.parse("medium-straight", color="blond"), seed=3, motion=0.0)
     sims = [world.render("left", i / 30) for i in range(45)]  # 1.5 s of playback
@@ -165,8 +165,8 @@ def test_kinect_source_through_libfreenect_and_fakenect(router_env, bus_settings
 
 def _stroke_down_the_left_side(n: int = 40) -> tuple[np.ndarray, np.ndarray]:
     """Comb poses (teeth toward the head centre, y along the motion) down the person's left side."""
-    from services.sim_world.head import DEFAULT_CENTRE_M
-    from services.trajectory.head_scene import arc_on_sphere
+    from sim_world.head import DEFAULT_CENTRE_M
+    from sim_world.sphere_scene import arc_on_sphere
 
     centre = np.array(DEFAULT_CENTRE_M)
     points = arc_on_sphere((0.2, 0.8, 0.6), (-0.1, 0.95, -0.3), n, centre=centre, radius_m=0.095)

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from common.bench_system import listen
+from benchmarks.system import listen
 from common.bus import open_bus
 from tests.foundation.samples import samples
 
@@ -44,7 +44,7 @@ def test_listener_measures_the_mask_rate_and_its_age(bus_settings):
 
 
 def test_the_machine_speed_probe_times_its_loop():
-    from common.bench import machine_speed_ms
+    from benchmarks.cli import machine_speed_ms
 
     short, long = machine_speed_ms(200_000, repeats=3), machine_speed_ms(800_000, repeats=3)
     assert 0 < short < long and 2.0 < long / short < 8.0, (short, long)  # four times the steps, about four times the time

@@ -13,7 +13,8 @@ import pytest
 
 from common.bus import open_bus
 from common.messages import PathRequest, ServiceStats
-from common.runtime import SERVICES, inputs_of
+from common.runtime import inputs_of
+from services import SERVICES
 from tests.conftest import REPO, hairbot
 
 from .samples import samples

@@ -9,7 +9,7 @@ import subprocess
 import pytest
 import yaml
 
-from common.runtime import SERVICES
+from services import SERVICES
 from tests.conftest import REPO
 
 COMPOSE = os.environ.get("HAIRBOT_COMPOSE_BIN") or shutil.which("docker-compose")

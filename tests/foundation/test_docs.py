@@ -1,17 +1,17 @@
 """The generated public docs match the code, and the example config is a valid, complete config."""
 
 from common.config import Config
-from common.docs import OUTPUTS, REPO
-from common.runtime import SERVICES, service_module
+from tools.docs import OUTPUTS, REPO
+from services import SERVICES, main_module
 
 
 def test_generated_files_are_up_to_date():
     for rel, make in OUTPUTS.items():
-        assert (REPO / rel).read_text() == make(), f"{rel} is stale: run `python -m common.docs`"
+        assert (REPO / rel).read_text() == make(), f"{rel} is stale: run `python -m tools.docs`"
 
 
 def test_example_config_loads_and_validates_every_section():
     cfg = Config.load(REPO / "config/hairbot.example.toml", env={})
     cfg.check_sections({*SERVICES, "bus", "router", "log", "priority", "rerun", "sim", "safety"})
     for name in SERVICES:
-        cfg.section(name, service_module(name).Settings)
+        cfg.section(name, main_module(name).Settings)

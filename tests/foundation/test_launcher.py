@@ -7,7 +7,7 @@ import subprocess
 import time
 
 import psutil
-from common.runtime import SERVICES
+from services import SERVICES
 from tests.conftest import REPO, hairbot
 
 

@@ -7,7 +7,7 @@ import subprocess
 import threading
 import time
 
-from common.bench_bus import synthetic_frame
+from benchmarks.bus import synthetic_frame
 from common.bus import open_bus
 from common.messages import PathRequest
 from common.recording import McapRecorder, read_recording

@@ -26,10 +26,10 @@ import numpy as np
 from services.planner.frame_planner import FramePlanner
 from services.planner.path_integrator import FlowField, PathParams, StopReason, trace_path
 from services.planner.path_metrics import flow_alignment, orientation_error_deg
-from services.planner.path_study import StudyConfig, paper_styles
+from studies.path_study import StudyConfig, paper_styles
 from services.planner.structure_tensor import OrientationField
-from services.sim_world.clicks import sample_clicks
-from services.sim_world.world import World
+from sim_world.clicks import sample_clicks
+from sim_world.world import World
 
 
 def frames(styles_per_length: int):

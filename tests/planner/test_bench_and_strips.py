@@ -5,8 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from common.bench import format_table
-from services.planner.bench import bench_planner
+from benchmarks.cli import format_table
+from benchmarks.planner import bench_planner
 from services.planner.row_strips import Scratch, map_row_strips
 
 

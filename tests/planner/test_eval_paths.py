@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from services.planner.frame_planner import METHODS
-from services.planner.path_report import COLUMNS_MD
+from studies.path_report import COLUMNS_MD
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def study(tmp_path_factory) -> tuple[Path, str]:
     out = tmp_path_factory.mktemp("eval_paths")
     done = subprocess.run(
-        [sys.executable, "-m", "common.cli", "eval-paths", "--styles-per-length", "1", "--views", "left",
+        [sys.executable, "-m", "tools.cli", "eval-paths", "--styles-per-length", "1", "--views", "left",
          "--starts", "2", "--seed", "3", "--out", str(out)],
         check=False, cwd=ROOT, capture_output=True, text=True, timeout=240,
     )  # fmt: skip

@@ -10,8 +10,8 @@ import pytest
 
 from services.planner import path_metrics as pm
 from services.planner.path_integrator import PathParams, trace_path
-from services.planner.path_study import paper_styles
-from services.sim_world.clicks import sample_clicks
+from studies.path_study import paper_styles
+from sim_world.clicks import sample_clicks
 
 from .conftest import KINECT_K, exact_flow
 from .synthetic_hair import wavy_field

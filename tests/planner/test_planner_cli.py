@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 import pytest
 
-from services.planner import cli
+from tools import plan as cli
 from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 

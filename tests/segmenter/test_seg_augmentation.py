@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.segmenter.augmentation import AugmentationConfig, augment, fit_to_input
+from training.augmentation import AugmentationConfig, augment, fit_to_input
 
 NO_COLOUR = dict(brightness=0.0, contrast=0.0, saturation=0.0, hue_shift_deg=0.0, blur_probability=0.0,
                  noise_probability=0.0)

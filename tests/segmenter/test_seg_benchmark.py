@@ -1,4 +1,4 @@
-"""`hairbot bench segmenter` returns the rows `common.bench.format_table` prints."""
+"""`hairbot bench segmenter` returns the rows `benchmarks.cli.format_table` prints."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import argparse
 
 import pytest
 
-from services.segmenter import benchmark
-from services.segmenter.benchmark import bench_segmenter, synthetic_scene
+from benchmarks import segmenter as benchmark
+from benchmarks.segmenter import bench_segmenter, synthetic_scene
 
 
 def test_rows_for_every_size_thread_count_and_the_whole_frame(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from services.segmenter import cli
+from training import cli
 from services.segmenter.model import HairSegNet, ModelConfig, load_weights, save_weights
 
 K = [[500.0, 0.0, 159.5], [0.0, 500.0, 119.5], [0.0, 0.0, 1.0]]

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from services.segmenter.datasets import TEST, TRAIN, celebamask_hq, figaro1k, figaro_style, sim_folder
+from training.datasets import TEST, TRAIN, celebamask_hq, figaro1k, figaro_style, sim_folder
 
 
 def write_rgb(path: Path, rgb: np.ndarray) -> None:

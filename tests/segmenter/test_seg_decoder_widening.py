@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from services.segmenter.decoder_widening import can_widen, widened_state
+from training.decoder_widening import can_widen, widened_state
 from services.segmenter.model import HairSegNet, ModelConfig
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import torch
 
-from common.cli import main as hairbot
+from tools.cli import main as hairbot
 from services.segmenter.model import HairSegNet, ModelConfig, save_weights
 
 
@@ -36,7 +36,7 @@ def test_eval_writes_tables_per_style_colour_and_view(write_sim, tmp_path: Path)
 def test_the_resolution_ceiling_of_a_thin_strand_is_higher_in_a_box_around_it():
     import numpy as np
 
-    from services.segmenter.evaluation import resolution_ceiling
+    from training.evaluation import resolution_ceiling
     from services.segmenter.hair_roi import RoiBox, box_around
 
     truth = np.zeros((480, 640), dtype=bool)
@@ -51,7 +51,7 @@ def test_a_perfect_network_through_the_guided_upsampling_scores_near_one():
     import cv2
     import numpy as np
 
-    from services.segmenter.evaluation import perfect_network_ceiling
+    from training.evaluation import perfect_network_ceiling
     from services.segmenter.segment import Segmenter
 
     truth = np.zeros((240, 320), dtype=bool)

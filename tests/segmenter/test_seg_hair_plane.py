@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.segmenter.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import backproject, fit_hair_plane
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import torch
 
-from services.segmenter.lovasz_hinge import jaccard_steps, lovasz_hinge
-from services.segmenter.metrics import mask_score
-from services.segmenter.training import TrainConfig, segmentation_loss
+from training.lovasz_hinge import jaccard_steps, lovasz_hinge
+from training.metrics import mask_score
+from training.segmenter_training import TrainConfig, segmentation_loss
 
 
 def _jaccard_loss(truth: np.ndarray, wrong: np.ndarray) -> float:

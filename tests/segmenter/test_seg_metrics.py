@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.segmenter.metrics import MaskScore, grouped_scores, mask_score, mean_score
+from training.metrics import MaskScore, grouped_scores, mask_score, mean_score
 
 
 def test_iou_and_f1_of_overlapping_masks() -> None:
@@ -44,7 +44,7 @@ def test_mean_and_grouped_scores() -> None:
 
 
 def test_isolated_error_counts_only_lone_true_pixels() -> None:
-    from services.segmenter.metrics import isolated_error
+    from training.metrics import isolated_error
 
     truth = np.zeros((40, 40), bool)
     truth[10:30, 10:30] = True

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from services.segmenter.datasets import TEST, TRAIN, sim_folder
+from training.datasets import TEST, TRAIN, sim_folder
 from services.segmenter.model import HairSegNet, ModelConfig, read_weights, save_weights
 from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
-from services.segmenter.outline_training import OutlineTrainConfig, train_outline
+from training.outline_training import OutlineTrainConfig, train_outline
 from services.segmenter.segment import Segmenter
 
 CPU = torch.device("cpu")

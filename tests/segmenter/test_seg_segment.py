@@ -10,7 +10,7 @@ import pytest
 import torch
 from torch import nn
 
-from services.segmenter.metrics import mask_score
+from training.metrics import mask_score
 from services.segmenter.model import HairSegNet, ModelConfig, WeightsNotFoundError, save_weights
 from services.segmenter.segment import Segmenter
 

@@ -5,7 +5,7 @@ import torch
 
 from services.segmenter.segment import Segmenter
 from services.segmenter.temporal_smoothing import SmoothingConfig
-from services.segmenter.smoothing_study import StreamNoise, flicker, noisy_frame, stream_scores
+from training.smoothing_study import StreamNoise, flicker, noisy_frame, stream_scores
 
 
 def test_flicker_is_the_share_of_pixels_that_change_between_frames():

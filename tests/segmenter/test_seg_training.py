@@ -9,9 +9,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from services.segmenter.datasets import TEST, TRAIN, FileDataset, sim_folder
-from services.segmenter.model import HairSegNet, ModelConfig, load_weights, save_weights
-from services.segmenter.training import (
+from training.datasets import TEST, TRAIN, FileDataset, sim_folder
+from services.segmenter.model import HairSegNet, ModelConfig, load_weights
+from training.segmenter_training import (
     EpochReport, NetworkSamples, TrainConfig, checkpoint_config, guided_loss, segmentation_loss, train,
 )
 
@@ -51,7 +51,7 @@ def test_the_best_epoch_is_the_one_whose_pipeline_scores_best(full_run: tuple[Pa
                                                                blobs: FileDataset) -> None:
     # best.pt is chosen by the held-out IoU through the segmenter (box, network, guided
     # upsampling), and scoring the saved file so gives that epoch's figure again.
-    from services.segmenter.evaluation import pipeline_iou
+    from training.evaluation import pipeline_iou
     from services.segmenter.segment import Segmenter
 
     out, history = full_run
@@ -64,7 +64,7 @@ def test_the_best_epoch_is_the_one_whose_pipeline_scores_best(full_run: tuple[Pa
 
 def test_best_pt_follows_the_pipelines_score_not_the_networks(blobs: FileDataset, tmp_path: Path,
                                                                monkeypatch: pytest.MonkeyPatch) -> None:
-    import services.segmenter.training as training
+    import training.segmenter_training as training
 
     scores = iter([0.5, 0.7, 0.6])  # the pipeline's held-out IoU after epochs 1, 2, 3
     monkeypatch.setattr(training, "pipeline_iou", lambda segmenter, samples: next(scores))
@@ -130,7 +130,7 @@ def test_fine_tuning_starts_from_the_trained_weights(full_run: tuple[Path, list[
                     device=CPU, progress_stream=None)
     assert resized[0].train_loss < 0.8 * fresh[0].train_loss
     # ... a wider decoder grows from theirs and starts where they were (decoder_widening.py) ...
-    from services.segmenter.training import _load_trained_weights
+    from training.segmenter_training import _load_trained_weights
 
     trained_net = load_weights(out / "best.pt", CPU)
     trained = trained_net.state_dict()
@@ -168,7 +168,7 @@ def test_the_guided_loss_scores_the_probability_after_the_guided_upsampling(blob
     import cv2
     import numpy as np
 
-    from services.segmenter.augmentation import AugmentationConfig
+    from training.augmentation import AugmentationConfig
 
     samples = NetworkSamples(blobs.split(TRAIN), (64, 48), AugmentationConfig(), seed=0, roi_margin=0.25, detail=2)
     image, mask, fine_image, fine_mask = samples[0]

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.sim_world.style import HairStyle
-from services.sim_world.world import World
+from sim_world.style import HairStyle
+from sim_world.world import World
 
 
 @pytest.fixture(scope="session")

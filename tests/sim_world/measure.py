@@ -17,10 +17,10 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[2]), str(Path(__file__).res
 
 from sim_structure_tensor import angle_difference, structure_tensor_orientation  # noqa: E402
 
-from services.sim_world.figures import comb_back_of_head  # noqa: E402
-from services.sim_world.strokes import surface_stroke, to_base  # noqa: E402
-from services.sim_world.style import HairStyle  # noqa: E402
-from services.sim_world.world import World  # noqa: E402
+from sim_world.figures import comb_back_of_head  # noqa: E402
+from sim_world.strokes import surface_stroke, to_base  # noqa: E402
+from sim_world.style import HairStyle  # noqa: E402
+from sim_world.world import World  # noqa: E402
 
 CASES = [
     ("short-straight", "brown"),

@@ -4,10 +4,10 @@ import cv2
 import numpy as np
 import pytest
 
-from common.cli import main
-from services.sim_world.bench import bench_render
-from services.sim_world.dataset import generate_dataset, parse_splits
-from services.sim_world.frame_io import read_frame
+from tools.cli import main
+from benchmarks.sim_stream import bench_render
+from sim_world.dataset import generate_dataset, parse_splits
+from sim_world.frame_io import read_frame
 
 
 def test_sim_render_writes_the_frame_files(tmp_path):

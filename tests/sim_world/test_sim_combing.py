@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from services.sim_world.combing import resample_poses
-from services.sim_world.strokes import surface_stroke, to_base
-from services.sim_world.style import HairStyle
-from services.sim_world.world import World
+from sim_world.combing import resample_poses
+from sim_world.strokes import surface_stroke, to_base
+from sim_world.style import HairStyle
+from sim_world.world import World
 
 
 def _teased_world() -> World:

@@ -2,7 +2,7 @@ import time
 
 import numpy as np
 
-from services.sim_world.strokes import surface_stroke
+from sim_world.strokes import surface_stroke
 
 
 def _pose_at_height(world, height_m):

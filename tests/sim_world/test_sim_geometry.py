@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from services.sim_world.camera import KINECT_V1_K, look_at, view_camera
-from services.sim_world.head import Head, HeadParams
+from sim_world.camera import KINECT_V1_K, look_at, view_camera
+from sim_world.head import Head, HeadParams
 
 
 def test_views_look_at_the_head_centre_from_the_named_side():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from services.sim_world.kinect_noise import (
+from sim_world.kinect_noise import (
     BASELINE_M,
     axial_sigma_m,
     kinect_depth_mm,

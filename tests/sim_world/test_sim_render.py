@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from sim_structure_tensor import angle_difference, structure_tensor_orientation
 
-from services.sim_world.camera import invert_pose
-from services.sim_world.style import HairStyle
-from services.sim_world.world import World
+from sim_world.camera import invert_pose
+from sim_world.style import HairStyle
+from sim_world.world import World
 
 
 def _back_project(frame, depth_mm, ys, xs):
@@ -113,7 +113,7 @@ def test_live_frames_are_fast_once_the_view_is_cached(still_world):
 
 
 def test_sway_as_an_image_warp_stays_close_to_the_exact_projection(swaying_world):
-    from services.sim_world.live_frame import image_motion
+    from sim_world.live_frame import image_motion
 
     layers = swaying_world.layers("front")
     anchors = swaying_world._live["front"].anchors

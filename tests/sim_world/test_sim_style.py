@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from services.sim_world.style import COLORS, CURLS, LENGTHS, STYLE_NAMES, HairStyle
+from sim_world.style import COLORS, CURLS, LENGTHS, STYLE_NAMES, HairStyle
 
 
 def test_parse_reads_length_curl_and_colour():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.trajectory.click_study import EDGE_MARGIN_PX, ClickOutcome, sample_clicks, summarise
+from studies.click_study import EDGE_MARGIN_PX, ClickOutcome, sample_clicks, summarise
 
 
 def test_clicks_land_on_the_mask_away_from_its_edge_and_never_twice():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import head_scene as hs
-from services.trajectory import jaco_model as jm
+from sim_world import sphere_scene as hs
+from common.jaco import model as jm
 from services.trajectory.comb_poses import StrokeGeometry, comb_poses, stroke_rotations, turned_half
 from services.trajectory.depth_lookup import MissingDepthError, lookup_depth, smooth_along_path
 from services.trajectory.hair_plane import HairPlane, fit_hair_plane

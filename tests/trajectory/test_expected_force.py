@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from services.planner.frame_planner import FramePlanner
-from services.segmenter.hair_plane import backproject, fit_hair_plane
-from services.sim_world.contact import ContactModel, tip_force_n
-from services.sim_world.settings import SimSettings, build_world
-from services.sim_world.clicks import sample_clicks
+from common.hair_plane import backproject, fit_hair_plane
+from sim_world.contact import ContactModel, tip_force_n
+from sim_world.settings import SimSettings, build_world
+from sim_world.clicks import sample_clicks
 from services.trajectory.comb_poses import StrokeGeometry, comb_poses
 from services.trajectory.expected_force import HAIR_LAYER_M, expected_force
 from services.trajectory.hair_plane import HairPlane

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.inverse_kinematics import IKFailure, IKSettings, finish_path, finish_paths, solve_batch, solve_path
+from common.jaco import model as jm
+from common.jaco.inverse_kinematics import IKFailure, IKSettings, finish_path, finish_paths, solve_batch, solve_path
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()
@@ -114,7 +114,7 @@ def test_a_jump_between_neighbours_is_reported_as_a_flip():
 def test_solve_paths_gives_what_solve_path_gives_seed_by_seed():
     # A stroke over the sim head with seeds spread over the joint ranges: most fail early, some
     # reach the whole stroke; one batch must report each exactly as its own solve would.
-    from services.trajectory.inverse_kinematics import solve_paths
+    from common.jaco.inverse_kinematics import solve_paths
     from services.trajectory.stroke_plan import fallback_seeds
 
     limits, settings, tool = jm.JointLimits(), IKSettings(), jm.comb_tool()
@@ -134,7 +134,7 @@ def test_solve_paths_gives_what_solve_path_gives_seed_by_seed():
 def test_paths_of_their_own_solved_together_are_each_as_if_solved_alone():
     # Different paths (lengths too) from different seeds in one problem, as a planner's branches:
     # reachable, unreachable mid-path and unreachable from the first pose.
-    from services.trajectory.inverse_kinematics import solve_paths
+    from common.jaco.inverse_kinematics import solve_paths
 
     smooth = jm.forward_kinematics(_smooth_joint_path(30), TOOL)
     mid = smooth.copy()

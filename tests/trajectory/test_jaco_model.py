@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import torch
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.jaco_urdf import pk_chain, urdf
+from common.jaco import model as jm
+from common.jaco.urdf import pk_chain, urdf
 
 RNG = np.random.default_rng(7)
 RANDOM_Q = RNG.uniform(-2 * np.pi, 2 * np.pi, (64, 6))

@@ -8,8 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from services.trajectory import jaco_model as jm
-from services.trajectory import kinematics_cli
+from common.jaco import model as jm
+from tools import kinematics as kinematics_cli
 
 
 def _run(argv: list[str], capsys) -> dict:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import (BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind,
+from common.jaco import model as jm
+from common.jaco.limits import (BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind,
                                         pose_violations, validate)
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco.safety_settings import SafetySettings
 
 DT = 0.01
 TOOL = jm.comb_tool()

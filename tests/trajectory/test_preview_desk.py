@@ -7,12 +7,12 @@ import pytest
 
 from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, trajectory_hash
 from services.planner.frame_planner import FramePlanner
-from services.segmenter.hair_plane import backproject, fit_hair_plane
-from services.sim_world.settings import SimSettings, build_world
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import validate
+from common.hair_plane import backproject, fit_hair_plane
+from sim_world.settings import SimSettings, build_world
+from common.jaco import model as jm
+from common.jaco.limits import validate
 from services.trajectory.preview_desk import PreviewDesk
-from services.trajectory.safety_settings import SafetySettings
+from common.jaco.safety_settings import SafetySettings
 
 
 @pytest.fixture(scope="module")

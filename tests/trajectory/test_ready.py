@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import head_scene as hs
-from services.trajectory import jaco_model as jm
+from sim_world import sphere_scene as hs
+from common.jaco import model as jm
 from services.trajectory.comb_poses import turned_half
-from services.trajectory.limits import HeadKeepOut, SafetyLimits, validate, workspace_around
+from common.jaco.limits import HeadKeepOut, SafetyLimits, validate, workspace_around
 from services.trajectory.ready import ReadyCache, ready_configuration, ready_pose
 from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds
-from services.trajectory.timing import TimingSettings, time_trajectory
+from common.jaco.timing import TimingSettings, time_trajectory
 
 HEAD = HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, 0.015)
 SAFETY = SafetyLimits(workspace_min=workspace_around(hs.HEAD_CENTRE_M, 0.4)[0],

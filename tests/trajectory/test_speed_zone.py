@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.limits import SafetyLimits, ViolationKind, validate
-from services.trajectory.speed_zone import SpeedZone
-from services.trajectory.timing import TimingSettings, time_trajectory
+from common.jaco import model as jm
+from common.jaco.limits import SafetyLimits, ViolationKind, validate
+from common.jaco.speed_zone import SpeedZone
+from common.jaco.timing import TimingSettings, time_trajectory
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import head_scene as hs
-from services.trajectory import jaco_model as jm
-from services.trajectory.bench import RIGHT_SIDE_STROKE
+from sim_world import sphere_scene as hs
+from common.jaco import model as jm
+from benchmarks.trajectory import RIGHT_SIDE_STROKE
 from services.trajectory.hair_plane import fit_hair_plane
-from services.trajectory.inverse_kinematics import IKFailure
-from services.trajectory.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
+from common.jaco.inverse_kinematics import IKFailure
+from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
 from services.trajectory.ready import ReadyCache, ready_configuration
 from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
-from services.trajectory.timing import time_trajectory
+from common.jaco.timing import time_trajectory
 
 
 def _request(centre: np.ndarray = hs.HEAD_CENTRE_M):

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.trajectory import jaco_model as jm
-from services.trajectory.bspline import CubicBSpline
-from services.trajectory.inverse_kinematics import solve_path
-from services.trajectory.limits import SafetyLimits, validate
-from services.trajectory.timing import TimingSettings, join_pieces, sample_profile, time_piece, time_trajectory
+from common.jaco import model as jm
+from common.jaco.bspline import CubicBSpline
+from common.jaco.inverse_kinematics import solve_path
+from common.jaco.limits import SafetyLimits, validate
+from common.jaco.timing import TimingSettings, join_pieces, sample_profile, time_piece, time_trajectory
 
 TOOL = jm.comb_tool()
 LIMITS = jm.JointLimits()

@@ -19,7 +19,7 @@ playwright_api = pytest.importorskip("playwright.sync_api", reason="the playwrig
 
 @pytest.fixture(scope="module")
 def chromium():
-    from services.ui_bridge.page_driver import launch_chromium
+    from benchmarks.page_driver import launch_chromium
 
     with playwright_api.sync_playwright() as p:
         browser = launch_chromium(p)
@@ -64,7 +64,7 @@ NO_MASK = "has not been found"
 def click_on_view(page, x: float, y: float, *words: str, attempts: int = 10, timeout: float = 20.0) -> str:
     """Click image pixel (x, y) until the page answers with one of `words` (a frame shown while the
     segmenter lagged has no mask to pick on: wait for one that has, and click again)."""
-    from services.ui_bridge.page_driver import click_pixel
+    from benchmarks.page_driver import click_pixel
 
     text = ""
     for _ in range(attempts):

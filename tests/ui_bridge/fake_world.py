@@ -10,7 +10,7 @@ from typing import Self
 
 from common import keys
 from common.bus import BusSettings, open_bus
-from services.ui_bridge.page_driver import SyntheticCamera
+from benchmarks.page_driver import SyntheticCamera
 
 W, H, HAIR = SyntheticCamera.W, SyntheticCamera.H, SyntheticCamera.HAIR  # HAIR: rows, columns
 ON_HAIR, OFF_HAIR = (320.0, 240.0), (40.0, 40.0)

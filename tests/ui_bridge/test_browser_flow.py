@@ -77,7 +77,7 @@ class BusWatch:
 
 @pytest.fixture(scope="module")
 def system(tmp_path_factory):
-    from services.ui_bridge.page_driver import SystemUnderTest
+    from benchmarks.page_driver import SystemUnderTest
 
     tmp = tmp_path_factory.mktemp("system")
     # A still person (sim.motion=0): with the default sway of a few mm, strokes planned on one frame
@@ -124,7 +124,7 @@ def _preview(page, watch, name, first: int = 0) -> int:
     screenshots of path and preview. Returns the index of the point that gave it."""
     from playwright.sync_api import expect
 
-    from services.ui_bridge.page_driver import hair_points
+    from benchmarks.page_driver import hair_points
 
     tried = []
     for i, (x, y) in list(enumerate(hair_points(watch.mask, margin_px=20)))[first:]:  # the person sways: well inside the hair
@@ -159,7 +159,7 @@ def _moved(watch, since):
 
 
 def test_click_off_the_hair_says_so_and_sends_nothing(page, system):
-    from services.ui_bridge.page_driver import off_hair_point
+    from benchmarks.page_driver import off_hair_point
 
     _, watch = system
     x, y = off_hair_point(watch.mask)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from services.trajectory.jaco_model import forward_kinematics_frames
+from common.jaco.model import forward_kinematics_frames
 from services.ui_bridge.comb_projection import comb_pixel, project_to_pixels
 
 K = np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]])

@@ -197,7 +197,7 @@ def test_settings_are_published_and_saved(bridge, world):
 
 
 def test_the_service_refuses_a_public_address_without_a_token():
-    out = subprocess.run([sys.executable, "-m", "common.cli", "run", "ui_bridge", "--set", "ui_bridge.host=0.0.0.0"],
+    out = subprocess.run([sys.executable, "-m", "tools.cli", "run", "ui_bridge", "--set", "ui_bridge.host=0.0.0.0"],
                          cwd=REPO, capture_output=True, text=True, timeout=60, check=False)
     assert out.returncode != 0
     assert "would let other machines drive the arm: set [ui_bridge] token" in out.stderr

@@ -1,0 +1,78 @@
+"""The shared default scene, reduced to a sphere: a head seen by a Kinect-like pinhole camera.
+
+Used by this package's benchmark and tests to make depth images, camera poses and pixel paths
+whose 3D truth is known; the simulated world (sim_world/) is the full simulation.
+Conventions: base frame in metres (z up, the person faces +x); camera frame OpenCV (x right,
+y down, z forward); depth uint16 millimetres, 0 = no depth; images 640x480.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim_world.head import DEFAULT_CENTRE_M
+
+HEAD_CENTRE_M = np.array(DEFAULT_CENTRE_M)  # the shared default scene
+HEAD_RADIUS_M = 0.09
+IMAGE_SIZE = (640, 480)  # (W, H)
+# Kinect v1 colour intrinsics as commonly calibrated (pixels).
+KINECT_K = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
+# Horizontal direction from the head to the camera, per view (relative to the person).
+VIEW_DIRECTIONS = {"front": (1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0)}
+
+
+def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """T_base_cam of a camera at `eye` looking at `target`, image rows downward (world -z)."""
+    z = np.asarray(target, float) - np.asarray(eye, float)
+    z /= np.linalg.norm(z)
+    x = np.cross(z, [0.0, 0.0, 1.0])  # image right = forward x up; degenerate if looking straight down
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, y, z])
+    T[:3, 3] = eye
+    return T
+
+
+def camera_pose(view: str, centre: np.ndarray = HEAD_CENTRE_M, distance_m: float = 0.8, elevation_deg: float = 15.0) -> np.ndarray:
+    """T_base_cam for the "left", "front" or "right" view: `distance_m` from the head, a little above it."""
+    if view not in VIEW_DIRECTIONS:
+        raise ValueError(f"unknown view {view!r}; choose one of {sorted(VIEW_DIRECTIONS)}")
+    dx, dy = VIEW_DIRECTIONS[view]
+    elevation = np.radians(elevation_deg)
+    offset = distance_m * np.array([dx * np.cos(elevation), dy * np.cos(elevation), np.sin(elevation)])
+    return look_at(np.asarray(centre) + offset, centre)
+
+
+def render_sphere_depth(
+    T_base_cam: np.ndarray, K: np.ndarray = KINECT_K, centre: np.ndarray = HEAD_CENTRE_M, radius_m: float = HEAD_RADIUS_M
+) -> np.ndarray:
+    """Depth image (H, W) uint16 mm of the sphere, 0 where a pixel's ray misses it."""
+    width, height = IMAGE_SIZE
+    xs, ys = np.meshgrid(np.arange(width), np.arange(height))
+    rays = np.stack([(xs - K[0, 2]) / K[0, 0], (ys - K[1, 2]) / K[1, 1], np.ones_like(xs, dtype=float)], -1)
+    c = (np.linalg.inv(T_base_cam) @ np.append(centre, 1.0))[:3]
+    # Point z*ray on the sphere: |z ray - c|^2 = r^2, a quadratic in z; take the nearer root.
+    a = np.sum(rays * rays, -1)
+    b = -2.0 * rays @ c
+    disc = b * b - 4 * a * (c @ c - radius_m**2)
+    z = np.where(disc >= 0, (-b - np.sqrt(np.maximum(disc, 0))) / (2 * a), 0.0)
+    return np.round(np.clip(z, 0, None) * 1000.0).astype(np.uint16)
+
+
+def project(points_base: np.ndarray, T_base_cam: np.ndarray, K: np.ndarray = KINECT_K) -> np.ndarray:
+    """Pixel coordinates (N, 2), (x right, y down), of base-frame points (N, 3)."""
+    cam = (np.linalg.inv(T_base_cam) @ np.c_[points_base, np.ones(len(points_base))].T)[:3].T
+    return np.c_[K[0, 0] * cam[:, 0] / cam[:, 2] + K[0, 2], K[1, 1] * cam[:, 1] / cam[:, 2] + K[1, 2]]
+
+
+def arc_on_sphere(
+    start_dir: np.ndarray, end_dir: np.ndarray, n: int, centre: np.ndarray = HEAD_CENTRE_M, radius_m: float = HEAD_RADIUS_M
+) -> np.ndarray:
+    """n points (n, 3) on the great circle from centre + r*start_dir to centre + r*end_dir."""
+    a = np.asarray(start_dir, float) / np.linalg.norm(start_dir)
+    b = np.asarray(end_dir, float) / np.linalg.norm(end_dir)
+    angle = np.arccos(np.clip(a @ b, -1, 1))
+    t = np.linspace(0.0, 1.0, n)[:, None]
+    dirs = (np.sin((1 - t) * angle) * a + np.sin(t * angle) * b) / np.sin(angle)
+    return np.asarray(centre) + radius_m * dirs

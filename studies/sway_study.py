@@ -1,0 +1,130 @@
+"""Benchmark: strokes run by the driver against a swaying simulated person, force yield on and off.
+
+For each style and view a frame of the simulated person (`sim.motion = 1`, the default sway) is
+rendered at t = 0; clicks on its hair (`sim_world.clicks`) are traced (image method) and planned
+from HOME as the trajectory service plans them (`plan_stroke`, `SafetySettings` defaults). Each ok
+plan then runs, as an accepted preview, in the real `ArmDriver` on a `SimArm` whose force comes from
+the same world's contact model with the head where the sway has taken it: the run starts
+`--delays` seconds after the frame (the time a person takes to look at the preview and accept).
+Every run is made twice, with force yield and without. Per setting: how many runs ended done or
+stopped on force, the peak force over the runs (median, max), and the largest yield.
+
+No bus and no real time: the driver's clock is stepped, so a run of 20 s takes a few seconds.
+
+    python -m studies.sway_study [--styles medium-wavy,short-curly] [--clicks 6] [--delays 1,2,3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from common.messages import Decision, Heartbeat
+from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
+from benchmarks.arm_strokes import preview_of
+from services.arm_jaco.force_yield import YieldSettings
+from services.arm_jaco.sim_arm import SimArm, WorldContact
+from common.jaco import model as jm
+
+DT = 0.01
+SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enabled=False)}
+
+
+def plans_for(world, clicks: int, seed: int = 1) -> list:
+    """Ok stroke plans from HOME for clicks on each view's frame at t = 0."""
+    from services.planner.frame_planner import DepthView, FramePlanner
+    from services.planner.plan_result import PlanError
+    from common.hair_plane import backproject, fit_hair_plane
+    from sim_world.camera import VIEWS
+    from sim_world.clicks import sample_clicks
+    from services.trajectory.depth_lookup import MissingDepthError
+    from services.trajectory.hair_plane import HairPlane
+    from common.jaco.safety_settings import SafetySettings
+    from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
+
+    limits = SafetySettings().limits(0.05)
+    plans = []
+    for view in VIEWS:
+        frame = world.render(view, 0.0)
+        found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+        planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
+        for x, y in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(seed)):
+            try:
+                pixels = planner.plan((float(x), float(y)), "image").points
+                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, HairPlane(found.point, found.normal),
+                                   jm.HOME_Q, limits, PlannerSettings())
+            except (PlanError, MissingDepthError):
+                continue
+            if plan.ok:
+                plans.append(plan)
+    return plans
+
+
+def run_once(world, plan, delay_s: float, force_yield: YieldSettings) -> dict:
+    """One accepted run from HOME, starting `delay_s` after the planned frame; its outcome."""
+    clock = {"t": delay_s}
+    arm = SimArm(WorldContact(world), dt=DT, clock=lambda: clock["t"])
+    driver = ArmDriver(arm, DriverSettings(force_yield=force_yield))
+    preview = preview_of(plan.trajectory, plan.comb.poses)
+    driver.preview(preview, 0.0)
+    driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True,
+                           source="sway_study"), 0.0)
+    forces, yields, now = [], [], 0.0
+    for _ in range(int((preview.duration_s + 30.0) / DT)):
+        now += DT
+        clock["t"] = delay_s + now
+        driver.heartbeat(Heartbeat(source="sway_study", trajectory_id=preview.trajectory_id), now)
+        cycle = driver.step(now)
+        forces.append(cycle.state.force_n)
+        yields.append(cycle.state.yield_m)
+        ends = [e for e in cycle.events if e.event in ("done", "stopped", "rejected", "fault")]
+        if ends:
+            return {"outcome": ends[0].event, "reason": ends[0].reason, "peak_force_n": max(forces),
+                    "max_yield_m": max(yields)}
+    return {"outcome": "timeout", "reason": "", "peak_force_n": max(forces), "max_yield_m": max(yields)}
+
+
+def study(styles: list[str], clicks: int, delays: list[float]) -> dict:
+    from sim_world.settings import SimSettings, build_world
+
+    runs: dict[str, list[dict]] = {name: [] for name in SETTINGS}
+    planned = 0
+    for style in styles:
+        world = build_world(SimSettings(style=style, motion=1.0))
+        plans = plans_for(world, clicks)
+        planned += len(plans)
+        for index, plan in enumerate(plans):
+            for delay in delays:
+                for name, settings in SETTINGS.items():
+                    runs[name].append(run_once(world, plan, delay, settings) | {"style": style, "plan": index, "delay_s": delay})
+    summary = {}
+    for name, rs in runs.items():
+        peaks = np.array([r["peak_force_n"] for r in rs]) if rs else np.zeros(1)
+        summary[name] = {
+            "runs": len(rs),
+            "done": sum(r["outcome"] == "done" for r in rs),
+            "force_stops": sum(r["outcome"] == "stopped" and r["reason"].startswith("force") for r in rs),
+            "other": sum(r["outcome"] not in ("done", "stopped") for r in rs),
+            "peak_force_n": {"median": round(float(np.median(peaks)), 2), "p90": round(float(np.percentile(peaks, 90)), 2),
+                             "max": round(float(peaks.max()), 2)},
+            "max_yield_mm": round(1000 * max((r["max_yield_m"] for r in rs), default=0.0), 1),
+            "worst": sorted(rs, key=lambda r: -r["peak_force_n"])[:3],
+        }
+    return {"styles": styles, "clicks_per_view": clicks, "delays_s": delays, "ok_plans": planned, "summary": summary}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--styles", default="medium-wavy,short-curly", help="comma-separated LENGTH-CURL styles")
+    parser.add_argument("--clicks", type=int, default=6, help="clicks per view")
+    parser.add_argument("--delays", default="1,2,3", help="seconds from the frame to the accept, comma-separated")
+    args = parser.parse_args(argv)
+    result = study(args.styles.split(","), args.clicks, [float(d) for d in args.delays.split(",")])
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
