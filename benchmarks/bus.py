@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from common.geometry import KINECT_V1_K
+
 from common.bus import BusSettings, open_bus
 from common.messages import RgbdFrame
 
@@ -29,7 +31,7 @@ def synthetic_frame(i: int) -> RgbdFrame:
     rgb = np.stack([(xx + i) % 256, (yy * 2) % 256, (xx + yy) % 256], axis=-1).astype(np.uint8)
     rgb = np.clip(rgb + rng.integers(0, 8, rgb.shape), 0, 255).astype(np.uint8)
     depth = (800 + 100 * np.sin(xx / 40.0) + rng.integers(0, 4, (H, W))).astype(np.uint16)
-    return RgbdFrame(source="test", K=np.array([[525.0, 0, 319.5], [0, 525.0, 239.5], [0, 0, 1]]),
+    return RgbdFrame(source="test", K=KINECT_V1_K.copy(),
                      T_base_cam=np.eye(4), depth_scale=0.001, rgb=rgb, depth=depth)
 
 

@@ -20,6 +20,8 @@ from dataclasses import asdict
 import cv2
 import numpy as np
 
+from common.geometry import KINECT_V1_K
+
 from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.mesh_baseline import build_hair_mesh
 from services.planner.path_integrator import FlowField
@@ -29,7 +31,6 @@ from services.planner.shock_filter import shock_filter, shock_filter_reference
 from services.planner.structure_tensor import K_E, find_orientations, orientation_from_tensor
 
 TARGETS_MS = {"orientation_field": 25.0, "path_image": 2.0}
-KINECT_K = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
 
 
 def synthetic_frame(seed: int = 0) -> tuple[np.ndarray, np.ndarray, DepthView]:
@@ -49,12 +50,12 @@ def synthetic_frame(seed: int = 0) -> tuple[np.ndarray, np.ndarray, DepthView]:
     grey = cv2.normalize(acc, None, 30, 220, cv2.NORM_MINMAX).astype(np.uint8)
     rgb = np.stack([grey, (grey * 0.8).astype(np.uint8), (grey * 0.6).astype(np.uint8)], axis=2)
     # Ray-sphere depth: centre on the optical axis at 0.8 m.
-    rx, ry = (xs - KINECT_K[0, 2]) / KINECT_K[0, 0], (ys - KINECT_K[1, 2]) / KINECT_K[1, 1]
+    rx, ry = (xs - KINECT_V1_K[0, 2]) / KINECT_V1_K[0, 0], (ys - KINECT_V1_K[1, 2]) / KINECT_V1_K[1, 1]
     a, zc, radius = rx * rx + ry * ry + 1.0, 0.8, 0.09
     disc = zc * zc - a * (zc * zc - radius * radius)
     depth = np.where(disc > 0, (zc - np.sqrt(np.maximum(disc, 0))) / a, 0.0).astype(np.float32)
-    mask = (depth > 0) & (ys < KINECT_K[1, 2] + 30)
-    return rgb, mask, DepthView(depth_m=depth, k=KINECT_K)
+    mask = (depth > 0) & (ys < KINECT_V1_K[1, 2] + 30)
+    return rgb, mask, DepthView(depth_m=depth, k=KINECT_V1_K)
 
 
 def _time_ms(fn: Callable[[], object], repeats: int) -> dict[str, float]:

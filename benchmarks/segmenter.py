@@ -18,6 +18,8 @@ from collections.abc import Callable
 
 import cv2
 import numpy as np
+
+from common.geometry import KINECT_V1_K
 import torch
 
 from services.segmenter.model import (
@@ -28,7 +30,6 @@ from services.segmenter.segment import Segmenter
 
 FRAME_SIZE = (640, 480)
 INPUT_SIZES = ((160, 120), (192, 144), (224, 168), (320, 240))
-KINECT_K = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
 WARMUP_S = 0.5
 
 
@@ -96,12 +97,12 @@ def bench_segmenter(args: argparse.Namespace) -> dict:
     stamps = iter(range(0, 2**62, 33_333_333))
     for threads in (2, 1):
         rows.append(timed(f"frame 640x480, network {width}x{height}", threads,
-                          lambda: segmenter.segment_frame(rgb, next(stamps), depth, KINECT_K), args.seconds))
+                          lambda: segmenter.segment_frame(rgb, next(stamps), depth, KINECT_V1_K), args.seconds))
     if trained and segmenter.upsampling is not None:
         outlined = Segmenter.from_weights(DEFAULT_WEIGHTS_PATH, device=device, outline=True)
         if outlined.outline is not None:
             rows.append(timed(f"frame 640x480, network {width}x{height}, outline refiner", 1,
-                              lambda: outlined.segment_frame(rgb, next(stamps), depth, KINECT_K), args.seconds))
+                              lambda: outlined.segment_frame(rgb, next(stamps), depth, KINECT_V1_K), args.seconds))
     notes = [
         "frame: resize, network, smoothing, upsampling, refinement and hair plane, one thread of Python; "
         "the outline refiner is off by default ([segmenter] outline)",

@@ -24,7 +24,7 @@ import numpy as np
 
 from sim_world import sphere_scene as hs
 from common.jaco import model as jm
-from services.trajectory.hair_plane import fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco.inverse_kinematics import solve_path
 from common.jaco.limits import HeadKeepOut, SafetyLimits, workspace_around
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
@@ -52,7 +52,7 @@ def bench_trajectory(points: int = 100, repeats: int = 20) -> dict:
     T_base_cam = hs.camera_pose("right")
     depth = hs.render_sphere_depth(T_base_cam)
     pixels = hs.project(hs.arc_on_sphere(*RIGHT_SIDE_STROKE, points), T_base_cam)
-    plane = fit_hair_plane(depth, depth > 0, hs.KINECT_K)
+    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
     settings = PlannerSettings()
     low, high = workspace_around(hs.HEAD_CENTRE_M, 0.4)
     keep_out = HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, settings.geometry.comb_depth_m + 0.005)

@@ -1,11 +1,12 @@
-"""The hair plane H: a plane through the visible hair's 3D points, for orienting the comb.
+"""The hair plane H of the paper: a plane through the visible hair's 3D points, for orienting the comb.
 
-The trajectory module points the comb's teeth along -normal and projects path tangents onto H
-(the paper's Sec. "Trajectory Generation"). Hair on a head is curved, so the wanted plane is the
-one that best fits the whole visible patch, not the flattest sub-patch RANSAC would pick; but
-the depth image also brings outliers (flying pixels at the hair's edge, background seen through
-it, mask errors). Hence iteratively reweighted least squares with Tukey's biweight on the
-point-to-plane distances, started from the points within 3 MADs of the median depth.
+The segmenter fits it to each frame's hair and publishes it with the mask; the trajectory service
+points the comb's teeth along -normal and projects path tangents onto H (the paper's Sec.
+"Trajectory Generation"). Hair on a head is curved, so the wanted plane is the one that best fits
+the whole visible patch, not the flattest sub-patch RANSAC would pick; but the depth image also
+brings outliers (flying pixels at the hair's edge, background seen through it, mask errors).
+Hence iteratively reweighted least squares with Tukey's biweight on the point-to-plane
+distances, started from the points within 3 MADs of the median depth.
 
 Camera frame, OpenCV convention (x right, y down, z forward, metres). The normal is a unit
 vector pointing toward the camera (normal . point < 0).
@@ -18,8 +19,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from services.segmenter.refinement import MAD_TO_SIGMA
+from common.geometry import back_project
 
+MAD_TO_SIGMA = 1.4826  # sigma = 1.4826 x median absolute deviation for a normal distribution
 TUKEY_C = 4.685  # Tukey's constant: 95% efficiency on Gaussian residuals
 MIN_SCALE_M = 0.002  # below the Kinect's depth noise at ~0.8 m: keeps the weights from collapsing
 MIN_POINTS = 20
@@ -29,16 +31,34 @@ CONVERGED_M = 1e-6  # the centroid's move between iterations
 
 @dataclass(frozen=True)
 class HairPlane:
-    """point: (3,) metres, on the plane (weighted centroid of the hair). normal: (3,) unit, toward
-    the camera. rms_m: weighted RMS point-to-plane distance. n_points: points used in the fit."""
+    """point: (3,) metres, on the plane (the weighted centroid of the hair). normal: (3,), made a
+    unit vector toward the camera (any length or sign is accepted). rms_m: weighted RMS
+    point-to-plane distance of the fit, n_points: points it used (0 for a plane from elsewhere,
+    e.g. a hair/mask message)."""
 
     point: np.ndarray
     normal: np.ndarray
-    rms_m: float
-    n_points: int
+    rms_m: float = 0.0
+    n_points: int = 0
+
+    def __post_init__(self) -> None:
+        point = np.asarray(self.point, dtype=np.float64).reshape(3)
+        normal = np.asarray(self.normal, dtype=np.float64).reshape(3)
+        length = np.linalg.norm(normal)
+        if not np.isfinite(length) or length < 1e-9:
+            raise ValueError("HairPlane: the normal must be a non-zero vector")
+        normal = normal / length
+        if normal @ point > 0:  # the camera sits at the origin of its own frame
+            normal = -normal
+        object.__setattr__(self, "point", point)
+        object.__setattr__(self, "normal", normal)
+
+    def in_base(self, T_base_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The plane's point and normal in the base frame."""
+        return T_base_cam[:3, :3] @ self.point + T_base_cam[:3, 3], T_base_cam[:3, :3] @ self.normal
 
 
-def backproject(
+def hair_points(
     mask: np.ndarray, depth: np.ndarray, K: np.ndarray, depth_scale: float, max_points: int = 5000
 ) -> np.ndarray:
     """(N, 3) camera-frame points, metres, of mask pixels with depth (a strided subsample of at
@@ -49,11 +69,9 @@ def backproject(
         return np.zeros((0, 3))
     found = found.reshape(-1, 2)
     step = max(1, len(found) // max_points)
-    cols, rows = found[::step, 0], found[::step, 1]
-    z = depth[rows, cols].astype(np.float64) * depth_scale
-    x = (cols - K[0, 2]) * z / K[0, 0]
-    y = (rows - K[1, 2]) * z / K[1, 1]
-    return np.stack([x, y, z], axis=1)
+    pixels = found[::step]
+    z = depth[pixels[:, 1], pixels[:, 0]].astype(np.float64) * depth_scale
+    return back_project(pixels.astype(np.float64), z, K)
 
 
 def _weighted_plane(points: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -87,6 +105,4 @@ def fit_hair_plane(points: np.ndarray, iterations: int = 10) -> HairPlane | None
             break
     residual = (points - centroid) @ normal
     rms = float(np.sqrt(weights @ residual**2 / weights.sum()))
-    if normal @ centroid > 0.0:  # the camera is at the origin: flip to face it
-        normal = -normal
-    return HairPlane(point=centroid, normal=normal / np.linalg.norm(normal), rms_m=rms, n_points=len(points))
+    return HairPlane(point=centroid, normal=normal, rms_m=rms, n_points=len(points))

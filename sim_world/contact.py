@@ -7,8 +7,8 @@ bone stiffens fast (linear SCALP_N_PER_M with a cubic term at SCALP_STIFFEN_M), 
 The hair layer's thickness comes from the actual strands (hair_layer.py).
 The force acts along the head's outward normal. One call costs well under a millisecond.
 
-The law per tip (`tip_force_n`) and the tips' spacing (`tip_offsets`) are also what the trajectory
-service's preview estimate uses (services/trajectory/expected_force.py): one force model.
+The law per tip (`tip_force_n`) and the tips' spacing (`tip_offsets`) live in common/comb.py, where
+the trajectory service's preview estimate (services/trajectory/expected_force.py) takes them too.
 """
 
 from __future__ import annotations
@@ -17,30 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import invert_pose
+from common.geometry import invert_pose
+
+from common.comb import COMB_WIDTH_M, TIP_SAMPLES, tip_force_n, tip_offsets
+
 from .hair_layer import HairLayer
 from .head import Head
 
-HAIR_FULL_N = 3.0  # hair fully compressed under the comb (the paper's strokes peaked < 5 N)
-SCALP_N_PER_M = 600.0
-SCALP_STIFFEN_M = 0.004
-TIP_SAMPLES = 5
-COMB_WIDTH_M = 0.06  # the simulated comb's row of teeth (the sim arm's comb)
 _PROBE_M = 5e-4  # finite-difference step of the normal
-
-
-def tip_offsets(width_m: float) -> np.ndarray:
-    """(TIP_SAMPLES,) positions (m) of the tested tips along the comb's x axis, centred on its origin."""
-    return np.linspace(-0.5, 0.5, TIP_SAMPLES) * width_m
-
-
-def tip_force_n(depth_m: np.ndarray, layer_m: np.ndarray) -> np.ndarray:
-    """Force (N) on each tip `depth_m` below the top of a hair layer `layer_m` thick (>= 1e-4 m):
-    the compressed hair up to the scalp, then the scalp beyond it; 0 above the hair."""
-    layer_m = np.maximum(layer_m, 1e-4)
-    hair = np.clip(depth_m / layer_m, 0.0, 1.0)
-    scalp = np.maximum(depth_m - layer_m, 0.0)
-    return HAIR_FULL_N * hair**1.5 + SCALP_N_PER_M * scalp * (1.0 + (scalp / SCALP_STIFFEN_M) ** 2)
 
 
 @dataclass(frozen=True)

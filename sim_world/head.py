@@ -12,11 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-DEFAULT_CENTRE_M = (
-    0.40,
-    0.05,
-    0.55,
-)  # the system's default scene: where the JACO reaches the most clicked strokes (services/trajectory/KINEMATICS.md)
+from common.jaco.safety_settings import DEFAULT_HEAD_CENTRE_M
+
+# The simulated person sits where the default [safety] config expects the head.
+DEFAULT_CENTRE_M = DEFAULT_HEAD_CENTRE_M
 SKIN, CLOTH = 0, 1  # material ids returned by Head.material
 
 

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from common.geometry import invert_pose
+
 from .appearance import Appearance
-from .camera import invert_pose
 from .head import rigid
 from .kinect_noise import kinect_depth_mm
 from .sim_frame import SimFrame

@@ -7,7 +7,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .camera import Camera, invert_pose
+from common.geometry import invert_pose
+
+from .camera import Camera
 from .head import Head
 
 # Bounding sphere of head, neck and shoulders in the head frame (unit scale), metres.

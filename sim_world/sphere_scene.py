@@ -1,7 +1,8 @@
 """The shared default scene, reduced to a sphere: a head seen by a Kinect-like pinhole camera.
 
-Used by this package's benchmark and tests to make depth images, camera poses and pixel paths
-whose 3D truth is known; the simulated world (sim_world/) is the full simulation.
+Used by the trajectory benchmark, the reachability study and the tests to make depth images,
+camera poses and pixel paths whose 3D truth is known; the simulated world (world.py) is the full
+simulation.
 Conventions: base frame in metres (z up, the person faces +x); camera frame OpenCV (x right,
 y down, z forward); depth uint16 millimetres, 0 = no depth; images 640x480.
 """
@@ -10,28 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from common.geometry import IMAGE_HEIGHT, IMAGE_WIDTH, KINECT_V1_K, look_at
+from common.geometry import project as project_with_depth
 from sim_world.head import DEFAULT_CENTRE_M
 
 HEAD_CENTRE_M = np.array(DEFAULT_CENTRE_M)  # the shared default scene
 HEAD_RADIUS_M = 0.09
-IMAGE_SIZE = (640, 480)  # (W, H)
-# Kinect v1 colour intrinsics as commonly calibrated (pixels).
-KINECT_K = np.array([[525.0, 0.0, 319.5], [0.0, 525.0, 239.5], [0.0, 0.0, 1.0]])
+KINECT_K = KINECT_V1_K
 # Horizontal direction from the head to the camera, per view (relative to the person).
 VIEW_DIRECTIONS = {"front": (1.0, 0.0), "left": (0.0, 1.0), "right": (0.0, -1.0)}
-
-
-def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """T_base_cam of a camera at `eye` looking at `target`, image rows downward (world -z)."""
-    z = np.asarray(target, float) - np.asarray(eye, float)
-    z /= np.linalg.norm(z)
-    x = np.cross(z, [0.0, 0.0, 1.0])  # image right = forward x up; degenerate if looking straight down
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = eye
-    return T
 
 
 def camera_pose(view: str, centre: np.ndarray = HEAD_CENTRE_M, distance_m: float = 0.8, elevation_deg: float = 15.0) -> np.ndarray:
@@ -48,7 +36,7 @@ def render_sphere_depth(
     T_base_cam: np.ndarray, K: np.ndarray = KINECT_K, centre: np.ndarray = HEAD_CENTRE_M, radius_m: float = HEAD_RADIUS_M
 ) -> np.ndarray:
     """Depth image (H, W) uint16 mm of the sphere, 0 where a pixel's ray misses it."""
-    width, height = IMAGE_SIZE
+    width, height = IMAGE_WIDTH, IMAGE_HEIGHT
     xs, ys = np.meshgrid(np.arange(width), np.arange(height))
     rays = np.stack([(xs - K[0, 2]) / K[0, 0], (ys - K[1, 2]) / K[1, 1], np.ones_like(xs, dtype=float)], -1)
     c = (np.linalg.inv(T_base_cam) @ np.append(centre, 1.0))[:3]
@@ -61,9 +49,8 @@ def render_sphere_depth(
 
 
 def project(points_base: np.ndarray, T_base_cam: np.ndarray, K: np.ndarray = KINECT_K) -> np.ndarray:
-    """Pixel coordinates (N, 2), (x right, y down), of base-frame points (N, 3)."""
-    cam = (np.linalg.inv(T_base_cam) @ np.c_[points_base, np.ones(len(points_base))].T)[:3].T
-    return np.c_[K[0, 0] * cam[:, 0] / cam[:, 2] + K[0, 2], K[1, 1] * cam[:, 1] / cam[:, 2] + K[1, 2]]
+    """Pixel coordinates (N, 2), (x right, y down), of base-frame points (N, 3) in front of the camera."""
+    return project_with_depth(points_base, K, T_base_cam)[0]
 
 
 def arc_on_sphere(

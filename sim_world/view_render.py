@@ -13,8 +13,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from common.geometry import invert_pose
+
 from .appearance import Appearance, background_image, camera_response
-from .camera import Camera, invert_pose
+from .camera import Camera
 from .hair_layer import HairLayer
 from .hair_shading import shade_hair, shade_lambert
 from .head import Head

@@ -32,14 +32,13 @@ import numpy as np
 
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 from sim_world.camera import VIEWS
 from sim_world.clicks import EDGE_MARGIN_PX, sample_clicks  # noqa: F401 (the margin: for the docstring and tests)
 from sim_world.sim_frame import SimFrame
 from common.jaco import model as jm
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
-from services.trajectory.hair_plane import HairPlane
 from services.trajectory.ready import ready_configuration
 from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, fallback_seeds, plan_stroke
@@ -88,10 +87,9 @@ def study_frame(
     start: "home" (Kinova's HOME) or "ready" (the view's ready configuration, reached from HOME;
     every click fails as "no_ready" when there is none).
     """
-    found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
-    if found is None:
+    plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+    if plane is None:
         raise ValueError(f"{frame.view}: too few hair pixels with depth to fit the hair plane")
-    plane = HairPlane(found.point, found.normal)
     limits = safety.limits(COMB_SPEED_M_S)
     q_start = jm.HOME_Q
     if start == "ready":

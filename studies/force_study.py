@@ -25,7 +25,7 @@ import numpy as np
 
 from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 from sim_world.camera import VIEWS
 from sim_world.contact import ContactModel
 from common.jaco import model as jm
@@ -34,7 +34,6 @@ from studies.click_study import COMB_SPEED_M_S, METHODS
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
-from services.trajectory.hair_plane import HairPlane
 from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
 
@@ -55,8 +54,7 @@ def study_style(style: str, clicks: int, comb_depth_m: float, skull: bool = True
     in_hair, on_skin, plans = [], [], []
     for view in VIEWS:
         frame = world.render(view, 0.0)
-        found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
-        plane = HairPlane(found.point, found.normal)
+        plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
         for click in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(1)):
             for method in METHODS:

@@ -23,13 +23,12 @@ import numpy as np
 
 from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 from sim_world.camera import VIEWS
 from common.jaco import model as jm
 from studies.click_study import COMB_SPEED_M_S, METHODS, render_views, sample_clicks
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
-from services.trajectory.hair_plane import HairPlane
 from services.trajectory.ready import ReadyCache
 from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
@@ -47,10 +46,10 @@ def profile_clicks(clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...],
         for seed in seeds:
             rng = np.random.default_rng(seed)
             for frame in render_views(style, seed, tuple(safety.head_centre), views).values():
-                found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+                found = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
                 if found is None:
                     continue
-                plane, planner = HairPlane(found.point, found.normal), FramePlanner(
+                plane, planner = found, FramePlanner(
                     frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
                 for click in sample_clicks(frame.hair_mask, clicks, rng):
                     for method in METHODS:

@@ -36,11 +36,10 @@ def plans_for(world, clicks: int, seed: int = 1) -> list:
     """Ok stroke plans from HOME for clicks on each view's frame at t = 0."""
     from services.planner.frame_planner import DepthView, FramePlanner
     from services.planner.plan_result import PlanError
-    from common.hair_plane import backproject, fit_hair_plane
+    from common.hair_plane import fit_hair_plane, hair_points
     from sim_world.camera import VIEWS
     from sim_world.clicks import sample_clicks
     from services.trajectory.depth_lookup import MissingDepthError
-    from services.trajectory.hair_plane import HairPlane
     from common.jaco.safety_settings import SafetySettings
     from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
 
@@ -48,12 +47,12 @@ def plans_for(world, clicks: int, seed: int = 1) -> list:
     plans = []
     for view in VIEWS:
         frame = world.render(view, 0.0)
-        found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+        found = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
         for x, y in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(seed)):
             try:
                 pixels = planner.plan((float(x), float(y)), "image").points
-                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, HairPlane(found.point, found.normal),
+                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, found,
                                    jm.HOME_Q, limits, PlannerSettings())
             except (PlanError, MissingDepthError):
                 continue

@@ -22,6 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from common.comb import COMB_TEETH_M
+
 # DH parameters from the arm's firmware (metres, radians).
 D1, D2, D3, D4, D5, D6, E2 = 0.2755, 0.41, 0.2073, 0.0741, 0.0741, 0.16, -0.0098
 _HALF_WRIST = np.radians(60.0) / 2.0
@@ -97,7 +99,7 @@ class Tool:
         object.__setattr__(self, "T_ee_tool", matrix)
 
 
-def comb_tool(handle_m: float = 0.10, teeth_m: float = 0.03, tilt_rad: float = 0.0) -> Tool:
+def comb_tool(handle_m: float = 0.10, teeth_m: float = COMB_TEETH_M, tilt_rad: float = 0.0) -> Tool:
     """A comb held by its handle along the hand's axis, as a person holds one; origin at the teeth tips.
 
     The spine runs along the hand's axis (tool x = end-effector z) and the teeth stick out sideways

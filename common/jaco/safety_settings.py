@@ -6,7 +6,8 @@ The torso keep-out (`limits.BodyKeepOut.below_head`) and the keep-out for the co
 moves the person's shoulders, chest, skull and neck with it; they are on unless
 `body_keep_out = false` or `skull_keep_out = false`.
 
-Defaults describe the simulated person (sim_world/head.py). On a real robot measure the
+The default head position is where the JACO reaches the most clicked strokes
+(services/trajectory/KINEMATICS.md); the simulated person sits there. On a real robot measure the
 head's position in the base frame and set these; the driver refuses anything outside them.
 """
 
@@ -17,18 +18,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.wire import spec
-from sim_world.head import DEFAULT_CENTRE_M
 from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
 from common.jaco.speed_zone import SpeedZone
+
+DEFAULT_HEAD_CENTRE_M = (0.40, 0.05, 0.55)  # base frame, metres
 
 
 @dataclass(kw_only=True)
 class SafetySettings:
     """[safety]: keep-outs for the head (sphere), torso and skull, and the workspace box around the head (base frame)."""
 
-    head_x_m: float = spec(DEFAULT_CENTRE_M[0], lo=-1.5, hi=1.5, doc="head centre, robot base frame")
-    head_y_m: float = spec(DEFAULT_CENTRE_M[1], lo=-1.5, hi=1.5)
-    head_z_m: float = spec(DEFAULT_CENTRE_M[2], lo=-1.0, hi=2.0)
+    head_x_m: float = spec(DEFAULT_HEAD_CENTRE_M[0], lo=-1.5, hi=1.5, doc="head centre, robot base frame")
+    head_y_m: float = spec(DEFAULT_HEAD_CENTRE_M[1], lo=-1.5, hi=1.5)
+    head_z_m: float = spec(DEFAULT_HEAD_CENTRE_M[2], lo=-1.0, hi=2.0)
     head_radius_m: float = spec(0.09, lo=0.03, hi=0.2, doc="the arm's links stay outside this sphere")
     workspace_half_extent_m: float = spec(0.4, lo=0.1, hi=1.0, doc="the comb stays in a box this far around the head")
     max_duration_s: float = spec(60.0, lo=1, hi=600, doc="longest trajectory accepted")

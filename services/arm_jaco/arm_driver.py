@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from common.comb import FORCE_HARD_CAP_N
 from common.errors import HardwareUnavailable
 from common.messages import (
     ArmEvent,
@@ -65,7 +66,6 @@ _YIELD_MAX_SIDEWAYS_M = 0.002
 # another publisher): it waits this long for the preview before it is refused.
 DECISION_WAIT_S = 1.0
 CONTROL_RATE_HZ = 100.0  # the rate the trajectory service samples at (TimingSettings.control_rate_hz)
-FORCE_HARD_CAP_N = 15.0  # the seed paper's measured maximum; no setting goes above it
 
 
 @dataclass(frozen=True, kw_only=True)

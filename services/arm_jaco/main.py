@@ -6,12 +6,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from common.comb import FORCE_HARD_CAP_N
 from common.config import Config
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.arm_jaco.arm_driver import (
     CONTROL_RATE_HZ,
-    FORCE_HARD_CAP_N,
     ArmDriver,
     DriverSettings,
 )
@@ -41,11 +41,9 @@ def open_backend(s: Settings, config: Config) -> ArmBackend:
     """The chosen backend; each one's module (and the hardware SDK) is imported only when chosen."""
     dt = 1.0 / CONTROL_RATE_HZ
     if s.backend == "sim":
-        from services.arm_jaco.sim_arm import SimArm, WorldContact
-        from sim_world.settings import SimSettings, build_world
+        from services.arm_jaco.sim_arm import open_sim_arm
 
-        contact = WorldContact(build_world(config.section("sim", SimSettings)))
-        return SimArm(contact, dt=dt, on_stroke=contact.comb)
+        return open_sim_arm(config, dt)
     from services.arm_jaco.jaco_arm import JacoArm
 
     return JacoArm(s.jaco_sdk_path, serial=s.jaco_serial, position_gain=s.jaco_position_gain, dt=dt)

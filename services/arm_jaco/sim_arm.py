@@ -22,12 +22,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
-from sim_world.contact import COMB_WIDTH_M
-from sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
+from common.config import Config
 from common.jaco import model as jm
+from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
+from common.comb import COMB_TEETH_M, COMB_WIDTH_M
+from sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
 
-COMB_TEETH_M = 0.03  # the teeth's length: jaco_model.comb_tool()'s teeth_m
 _LIMIT_SLACK = 1.0 + 1e-6  # the validator's relative tolerance: validated motion is never clamped
 
 
@@ -139,3 +139,11 @@ class SimArm(ArmBackend):
         if self.on_stroke is not None:
             self.on_stroke(stroke)
         return stroke
+
+
+def open_sim_arm(config: Config, dt: float) -> SimArm:
+    """The simulated arm in the world that [sim] describes; its strokes comb that world's hair."""
+    from sim_world.settings import SimSettings, build_world
+
+    contact = WorldContact(build_world(config.section("sim", SimSettings)))
+    return SimArm(contact, dt=dt, on_stroke=contact.comb)

@@ -32,10 +32,9 @@ class Settings:
 def open_source(s: Settings, config: Config) -> FrameSource:
     calibration = load_calibration(s.calibration) if s.calibration else None
     if s.source == "sim":
-        from services.camera_kinect.source_sim import SimSource
-        from sim_world.settings import SimSettings
+        from services.camera_kinect.source_sim import open_sim_source
 
-        return SimSource(config.section("sim", SimSettings), s.rate_hz)
+        return open_sim_source(config, s.rate_hz)
     if s.source == "replay":
         from services.camera_kinect.source_replay import ReplaySource
 

@@ -10,8 +10,14 @@ import threading
 
 import numpy as np
 
+from common.config import Config
 from services.camera_kinect.sources import Capture
 from sim_world.settings import SimSettings, build_world
+
+
+def open_sim_source(config: Config, rate_hz: float) -> SimSource:
+    """The simulated Kinect of the world that [sim] describes."""
+    return SimSource(config.section("sim", SimSettings), rate_hz)
 
 
 class SimSource:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from common.geometry import back_project
 from services.planner.plan_result import PlanError
 
 _GOAL = -1  # the virtual node every goal vertex joins
@@ -52,11 +53,6 @@ class HairMesh:
     in_base_frame: bool
 
 
-def _back_project(depth_m: np.ndarray, xs: np.ndarray, ys: np.ndarray, k: np.ndarray) -> np.ndarray:
-    fx, fy, cx, cy = k[0, 0], k[1, 1], k[0, 2], k[1, 2]
-    return np.stack([(xs - cx) * depth_m / fx, (ys - cy) * depth_m / fy, depth_m], axis=-1)
-
-
 def build_hair_mesh(
     depth_m: np.ndarray,
     mask: np.ndarray,
@@ -77,7 +73,7 @@ def build_hair_mesh(
     ys, xs = np.mgrid[0:gh, 0:gw] * stride
     grid_ids = np.full(valid.shape, -1, np.int64)
     grid_ids[valid] = np.arange(int(valid.sum()))
-    cam = _back_project(depth, xs.astype(np.float64), ys.astype(np.float64), np.asarray(k, float))
+    cam = back_project(np.stack([xs, ys], axis=-1).astype(np.float64), depth, np.asarray(k, float))
     # Per-vertex tolerance: lattice spacing at that depth times the ratio.
     tol = max_edge_ratio * stride * depth / min(k[0][0], k[1][1])
 

@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from common.hair_plane import MAD_TO_SIGMA
+
 HUE_BINS = 180  # OpenCV's 8-bit hue: 0..179, 2 degrees per unit
-MAD_TO_SIGMA = 1.4826  # sigma = 1.4826 x median absolute deviation for a normal distribution
 MAX_DEPTH_SAMPLES = 5_000  # the median of a strided subsample is as good and much cheaper
 
 

@@ -25,7 +25,7 @@ import torch
 from torch import nn
 
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
-from common.hair_plane import HairPlane, backproject, fit_hair_plane
+from common.hair_plane import HairPlane, fit_hair_plane, hair_points
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows
@@ -216,7 +216,7 @@ class Segmenter:
         refine_done = time.perf_counter()
         plane = None
         if depth is not None and K is not None:
-            plane = fit_hair_plane(backproject(mask, depth, np.asarray(K, dtype=np.float64), depth_scale))
+            plane = fit_hair_plane(hair_points(mask, depth, np.asarray(K, dtype=np.float64), depth_scale))
         timing = SegmentTiming(
             network_ms=1e3 * (network_done - started),
             refine_ms=1e3 * (refine_done - network_done),

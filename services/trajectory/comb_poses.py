@@ -32,8 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.jaco import model as jm
-from services.trajectory.depth_lookup import back_project, lookup_depth, smooth_along_path, to_base
-from services.trajectory.hair_plane import HairPlane
+from common.geometry import back_project, to_base
+from services.trajectory.depth_lookup import lookup_depth, smooth_along_path
+from common.hair_plane import HairPlane
 from common.jaco.limits import SkullKeepOut
 
 

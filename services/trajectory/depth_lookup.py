@@ -1,4 +1,4 @@
-"""From path pixels to 3D points: robust depth lookup, back-projection, camera-to-base transform.
+"""From path pixels to depths: a robust depth lookup, and smoothing of the 3D points along the path.
 
 Depth is uint16 millimetres, 0 = no depth (the Kinect leaves holes at hair edges and shiny
 strands). Each path pixel takes the median of the valid depths in a small window around it (the
@@ -58,18 +58,6 @@ def lookup_depth(
     if missing.size:
         raise MissingDepthError(missing, max_hole_radius_px)
     return z, filled
-
-
-def back_project(pixels: np.ndarray, z_m: np.ndarray, K: np.ndarray) -> np.ndarray:
-    """Camera-frame points (N, 3) in metres of pixels (N, 2) at depths z_m (N,), OpenCV pinhole."""
-    x = (pixels[:, 0] - K[0, 2]) / K[0, 0] * z_m
-    y = (pixels[:, 1] - K[1, 2]) / K[1, 1] * z_m
-    return np.column_stack([x, y, z_m])
-
-
-def to_base(points_cam: np.ndarray, T_base_cam: np.ndarray) -> np.ndarray:
-    """Map camera-frame points (N, 3) into the base frame."""
-    return points_cam @ T_base_cam[:3, :3].T + T_base_cam[:3, 3]
 
 
 def smooth_along_path(points: np.ndarray, window: int) -> np.ndarray:

@@ -2,15 +2,15 @@
 
 What the trajectory service knows is the hair surface the camera measured and where the plan puts
 the comb's teeth. Each comb pose of the stroke is checked at the tips the simulator's contact
-model tests (`sim_world.contact.tip_offsets`, across the comb's width): a tip is
+model tests (`common.comb.tip_offsets`, across the comb's width): a tip is
 projected into the depth image, the measured surface on that ray is found as the path's depth is
 (`depth_lookup.lookup_depth`), and the tip's depth below it is taken along the teeth. On a curved
 head the ends of a straight comb sit shallower than its middle, which this sees and the planned
 `comb_depth_m` alone does not.
 
 A pose's depth is the median over its tips (the measured surface of wavy hair jumps by 1-2 cm
-from pixel to pixel, and one odd tip would set the peak), and its force the simulator's law
-(`contact.tip_force_n`: one model, one set of constants) for a hair layer `hair_layer_m` thick
+from pixel to pixel, and one odd tip would set the peak), and its force the comb's contact law
+(`common.comb.tip_force_n`, which the simulator's contact force uses too) for a hair layer `hair_layer_m` thick
 whose top is the measured surface. The camera cannot see the scalp, so the layer's thickness is
 an assumption: hair thinner than that (short hair, the hairline) is stiffer than estimated, and
 skin under the hair (a comb end on the neck) is not seen at all. The estimate is the largest over
@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim_world.contact import COMB_WIDTH_M, tip_force_n, tip_offsets
-from services.trajectory.depth_lookup import MissingDepthError, back_project, lookup_depth, to_base
+from common.comb import COMB_WIDTH_M, tip_force_n, tip_offsets
+from common.geometry import back_project, to_base
+from services.trajectory.depth_lookup import MissingDepthError, lookup_depth
 
 # The default scene's medium hair: the sim's layer is 2.9-5.0 cm thick (p10-p90 over the hair the
 # camera sees) and its top lies ~8 mm above the surface the camera measures; with the tips 1 cm

@@ -20,7 +20,7 @@ from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, Trajec
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
-from services.trajectory.hair_plane import HairPlane
+from common.hair_plane import HairPlane
 from common.jaco.limits import SafetyLimits
 from common.jaco.safety_settings import SafetySettings
 from services.trajectory.ready import ReadyCache

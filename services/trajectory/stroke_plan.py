@@ -49,7 +49,7 @@ import numpy as np
 
 from common.jaco import model as jm
 from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
-from services.trajectory.hair_plane import HairPlane
+from common.hair_plane import HairPlane
 from common.jaco.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
 from common.jaco.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from services.trajectory.ready import ReadyCache

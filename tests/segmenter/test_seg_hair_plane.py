@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from common.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:
@@ -18,7 +18,7 @@ def test_backprojection_through_the_intrinsics() -> None:
     depth = np.zeros((480, 640), np.uint16)
     mask[140, 420] = mask[10, 10] = True
     depth[140, 420] = 1000  # the other masked pixel has no depth: skipped
-    points = backproject(mask, depth, K, 0.001)
+    points = hair_points(mask, depth, K, 0.001)
     assert points.shape == (1, 3)
     assert np.allclose(points[0], [100 * 1.0 / 500, -100 * 1.0 / 500, 1.0])
 
@@ -30,10 +30,10 @@ def test_backprojection_subsamples_in_row_order() -> None:
     depth = rng.integers(0, 1500, (480, 640)).astype(np.uint16)  # ~0.07 % without depth
     rows, cols = np.nonzero(mask & (depth > 0))
     step = rows.size // 5000
-    points = backproject(mask, depth, K, 0.001, max_points=5000)
+    points = hair_points(mask, depth, K, 0.001, max_points=5000)
     z = depth[rows[::step], cols[::step]] * 0.001
     assert np.allclose(points, np.column_stack([(cols[::step] - 319.5) * z / 525, (rows[::step] - 239.5) * z / 525, z]))
-    assert backproject(np.zeros((480, 640), bool), depth, K, 0.001).shape == (0, 3)
+    assert hair_points(np.zeros((480, 640), bool), depth, K, 0.001).shape == (0, 3)
 
 
 def test_tilted_plane_with_outliers() -> None:

@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from sim_world.camera import KINECT_V1_K, look_at, view_camera
+from common.geometry import KINECT_V1_K, look_at
+from sim_world.camera import view_camera
 from sim_world.head import Head, HeadParams
 
 

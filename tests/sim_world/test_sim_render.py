@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from sim_structure_tensor import angle_difference, structure_tensor_orientation
 
-from sim_world.camera import invert_pose
+from common.geometry import invert_pose
 from sim_world.style import HairStyle
 from sim_world.world import World
 

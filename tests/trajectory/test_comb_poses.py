@@ -9,7 +9,7 @@ from sim_world import sphere_scene as hs
 from common.jaco import model as jm
 from services.trajectory.comb_poses import StrokeGeometry, comb_poses, stroke_rotations, turned_half
 from services.trajectory.depth_lookup import MissingDepthError, lookup_depth, smooth_along_path
-from services.trajectory.hair_plane import HairPlane, fit_hair_plane
+from common.hair_plane import HairPlane, fit_hair_plane, hair_points
 
 K = hs.KINECT_K
 
@@ -28,7 +28,7 @@ PLANE_POINT = np.array([0.0, 0.0, 0.8])
 
 def test_hair_plane_fit_recovers_the_plane_with_its_normal_toward_the_camera():
     depth = _plane_depth(TILTED_NORMAL, PLANE_POINT)
-    plane = fit_hair_plane(depth, np.ones(depth.shape, bool), K)
+    plane = fit_hair_plane(hair_points(np.ones(depth.shape, bool), depth, K, 0.001))
     assert abs(plane.normal @ TILTED_NORMAL) > 0.9999
     assert plane.normal @ -plane.point > 0  # points at the camera, i.e. out of the hair
     assert abs((plane.point - PLANE_POINT) @ TILTED_NORMAL) < 1e-3

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from services.planner.frame_planner import FramePlanner
-from common.hair_plane import backproject, fit_hair_plane
-from sim_world.contact import ContactModel, tip_force_n
+from common.hair_plane import fit_hair_plane, hair_points
+from common.comb import tip_force_n
+from sim_world.contact import ContactModel
 from sim_world.settings import SimSettings, build_world
 from sim_world.clicks import sample_clicks
 from services.trajectory.comb_poses import StrokeGeometry, comb_poses
 from services.trajectory.expected_force import HAIR_LAYER_M, expected_force
-from services.trajectory.hair_plane import HairPlane
 
 K = np.array([[525.0, 0.0, 320.0], [0.0, 525.0, 240.0], [0.0, 0.0, 1.0]])
 
@@ -56,8 +56,7 @@ def test_tips_with_no_depth_under_them_count_as_no_contact():
 def left_view():
     world = build_world(SimSettings(motion=0.0))  # the default scene, still
     frame = world.render("left", 0.0)
-    found = fit_hair_plane(backproject(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
-    return world, frame, HairPlane(found.point, found.normal)
+    return world, frame, fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
 
 
 def _stroke(frame, plane, click, comb_depth_m: float) -> np.ndarray:

@@ -7,7 +7,7 @@ import pytest
 
 from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, trajectory_hash
 from services.planner.frame_planner import FramePlanner
-from common.hair_plane import backproject, fit_hair_plane
+from common.hair_plane import fit_hair_plane, hair_points
 from sim_world.settings import SimSettings, build_world
 from common.jaco import model as jm
 from common.jaco.limits import validate
@@ -21,7 +21,7 @@ def scene():
     f = world.render("left", 0.0)
     frame = RgbdFrame(stamp_ns=10, seq=3, source="sim", K=f.K, T_base_cam=f.T_base_cam, depth_scale=0.001,
                       rgb=f.rgb, depth=f.depth_mm)
-    plane = fit_hair_plane(backproject(f.hair_mask, f.depth_mm, f.K, 0.001))
+    plane = fit_hair_plane(hair_points(f.hair_mask, f.depth_mm, f.K, 0.001))
     mask = HairMask(frame_stamp_ns=10, frame_seq=3, mask=f.hair_mask.astype(np.uint8),
                     probability=f.hair_mask.astype(np.uint8) * 255, plane_ok=True, plane_point=plane.point,
                     plane_normal=plane.normal, infer_ms=0, refine_ms=0)
