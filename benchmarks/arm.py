@@ -22,8 +22,11 @@ import time
 
 import numpy as np
 
+from benchmarks import arm_strokes as bench_strokes
 from benchmarks.cli import free_port
 from common.bus import Bus, BusSettings, open_bus
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
 from common.messages import (
     ArmEvent,
     ArmState,
@@ -32,10 +35,7 @@ from common.messages import (
     Stop,
     TrajectoryPreview,
 )
-from benchmarks import arm_strokes as bench_strokes
 from sim_world.head import Head, HeadParams
-from common.jaco import model as jm
-from common.jaco.safety_settings import SafetySettings
 
 TOOL = jm.comb_tool()
 # The presses go 5 mm past the scalp on purpose, which the skull keep-out refuses: it is off here

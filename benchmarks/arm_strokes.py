@@ -11,11 +11,11 @@ import uuid
 
 import numpy as np
 
-from common.messages import TrajectoryPreview, trajectory_hash
 from common.jaco import model as jm
 from common.jaco.limits import SafetyLimits, validate
-from services.trajectory.stroke_plan import PlannerSettings, branches
 from common.jaco.timing import TimedTrajectory, TimingSettings, time_trajectory
+from common.messages import TrajectoryPreview, trajectory_hash
+from services.trajectory.stroke_plan import PlannerSettings, branches
 
 # Where the press goes: the upper left side of the head (head frame, see sim_world/head.py),
 # which the arm reaches from HOME without leaving the workspace box.

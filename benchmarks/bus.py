@@ -15,9 +15,8 @@ import time
 
 import numpy as np
 
-from common.geometry import KINECT_V1_K
-
 from common.bus import BusSettings, open_bus
+from common.geometry import KINECT_V1_K
 from common.messages import RgbdFrame
 
 W, H = 640, 480

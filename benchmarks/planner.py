@@ -21,7 +21,6 @@ import cv2
 import numpy as np
 
 from common.geometry import KINECT_V1_K
-
 from services.planner.frame_planner import DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.mesh_baseline import build_hair_mesh
 from services.planner.path_integrator import FlowField

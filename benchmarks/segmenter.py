@@ -18,12 +18,15 @@ from collections.abc import Callable
 
 import cv2
 import numpy as np
-
-from common.geometry import KINECT_V1_K
 import torch
 
+from common.geometry import KINECT_V1_K
 from services.segmenter.model import (
-    DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, HairSegNet, ModelConfig, prepare_for_inference,
+    DEFAULT_INPUT_SIZE,
+    DEFAULT_WEIGHTS_PATH,
+    HairSegNet,
+    ModelConfig,
+    prepare_for_inference,
 )
 from services.segmenter.refinement import refine_mask
 from services.segmenter.segment import Segmenter

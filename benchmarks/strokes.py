@@ -41,8 +41,8 @@ def _first_mask(bus, timeout_s: float = 60.0) -> np.ndarray:
 
 def run_strokes(endpoint: str, runs: int, method: str = "image") -> list[dict]:
     """Each stroke's outcome, reason, peak force (N) and largest yield (m) on a running system."""
-    from tools.stroke_client import run_stroke
     from benchmarks.page_driver import hair_points
+    from tools.stroke_client import run_stroke
 
     states: collections.deque = collections.deque(maxlen=100_000)
     with open_bus(BusSettings(connect=[endpoint]), "bench_strokes", alive=False) as bus:

@@ -22,12 +22,12 @@ import time
 
 import numpy as np
 
-from sim_world import sphere_scene as hs
-from common.jaco import model as jm
 from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
 from common.jaco.inverse_kinematics import solve_path
 from common.jaco.limits import HeadKeepOut, SafetyLimits, workspace_around
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
+from sim_world import sphere_scene as hs
 
 RIGHT_SIDE_STROKE = ((0.3, -0.7, 0.6), (-0.1, -0.95, -0.2))  # from/to directions from the head centre
 

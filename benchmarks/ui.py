@@ -26,10 +26,7 @@ import time
 from pathlib import Path
 from typing import Self
 
-
 from benchmarks.cli import machine_speed_ms, percentiles_ms
-from common.bus import BusSettings, open_bus
-from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 from benchmarks.page_driver import (
     SyntheticCamera,
     SystemUnderTest,
@@ -38,6 +35,8 @@ from benchmarks.page_driver import (
     launch_chromium,
     off_hair_point,
 )
+from common.bus import BusSettings, open_bus
+from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 
 CLICKS = 24  # with the body and skull keep-outs about a third of the default view's clicks become a preview
 OUTCOMES = ("Check the preview", "cannot", "No path", "did not answer", "No motion preview", "not on the hair", "has not been found")

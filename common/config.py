@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any, Mapping, TypeVar
 
 from common.errors import ConfigError, MessageError
-from common.wire import validate_value, spec_of
+from common.wire import spec_of, validate_value
 
 T = TypeVar("T")
 ENV_PREFIX = "HAIRBOT__"

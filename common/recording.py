@@ -21,8 +21,9 @@ from typing import Iterator, NamedTuple
 
 import zenoh
 from mcap.exceptions import McapError
+from mcap.records import Channel, Footer
+from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader
-from mcap.records import Channel, Footer, Message as McapMessage
 from mcap.writer import CompressionType, Writer
 
 from common.bus import BusSettings, open_bus

@@ -17,9 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.geometry import invert_pose
-
 from common.comb import COMB_WIDTH_M, TIP_SAMPLES, tip_force_n, tip_offsets
+from common.geometry import invert_pose
 
 from .hair_layer import HairLayer
 from .head import Head

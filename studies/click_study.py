@@ -30,18 +30,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import fit_hair_plane, hair_points
-from sim_world.camera import VIEWS
-from sim_world.clicks import EDGE_MARGIN_PX, sample_clicks  # noqa: F401 (the margin: for the docstring and tests)
-from sim_world.sim_frame import SimFrame
-from common.jaco import model as jm
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.ready import ready_configuration
-from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, fallback_seeds, plan_stroke
+from sim_world.camera import VIEWS
+from sim_world.clicks import EDGE_MARGIN_PX, sample_clicks  # noqa: F401 (the margin: for the docstring and tests)
+from sim_world.sim_frame import SimFrame
 
 METHODS = ("image", "straight")
 COMB_SPEED_M_S = 0.05

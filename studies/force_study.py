@@ -23,19 +23,19 @@ import json
 
 import numpy as np
 
+from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
 from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import fit_hair_plane, hair_points
-from sim_world.camera import VIEWS
-from sim_world.contact import ContactModel
-from common.jaco import model as jm
-from sim_world.clicks import sample_clicks
-from studies.click_study import COMB_SPEED_M_S, METHODS
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
-from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
+from sim_world.camera import VIEWS
+from sim_world.clicks import sample_clicks
+from sim_world.contact import ContactModel
+from studies.click_study import COMB_SPEED_M_S, METHODS
 
 _REACH_M = 0.4  # beyond this from the head centre the comb touches nothing (sim_arm.WorldContact)
 

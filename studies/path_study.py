@@ -53,6 +53,12 @@ from services.planner.path_metrics import (
     score_frame,
     score_stroke,
 )
+from services.planner.plan_result import PlanError
+from sim_world.camera import VIEWS
+from sim_world.clicks import sample_clicks
+from sim_world.sim_frame import SimFrame
+from sim_world.style import COLORS, CURLS, FLOWS, LENGTHS, PARTINGS, HairStyle
+from sim_world.world import World
 from studies.path_report import (
     PAPER_RATINGS,
     FigureTile,
@@ -61,12 +67,6 @@ from studies.path_report import (
     write_figure,
     write_markdown,
 )
-from services.planner.plan_result import PlanError
-from sim_world.camera import VIEWS
-from sim_world.clicks import sample_clicks
-from sim_world.sim_frame import SimFrame
-from sim_world.style import COLORS, CURLS, FLOWS, LENGTHS, PARTINGS, HairStyle
-from sim_world.world import World
 
 FIGURE_STYLES_PER_LENGTH = 2  # example frames in the figure: the first styles of each length
 MESH_DEPTHS = ("exact", "kinect")

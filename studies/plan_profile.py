@@ -21,17 +21,17 @@ import time
 
 import numpy as np
 
+from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
 from services.planner.frame_planner import DepthView, FramePlanner
 from services.planner.plan_result import PlanError
-from common.hair_plane import fit_hair_plane, hair_points
-from sim_world.camera import VIEWS
-from common.jaco import model as jm
-from studies.click_study import COMB_SPEED_M_S, METHODS, render_views, sample_clicks
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.ready import ReadyCache
-from common.jaco.safety_settings import SafetySettings
 from services.trajectory.stroke_plan import PlannerSettings, StrokePlan, plan_stroke
+from sim_world.camera import VIEWS
+from studies.click_study import COMB_SPEED_M_S, METHODS, render_views, sample_clicks
 
 
 def profile_clicks(clicks: int, styles: tuple[str, ...], seeds: tuple[int, ...], views: tuple[str, ...],

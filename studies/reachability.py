@@ -15,11 +15,11 @@ import json
 
 import numpy as np
 
-from sim_world import sphere_scene as hs
-from common.jaco import model as jm
 from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
 from common.jaco.limits import HeadKeepOut, SafetyLimits, workspace_around
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
+from sim_world import sphere_scene as hs
 
 # label -> (from, to) directions from the head centre; the label's first word is the camera view.
 STROKES = {

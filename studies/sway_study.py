@@ -21,12 +21,12 @@ import json
 
 import numpy as np
 
+from benchmarks.arm_strokes import preview_of
+from common.jaco import model as jm
 from common.messages import Decision, Heartbeat
 from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
-from benchmarks.arm_strokes import preview_of
 from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
-from common.jaco import model as jm
 
 DT = 0.01
 SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enabled=False)}
@@ -34,14 +34,14 @@ SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enab
 
 def plans_for(world, clicks: int, seed: int = 1) -> list:
     """Ok stroke plans from HOME for clicks on each view's frame at t = 0."""
+    from common.hair_plane import fit_hair_plane, hair_points
+    from common.jaco.safety_settings import SafetySettings
     from services.planner.frame_planner import DepthView, FramePlanner
     from services.planner.plan_result import PlanError
-    from common.hair_plane import fit_hair_plane, hair_points
+    from services.trajectory.depth_lookup import MissingDepthError
+    from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
     from sim_world.camera import VIEWS
     from sim_world.clicks import sample_clicks
-    from services.trajectory.depth_lookup import MissingDepthError
-    from common.jaco.safety_settings import SafetySettings
-    from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
 
     limits = SafetySettings().limits(0.05)
     plans = []

@@ -11,8 +11,8 @@ from pathlib import Path
 from common.bus import BusSettings, RouterSettings
 from common.config import settings_doc
 from common.runtime import LogSettings, PrioritySettings
+from common.topics import TOPICS, QoS
 from services import SERVICES, main_module
-from common.topics import QoS, TOPICS
 
 REPO = Path(__file__).resolve().parents[1]
 QOS_TEXT = {
@@ -94,8 +94,8 @@ def _toml_value(v) -> str:
 
 
 def example_config() -> str:
-    from sim_world.settings import SimSettings
     from common.jaco.safety_settings import SafetySettings
+    from sim_world.settings import SimSettings
 
     sections = [("bus", BusSettings), ("router", RouterSettings), ("log", LogSettings), ("priority", PrioritySettings),
                 ("sim", SimSettings),

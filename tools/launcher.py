@@ -26,6 +26,7 @@ from common.messages import ServiceStats
 from common.runtime import serve
 from common.topics import TOPICS
 from services import SERVICES, main_module
+from tools.dependency_groups import check_service, install_command, install_missing
 
 STOP_TIMEOUT_S = 4.0  # SIGTERM, then SIGKILL: everything is down within 5 s of Ctrl-C
 RERUN_PORT, RERUN_WEB_PORT = 9876, 9090
@@ -39,6 +40,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     up.add_argument("--rerun-port", type=int, default=RERUN_PORT, help="the rerun gRPC server's port")
     up.add_argument("--services", default=",".join(SERVICES), help="comma-separated subset to start")
     up.add_argument("--start-timeout", type=float, default=90.0, help="seconds for every service to come up")
+    up.add_argument("--no-install", action="store_true",
+                    help="do not pip-install missing dependencies of the processes (the group \"all\")")
     up.add_argument("--log-dir", default=os.environ.get("HAIRBOT_LOG_DIR", str(Path.home() / ".local/state/hairbot/logs")))
     up.set_defaults(func=cmd_up)
     run = subparsers.add_parser("run", help="run one service (or the router) in the foreground")
@@ -61,7 +64,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         from common.router import serve_router
 
         return serve_router(config)
-    return serve(args.service, main_module(args.service), config)
+    try:
+        check_service(args.service)
+        module = main_module(args.service)
+        return serve(args.service, module, config)
+    except ConfigError as exc:
+        print(f"hairbot run: {exc}", file=sys.stderr)
+        return 2
+    except ModuleNotFoundError as exc:  # a backend's own dependency (the simulator, a device's binding)
+        print(f"hairbot run {args.service}: the Python module {exc.name!r} is not installed. The simulated backends "
+              f"need {install_command('sim')}; a Kinect needs {install_command('kinect')}", file=sys.stderr)
+        return 2
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -209,6 +222,8 @@ def _up(args: argparse.Namespace) -> int:
     unknown = sorted(set(names) - set(SERVICES))
     if unknown:
         raise ConfigError(f"--services: unknown {', '.join(unknown)}; services: {', '.join(SERVICES)}")
+    if not args.no_install:
+        install_missing("all")
     bus_settings = config.section("bus", BusSettings)
     host, port = _tcp_endpoint(config.section("router", RouterSettings).listen[0])
     log_dir = Path(args.log_dir)

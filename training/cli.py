@@ -20,9 +20,9 @@ import cv2
 import numpy as np
 import torch
 
-from training.datasets import TEST, TRAIN, celebamask_hq, figaro1k, read_rgb, sim_folder
 from services.segmenter.model import DEFAULT_INPUT_SIZE, DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
 from services.segmenter.segment import Segmenter
+from training.datasets import TEST, TRAIN, celebamask_hq, figaro1k, read_rgb, sim_folder
 from training.outline_training import OutlineTrainConfig, train_outline
 from training.segmenter_training import TrainConfig, best_pipeline_iou, checkpoint_config, train
 

@@ -13,11 +13,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from training.datasets import SampleSource, read_mask, read_rgb, sim_folder
 from services.segmenter.guided_upsampling import UPSAMPLINGS, upsampling_named
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input
-from training.metrics import grouped_scores, isolated_error, mask_score, mean_score
 from services.segmenter.refinement import RefinementConfig
+from training.datasets import SampleSource, read_mask, read_rgb, sim_folder
+from training.metrics import grouped_scores, isolated_error, mask_score, mean_score
 from training.smoothing_study import smoothing_effect
 
 

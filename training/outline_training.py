@@ -22,13 +22,13 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from training.datasets import SampleSource
 from services.segmenter.guided_upsampling import guided_upsample
-from training.evaluation import pipeline_iou
 from services.segmenter.model import load_weights, save_weights
 from services.segmenter.outline_refiner import DEFAULT_DILATIONS, OutlineRefiner
-from training.progress import ProgressBar
 from services.segmenter.segment import Segmenter
+from training.datasets import SampleSource
+from training.evaluation import pipeline_iou
+from training.progress import ProgressBar
 
 OUTLINE_SHARE = 0.8  # of the patches centred on the true outline; the rest anywhere in the box
 

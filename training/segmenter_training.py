@@ -34,21 +34,27 @@ import torch
 import torch.nn.functional as F
 from torch.utils.data import DataLoader
 
+from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample_tensor
+from services.segmenter.hair_roi import box_around
+from services.segmenter.model import (
+    CHECKPOINT_FORMAT,
+    DEFAULT_INPUT_SIZE,
+    HairSegNet,
+    ModelConfig,
+    default_device,
+    load_weights,
+    save_weights,
+    weights_payload,
+)
+from services.segmenter.segment import Segmenter
+from services.segmenter.squeezenet import load_imagenet_weights
 from training.augmentation import AugmentationConfig, augment, fit_to_input
 from training.datasets import SampleSource
 from training.decoder_widening import can_widen, widened_state
 from training.evaluation import pipeline_iou
-from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample_tensor
-from services.segmenter.hair_roi import box_around
 from training.lovasz_hinge import lovasz_hinge
 from training.metrics import grouped_scores, mask_score, mean_score
-from services.segmenter.model import (
-    CHECKPOINT_FORMAT, DEFAULT_INPUT_SIZE, HairSegNet, ModelConfig, default_device, load_weights, save_weights,
-    weights_payload,
-)
 from training.progress import ProgressBar
-from services.segmenter.segment import Segmenter
-from services.segmenter.squeezenet import load_imagenet_weights
 
 
 @dataclass(frozen=True, kw_only=True)

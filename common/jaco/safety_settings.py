@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.wire import spec
 from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
 from common.jaco.speed_zone import SpeedZone
+from common.wire import spec
 
 DEFAULT_HEAD_CENTRE_M = (0.40, 0.05, 0.55)  # base frame, metres
 

@@ -30,6 +30,10 @@ import numpy as np
 
 from common.comb import FORCE_HARD_CAP_N
 from common.errors import HardwareUnavailable
+from common.jaco import model as jm
+from common.jaco.limits import SafetyLimits
+from common.jaco.safety_settings import SafetySettings
+from common.jaco.timing import TimingSettings
 from common.messages import (
     ArmEvent,
     ArmState,
@@ -47,10 +51,6 @@ from services.arm_jaco.retract import plan_retract, retract_direction
 from services.arm_jaco.stop_ramp import stop_ramp
 from services.arm_jaco.trajectory_check import check_trajectory
 from services.arm_jaco.watchdog import HeartbeatWatchdog
-from common.jaco import model as jm
-from common.jaco.limits import SafetyLimits
-from common.jaco.safety_settings import SafetySettings
-from common.jaco.timing import TimingSettings
 
 # Damped least squares for the yield's small Cartesian moves, and the share of each joint's
 # speed limit the yield may use: near a singular pose a small move of the comb needs large joint

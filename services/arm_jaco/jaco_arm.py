@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import HardwareUnavailable
+from common.jaco import model as jm
 from services.arm_jaco.backend import ArmBackend, JointReading
 from services.arm_jaco.kinova_sdk import KinovaSDK
-from common.jaco import model as jm
 
 SDK_HINT = ("set [arm_jaco] jaco_sdk_path to Kinova.API.USBCommandLayerUbuntu.so of the Kinova SDK 5.x "
             "(kinova-ros ships it in kinova_driver/lib/<arch>)")

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 from common.comb import FORCE_HARD_CAP_N
 from common.config import Config
+from common.jaco.safety_settings import SafetySettings
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.arm_jaco.arm_driver import (
@@ -15,9 +16,8 @@ from services.arm_jaco.arm_driver import (
     ArmDriver,
     DriverSettings,
 )
-from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.backend import ArmBackend
-from common.jaco.safety_settings import SafetySettings
+from services.arm_jaco.force_yield import YieldSettings
 
 
 @dataclass(kw_only=True)

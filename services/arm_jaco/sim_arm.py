@@ -22,10 +22,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from common.comb import COMB_TEETH_M, COMB_WIDTH_M
 from common.config import Config
 from common.jaco import model as jm
 from services.arm_jaco.backend import ArmBackend, ExecutedStroke, JointReading
-from common.comb import COMB_TEETH_M, COMB_WIDTH_M
 from sim_world.head import HEAD_PARTS_REACH_M, NECK_CAPSULE
 
 _LIMIT_SLACK = 1.0 + 1e-6  # the validator's relative tolerance: validated motion is never clamped

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from common.messages import TrajectoryPreview
 from common.jaco import model as jm
 from common.jaco.limits import SafetyLimits, Violation, ViolationKind, validate
+from common.messages import TrajectoryPreview
 
 
 def describe(v: Violation, dt: float) -> str:

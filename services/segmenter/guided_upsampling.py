@@ -22,7 +22,6 @@ import torch.nn.functional as F
 
 from services.segmenter.outline_band import Windows
 
-
 UPSAMPLINGS = ("guided", "bilinear")  # the names settings and commands choose by
 
 

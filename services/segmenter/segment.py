@@ -24,8 +24,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from common.hair_plane import HairPlane, fit_hair_plane, hair_points
+from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows

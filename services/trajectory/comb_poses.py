@@ -31,11 +31,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.jaco import model as jm
 from common.geometry import back_project, to_base
-from services.trajectory.depth_lookup import lookup_depth, smooth_along_path
 from common.hair_plane import HairPlane
+from common.jaco import model as jm
 from common.jaco.limits import SkullKeepOut
+from services.trajectory.depth_lookup import lookup_depth, smooth_along_path
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+from common.jaco.safety_settings import SafetySettings
 from common.runtime import ServiceContext, queued_ns
 from common.wire import spec
 from services.trajectory.preview_desk import PreviewDesk
-from common.jaco.safety_settings import SafetySettings
 
 
 @dataclass(kw_only=True)

@@ -16,13 +16,13 @@ import uuid
 import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
+from common.hair_plane import HairPlane
+from common.jaco.limits import SafetyLimits
+from common.jaco.safety_settings import SafetySettings
 from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, TrajectoryPreview, UserSettings, trajectory_hash
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
-from common.hair_plane import HairPlane
-from common.jaco.limits import SafetyLimits
-from common.jaco.safety_settings import SafetySettings
 from services.trajectory.ready import ReadyCache
 from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke, timed_within
 

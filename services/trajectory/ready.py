@@ -20,10 +20,10 @@ import pickle
 import numpy as np
 
 from common.jaco import model as jm
-from services.trajectory.comb_poses import turned_half
 from common.jaco.inverse_kinematics import IKSettings, solve_batch
 from common.jaco.limits import HeadKeepOut, SafetyLimits, validate
 from common.jaco.timing import TimingSettings, time_piece, time_trajectory
+from services.trajectory.comb_poses import turned_half
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 _BACK = np.array([-1.0, 0.0, 0.0])  # the person faces +x

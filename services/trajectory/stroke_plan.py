@@ -47,13 +47,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from common.jaco import model as jm
-from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
 from common.hair_plane import HairPlane
+from common.jaco import model as jm
 from common.jaco.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
 from common.jaco.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
-from services.trajectory.ready import ReadyCache
 from common.jaco.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
+from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
+from services.trajectory.ready import ReadyCache
 
 # The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
 # piece that fails one alone fails it inside any trajectory. (Derivatives are not among them: at a
