@@ -1,9 +1,8 @@
-# `docker compose up`: the Zenoh router and one container per service, all from one image.
+# `docker compose up`: the Zenoh router and one container per service, each from its own image that
+# installs only that process's dependency group (Dockerfile, GROUP; the simulated default adds "sim").
 # Services are clients of the router (no multicast in containers). Other apps join at tcp/127.0.0.1:7447.
 # The web page is on http://127.0.0.1:8080 (published on loopback only).
 x-service: &service
-  build: .
-  image: hairbot:latest
   restart: unless-stopped
   depends_on: [zenoh]
   environment:
@@ -22,6 +21,8 @@ services:
 
   camera_kinect:
     <<: *service
+    build: {context: ., args: {GROUP: "camera,sim"}}
+    image: hairbot-camera-kinect:latest
     command: ["run", "camera_kinect"]
     cpu_shares: 110  # as [priority] nice 10: containers are weighed by cgroup, not by their processes' nice
     devices:
@@ -29,25 +30,35 @@ services:
 
   segmenter:
     <<: *service
+    build: {context: ., args: {GROUP: "segmenter"}}
+    image: hairbot-segmenter:latest
     command: ["run", "segmenter"]  # on an NVIDIA host add -f docker-compose.gpu.yml
     cpu_shares: 110
 
   planner:
     <<: *service
+    build: {context: ., args: {GROUP: "planner"}}
+    image: hairbot-planner:latest
     command: ["run", "planner"]
 
   trajectory:
     <<: *service
+    build: {context: ., args: {GROUP: "trajectory"}}
+    image: hairbot-trajectory:latest
     command: ["run", "trajectory"]
 
   arm_jaco:
     <<: *service
+    build: {context: ., args: {GROUP: "arm,sim"}}  # a real JACO: GROUP "arm"
+    image: hairbot-arm-jaco:latest
     command: ["run", "arm_jaco"]
     devices:
       - /dev/bus/usb:/dev/bus/usb  # the JACO's USB link ([arm_jaco] backend = "jaco")
 
   ui_bridge:
     <<: *service
+    build: {context: ., args: {GROUP: "ui"}}
+    image: hairbot-ui-bridge:latest
     command: ["run", "ui_bridge"]
     ports:
       - "127.0.0.1:8080:8080"

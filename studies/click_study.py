@@ -181,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--views", default=",".join(VIEWS))
     parser.add_argument("--centre", default=None, help="head centre x,y,z in the base frame, m (default: the sim's)")
     parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
-    parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="jaco_model.comb_tool's tilt of the handle")
+    parser.add_argument("--comb-tilt-deg", type=float, default=0.0, help="common.jaco.model.comb_tool's tilt of the handle")
     parser.add_argument("--no-body", action="store_true", help="validate without the torso keep-out")
     parser.add_argument("--no-skull", action="store_true", help="validate without the comb's skull keep-out")
     parser.add_argument("--transit-speed", type=float, default=SafetySettings().transit_speed_m_s,

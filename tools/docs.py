@@ -78,7 +78,7 @@ def bus_markdown() -> str:
                 cons.append(f"{f['compress']} when compressed")
             if f.get("optional"):
                 cons.append("optional")
-            out.append(f"| `{name}` | {f['type']} | {', '.join(cons)} | {f.get('doc', '')} |")
+            out.append(f"| `{name}` | `{f['type']}` | {', '.join(cons)} | {f.get('doc', '')} |")
         out.append("")
     return "\n".join(out)
 

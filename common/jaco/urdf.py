@@ -1,9 +1,9 @@
-"""The j2n6s300 as a URDF string and a pytorch-kinematics chain, generated from `jaco_model`.
+"""The j2n6s300 as a URDF string and a pytorch-kinematics chain, generated from `common.jaco.model`.
 
 Each DH link Rz(theta) Tz(d) Tx(a) Rx(alpha) becomes: a joint about its parent's z axis (axis
 sign = the SDK's angle sign), whose fixed origin holds the previous link's Tz Tx Rx and this
 joint's angle offset. The joint variable is therefore the SDK angle q, as everywhere else.
-Kept apart from `jaco_model` so that code which needs only numpy (the arm driver's validator)
+Kept apart from `model.py` so that code which needs only numpy (the arm driver's validator)
 does not import torch.
 """
 

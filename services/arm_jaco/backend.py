@@ -4,8 +4,8 @@ The driver (`arm_driver.py`) talks only to `ArmBackend`: once per control cycle 
 and commands the next joint target. `main.open_backend` imports a backend's module only when it
 is chosen, so the hardware SDK is never loaded for the simulator.
 
-Conventions: joint angles in radians in the Kinova SDK's convention (services/trajectory/
-jaco_model.py), velocities in rad/s, forces in newtons, poses 4x4 in the robot base frame.
+Conventions: joint angles in radians in the Kinova SDK's convention
+(common/jaco/model.py), velocities in rad/s, forces in newtons, poses 4x4 in the robot base frame.
 """
 
 from __future__ import annotations

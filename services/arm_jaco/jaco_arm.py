@@ -12,7 +12,7 @@ Force: the magnitude of the SDK's Cartesian force estimate (from the joint torqu
 at rest when the run started (`start_stroke`). The estimate includes model errors that change with
 the arm's pose, so on a long transit the baseline drifts; a wrist force sensor would do better.
 Not yet run against a real arm: the binding is tested against a C stub with the SDK's names and
-layouts (tests/arm_jaco/test_kinova_binding.py).
+layouts (tests/services/arm_jaco/test_kinova_binding.py).
 """
 
 from __future__ import annotations

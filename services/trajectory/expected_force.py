@@ -32,7 +32,7 @@ from services.trajectory.depth_lookup import MissingDepthError, lookup_depth
 # The default scene's medium hair: the sim's layer is 2.9-5.0 cm thick (p10-p90 over the hair the
 # camera sees) and its top lies ~8 mm above the surface the camera measures; with the tips 1 cm
 # under the measured surface, a 3 cm layer gives the sim's forces within the tolerance its test
-# states (tests/trajectory/test_expected_force.py; KINEMATICS.md, "Expected force").
+# states (tests/services/trajectory/test_expected_force.py; KINEMATICS.md, "Expected force").
 HAIR_LAYER_M = 0.03
 OCCLUDED_M = 0.01  # a tip deeper than the layer and this is behind another surface: not judged
 

@@ -22,7 +22,7 @@ REFERENCE = re.compile(r"^ {0,3}\[[^\]]+\]:[ \t]*(<[^>]*>|\S+)(?:[ \t]+(?:\"[^\"
 SKIPPED = re.compile(r"^(https?:|mailto:|#)", re.IGNORECASE)
 # Known and not a docs fix: the generated schema tables write arrays as `array[uint8](N,N)` (common/wire.py),
 # which markdown renders as a link to "N,N". Strict: once the generator escapes it, drop this entry.
-KNOWN_BROKEN = {"docs/bus.md": "array[dtype](shape) in the generated tables renders as a link (common/wire.py)"}
+KNOWN_BROKEN: dict[str, str] = {}  # file -> why its broken links are expected (none today)
 
 
 def markdown_files() -> list[Path]:

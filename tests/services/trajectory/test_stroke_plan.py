@@ -1,0 +1,149 @@
+"""The whole pipeline on the default scene: pixel path -> validated trajectory, or an honest refusal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmarks.trajectory import RIGHT_SIDE_STROKE
+from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
+from common.jaco.inverse_kinematics import IKFailure
+from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
+from common.jaco.timing import time_trajectory
+from services.trajectory.ready import ReadyCache, ready_configuration
+from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
+from sim_world import sphere_scene as hs
+
+
+def _request(centre: np.ndarray = hs.HEAD_CENTRE_M):
+    T_base_cam = hs.camera_pose("right", centre)
+    depth = hs.render_sphere_depth(T_base_cam, centre=centre)
+    pixels = hs.project(hs.arc_on_sphere(*RIGHT_SIDE_STROKE, 100, centre=centre), T_base_cam)
+    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+
+
+SAFETY = SafetyLimits(
+    workspace_min=workspace_around(hs.HEAD_CENTRE_M, 0.4)[0],
+    workspace_max=workspace_around(hs.HEAD_CENTRE_M, 0.4)[1],
+    head=HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, 0.015),
+)
+
+
+@pytest.fixture(scope="module")
+def from_home():
+    return plan_stroke(*_request(), jm.HOME_Q, SAFETY)
+
+
+def test_a_side_stroke_from_home_is_planned_validated_and_follows_the_hair(from_home):
+    plan = from_home
+    assert plan.ok, [str(v) for v in plan.violations]
+    trajectory = plan.trajectory
+    np.testing.assert_allclose(trajectory.q[0], jm.HOME_Q, atol=1e-12)
+    # No flips: between two 10 ms samples no joint moves farther than its speed limit allows.
+    assert np.all(np.abs(np.diff(trajectory.q, axis=0)) <= jm.JointLimits().velocity * 0.01 + 1e-12)
+    # Every stroke target is met by the sampled comb within 1 mm.
+    tips = trajectory.comb_poses[:, :3, 3]
+    targets = plan.comb.poses[plan.comb.stroke, :3, 3]
+    nearest = np.min(np.linalg.norm(targets[:, None] - tips[None], axis=2), axis=1)
+    assert nearest.max() < 1e-3
+    assert trajectory.peak_comb_speed <= PlannerSettings().timing.comb_speed_m_s * (1 + 1e-9)
+
+
+def test_planning_again_from_the_approach_needs_no_transit(from_home):
+    q_start = from_home.ik.q[0]
+    plan = plan_stroke(*_request(), q_start, SAFETY)
+    assert plan.ok
+    np.testing.assert_allclose(plan.ik.q, from_home.ik.q, atol=1e-3)  # same branch, same solutions
+    assert plan.trajectory.duration < from_home.trajectory.duration
+
+
+def test_a_head_out_of_reach_is_refused_with_a_report():
+    far = np.array([1.6, 0.0, 0.35])
+    plan = plan_stroke(*_request(far), jm.HOME_Q, SAFETY)
+    assert not plan.ok and plan.trajectory is None
+    assert len(plan.ik.failures) == len(plan.comb.poses)
+    assert all(r.failure in (IKFailure.POSITION, IKFailure.JOINT_LIMIT) for r in plan.ik.failures)
+
+
+def test_when_the_straight_transit_is_refused_the_arm_goes_through_the_ready_pose():
+    # Down the right side of the face, seen from the front: from HOME the straight joint move
+    # crosses the head and leaves the box.
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
+    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    settings = PlannerSettings()
+    plan = plan_stroke(pixels, depth, hs.KINECT_K, T_base_cam, plane, jm.HOME_Q, SAFETY, settings)
+    assert plan.ok, [str(v) for v in plan.violations]
+    q, stroke = plan.ik.q, plan.comb.stroke
+    straight = time_trajectory([np.array([jm.HOME_Q, q[0]]), q[: stroke.start + 1], q[stroke], q[stroke.stop - 1 :]],
+                               settings.tool, settings.joints, settings.timing)
+    refused = {v.kind for v in validate(straight.times, straight.q, settings.tool, SAFETY, jm.HOME_Q)}
+    assert {ViolationKind.WORKSPACE, ViolationKind.HEAD_KEEP_OUT} <= refused
+    seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
+    ready = ready_configuration(plane.in_base(T_base_cam)[1], jm.HOME_Q, SAFETY, seeds, settings.tool, settings.ik, settings.timing)
+    at_ready = np.flatnonzero(np.max(np.abs(plan.trajectory.q - ready), axis=1) < 1e-9)
+    assert at_ready.size and np.all(np.abs(plan.trajectory.dq[at_ready]) < 1e-12)  # it stops there, on the way
+    assert at_ready[0] < np.argmin(np.max(np.abs(plan.trajectory.q - q[0]), axis=1))
+
+
+def _front_request():
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
+    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+
+
+def test_a_shared_ready_cache_gives_the_same_plan_without_searching_again():
+    fresh = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY)
+    cache = ReadyCache()
+    first = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
+    again = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
+    assert fresh.ok and first.ok and again.ok and cache.computed == 1
+    np.testing.assert_array_equal(again.trajectory.q, fresh.trajectory.q)
+    assert again.profile.won == fresh.profile.won == "branch 1, via ready"
+    # Where the time went: every stage that ran is there, nested ones counted once.
+    assert {"comb_poses", "ik", "timing", "validate"} <= set(again.profile.ms)
+    # The straight transit crosses the head: the screen refuses it untimed; only the way through
+    # the ready pose is timed and validated.
+    assert again.profile.calls["screen"] == 3 and again.profile.calls["validate"] == 1
+    assert all(ms >= 0 for ms in again.profile.ms.values()) and all(ms >= 0 for ms in again.profile.cpu_ms.values())
+    assert "via ready" in again.profile.summary()
+
+
+def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit():
+    # Without a torso, branch 1 is tried straight (refused: the transit) and then through the ready
+    # pose (ok). A small torso keep-out that the links cross while combing (not on the way there)
+    # fails every trajectory through that branch, so the planner goes on to the next branch.
+    assert plan_stroke(*_front_request(), jm.HOME_Q, SAFETY).profile.attempts[:2] == [
+        "branch 1, straight: head_keep_out+workspace (untimed)", "branch 1, via ready: ok"]
+    body = BodyKeepOut(np.array([0.35, 0.214, 0.289]), 0.02, 0.02)
+    with_body = SafetyLimits(workspace_min=SAFETY.workspace_min, workspace_max=SAFETY.workspace_max, head=SAFETY.head, body=body)
+    plan = plan_stroke(*_front_request(), jm.HOME_Q, with_body)
+    first = [a for a in plan.profile.attempts if a.startswith("branch 1,")]
+    assert len(first) == 1 and "body_keep_out" in first[0] and first[0].endswith("(in the stroke, untimed)")
+    assert plan.ok or plan.profile.calls.get("timing", 0) == 0  # a refused stroke: nothing was timed
+    if plan.ok:
+        assert validate(plan.trajectory.times, plan.trajectory.q, PlannerSettings().tool, with_body, jm.HOME_Q) == []
+    else:
+        assert ViolationKind.BODY_KEEP_OUT in {v.kind for v in plan.violations}
+
+
+def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration():
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+
+    def request(start, end):
+        return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
+
+    cache = ReadyCache()
+    first = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY, ready=cache)
+    assert first.ok and "ready: offered" in first.profile.ik_log  # not reached from HOME: remembered
+    nearby = request((0.5, -0.5, 0.5), (0.7, -0.6, 0.0))
+    second = plan_stroke(*nearby, jm.HOME_Q, SAFETY, ready=cache)
+    assert second.ok and second.profile.ik_log[-1] == "remembered: offered", second.profile.ik_log
+    alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY)
+    assert "remembered" not in " ".join(alone.profile.ik_log)
+    np.testing.assert_allclose(second.ik.q, alone.ik.q, atol=1e-5)  # here the same branch either way
