@@ -46,7 +46,13 @@ def build_parser(argv: list[str]) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser(argv)
+    try:
+        parser = build_parser(argv)
+    except ModuleNotFoundError as exc:  # e.g. a role's image, which holds only its process
+        print(f"hairbot {argv[0]}: this install lacks the Python module {exc.name!r}. The offline commands "
+              "(bench, studies, training) need a checkout with `pip install -e '.[bench]'`; each process "
+              "needs its dependency group (docs/architecture.md)", file=sys.stderr)
+        return 2
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

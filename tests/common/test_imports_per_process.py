@@ -128,6 +128,8 @@ def test_the_arm_group_installs_and_runs_the_driver_without_torch(router_env, tm
     refused = subprocess.run([python, "-m", "tools.cli", "run", "arm_jaco"], env=router_env, cwd=REPO,
                              capture_output=True, text=True, timeout=60)
     assert refused.returncode == 2 and "hairbot[sim]" in refused.stderr, refused.stderr[-2000:]
+    offline = subprocess.run([python, "-m", "tools.cli", "segment", "--help"], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert offline.returncode == 2 and ".[bench]" in offline.stderr, offline.stderr[-2000:]
     pip_install("sim")
     assert not importable("torch")
     _, came_up = run_until_alive("arm_jaco", router_env, [], port, tmp_path / "sim.txt", python=python)
