@@ -7,7 +7,6 @@ and on a busy machine one thread has the steadier latency (two threads wait on e
 every operation when the other core is taken). Speed does not depend on the weights' values:
 without the shipped weights a randomly initialised network is timed, and the refinement alone is
 timed on a synthetic head scene's mask, a realistic workload that a random network's mask is not.
-To be wired as `BENCHES["segmenter"] = ("benchmarks.segmenter", "bench_segmenter")`.
 """
 
 from __future__ import annotations

@@ -22,7 +22,6 @@ import time
 
 import numpy as np
 
-from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco import model as jm
 from common.jaco.inverse_kinematics import solve_path
 from common.jaco.limits import HeadKeepOut, SafetyLimits, workspace_around
@@ -52,7 +51,7 @@ def bench_trajectory(points: int = 100, repeats: int = 20) -> dict:
     T_base_cam = hs.camera_pose("right")
     depth = hs.render_sphere_depth(T_base_cam)
     pixels = hs.project(hs.arc_on_sphere(*RIGHT_SIDE_STROKE, points), T_base_cam)
-    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    plane = hs.sphere_hair_plane(depth)
     settings = PlannerSettings()
     low, high = workspace_around(hs.HEAD_CENTRE_M, 0.4)
     keep_out = HeadKeepOut(hs.HEAD_CENTRE_M, hs.HEAD_RADIUS_M, settings.geometry.comb_depth_m + 0.005)

@@ -13,6 +13,7 @@ import numpy as np
 
 from common.geometry import IMAGE_HEIGHT, IMAGE_WIDTH, KINECT_V1_K, look_at
 from common.geometry import project as project_with_depth
+from common.hair_plane import HairPlane, fit_hair_plane, hair_points
 from sim_world.head import DEFAULT_CENTRE_M
 
 HEAD_CENTRE_M = np.array(DEFAULT_CENTRE_M)  # the shared default scene
@@ -63,3 +64,10 @@ def arc_on_sphere(
     t = np.linspace(0.0, 1.0, n)[:, None]
     dirs = (np.sin((1 - t) * angle) * a + np.sin(t * angle) * b) / np.sin(angle)
     return np.asarray(centre) + radius_m * dirs
+
+
+def sphere_hair_plane(depth_mm: np.ndarray, K: np.ndarray = KINECT_K) -> HairPlane:
+    """The plain least-squares plane through (at most 4000 of) the sphere's depth pixels. The
+    scene has no outliers to reweight, so no IRLS iterations: the plane its figures were made with."""
+    return fit_hair_plane(hair_points(depth_mm > 0, depth_mm, K, 0.001, max_points=4000), iterations=0)
+

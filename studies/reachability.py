@@ -15,7 +15,6 @@ import json
 
 import numpy as np
 
-from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco import model as jm
 from common.jaco.limits import HeadKeepOut, SafetyLimits, workspace_around
 from services.trajectory.stroke_plan import PlannerSettings, plan_stroke
@@ -50,7 +49,7 @@ def reachability(centre: np.ndarray, tool: jm.Tool | None = None) -> dict[str, s
         T_base_cam = hs.camera_pose(label.split()[0], centre)
         depth = hs.render_sphere_depth(T_base_cam, centre=centre)
         pixels = hs.project(hs.arc_on_sphere(start, end, 100, centre=centre), T_base_cam)
-        plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+        plane = hs.sphere_hair_plane(depth)
         plan = plan_stroke(pixels, depth, hs.KINECT_K, T_base_cam, plane, jm.HOME_Q, safety, settings)
         if plan.ok:
             outcome[label] = f"ok {plan.trajectory.duration:.0f} s"

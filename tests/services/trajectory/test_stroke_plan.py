@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from benchmarks.trajectory import RIGHT_SIDE_STROKE
-from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco import model as jm
 from common.jaco.inverse_kinematics import IKFailure
 from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, ViolationKind, validate, workspace_around
@@ -20,7 +19,7 @@ def _request(centre: np.ndarray = hs.HEAD_CENTRE_M):
     T_base_cam = hs.camera_pose("right", centre)
     depth = hs.render_sphere_depth(T_base_cam, centre=centre)
     pixels = hs.project(hs.arc_on_sphere(*RIGHT_SIDE_STROKE, 100, centre=centre), T_base_cam)
-    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    return pixels, depth, hs.KINECT_K, T_base_cam, hs.sphere_hair_plane(depth)
 
 
 SAFETY = SafetyLimits(
@@ -72,7 +71,7 @@ def test_when_the_straight_transit_is_refused_the_arm_goes_through_the_ready_pos
     T_base_cam = hs.camera_pose("front")
     depth = hs.render_sphere_depth(T_base_cam)
     pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
-    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    plane = hs.sphere_hair_plane(depth)
     settings = PlannerSettings()
     plan = plan_stroke(pixels, depth, hs.KINECT_K, T_base_cam, plane, jm.HOME_Q, SAFETY, settings)
     assert plan.ok, [str(v) for v in plan.violations]
@@ -92,7 +91,7 @@ def _front_request():
     T_base_cam = hs.camera_pose("front")
     depth = hs.render_sphere_depth(T_base_cam)
     pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
-    return pixels, depth, hs.KINECT_K, T_base_cam, fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    return pixels, depth, hs.KINECT_K, T_base_cam, hs.sphere_hair_plane(depth)
 
 
 def test_a_shared_ready_cache_gives_the_same_plan_without_searching_again():
@@ -133,7 +132,7 @@ def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit()
 def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration():
     T_base_cam = hs.camera_pose("front")
     depth = hs.render_sphere_depth(T_base_cam)
-    plane = fit_hair_plane(hair_points(depth > 0, depth, hs.KINECT_K, 0.001))
+    plane = hs.sphere_hair_plane(depth)
 
     def request(start, end):
         return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
