@@ -4,7 +4,8 @@ Starts `hairbot up` on the simulated default (the person sways: `sim.motion = 1`
 mask, picks start points at least 20 px inside the hair (`page_driver.hair_points`: rows from top
 to bottom, the middle of each row, then its quarters) and runs each one as `hairbot stroke
 --start X,Y --accept` does (`stroke_client.run_stroke`: path, preview, accept, heartbeats, wait).
-From `arm/state` during each run: the peak force and how far the comb gave way (force yield).
+From `arm/state` during each run: the peak force, the peak from a force trip on, and how far the
+comb gave way (force yield).
 Reports how many strokes ended done, stopped on force, stopped otherwise, or got no path or
 trajectory. `--runs N` strokes (default 6); `--set KEY=VALUE` passes settings to `hairbot up`
 (e.g. `arm_jaco.force_yield=false`, `sim.motion=0`).
@@ -55,11 +56,14 @@ def run_strokes(endpoint: str, runs: int, method: str = "image") -> list[dict]:
             run_stroke(bus, args, report)
             trajectory_id = report.get("trajectory", {}).get("trajectory_id", "")
             mine = [s for s in list(states) if trajectory_id and s.trajectory_id == trajectory_id]
+            trip = next((i for i, s in enumerate(mine) if s.status == "stopping" and "force" in s.stop_reason), None)
             outcome = report["outcome"]
             results.append({
                 "start": [int(x), int(y)], "outcome": outcome["outcome"], "reason": outcome["reason"],
                 "peak_force_n": round(max((s.force_n for s in mine), default=0.0), 2),
                 "max_yield_m": round(max((s.yield_m for s in mine), default=0.0), 4),
+                # From the first force trip on: giving way should keep it under the limit + 1 N.
+                "peak_after_trip_n": None if trip is None else round(max(s.force_n for s in mine[trip:]), 2),
             })
             states.clear()
             time.sleep(0.5)  # the arm publishes its idle state; the sim hair takes the stroke
@@ -76,7 +80,9 @@ def bench_command(args: argparse.Namespace) -> dict:
         time.sleep(WARMUP_S)
         results = run_strokes(sut.endpoint, runs)
     rows = [{"start": f"{r['start'][0]},{r['start'][1]}", "outcome": r["outcome"], "peak_force_n": r["peak_force_n"],
+             "after_trip_n": "" if r["peak_after_trip_n"] is None else r["peak_after_trip_n"],
              "max_yield_mm": round(1000 * r["max_yield_m"], 1), "reason": r["reason"][:90]} for r in results]
+    after_trip = [r["peak_after_trip_n"] for r in results if r["peak_after_trip_n"] is not None]
     ends = collections.Counter("stopped: force" if r["outcome"] == "stopped" and r["reason"].startswith("force")
                                else r["outcome"] for r in results)
     executed = [r["peak_force_n"] for r in results if r["outcome"] in ("done", "stopped")]
@@ -86,6 +92,7 @@ def bench_command(args: argparse.Namespace) -> dict:
              "ends: " + ", ".join(f"{k} {v}" for k, v in sorted(ends.items())),
              f"peak force over executed strokes: median {np.median(executed):.2f} N, max {max(executed):.2f} N" if executed
              else "no stroke executed",
+             f"force trips: {len(after_trip)}" + (f", the largest force after one {max(after_trip):.2f} N" if after_trip else ""),
              f"load average at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs"]
     return {"rows": rows, "notes": notes}
 

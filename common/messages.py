@@ -177,7 +177,7 @@ class Heartbeat(Message):
 class UserSettings(Message):
     """What the user chose for their strokes; takes effect on the next stroke."""
 
-    force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc=f"the arm stops and retracts above this force (hard cap {FORCE_HARD_CAP_N:g} N)")
+    force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc=f"above this force the comb gives way out of the hair and the arm stops (hard cap {FORCE_HARD_CAP_N:g} N)")
     comb_speed_m_s: float = spec(0.05, lo=0.01, hi=0.15, doc="comb speed along the hair")
     method: str = spec("image", choices=METHODS, doc="path method for new start points")
     straightness: float = spec(0.8, lo=0.0, hi=1.0, doc="method straight: 0 follows the flow, 1 is straightest")

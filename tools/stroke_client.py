@@ -36,7 +36,7 @@ from common.messages import (
 
 SOURCE = "hairbot stroke"
 HEARTBEAT_PERIOD_S = 0.1
-STOP_GRACE_S = 30.0  # beyond the trajectory's duration: time for a stop ramp and a retract
+STOP_GRACE_S = 30.0  # beyond the trajectory's duration: time for a stop ramp, or giving way out of the hair
 
 
 def _pixel(text: str) -> tuple[float, float]:

@@ -12,10 +12,12 @@ What it guarantees:
 - a run streams the preview's joint samples, one per cycle, sample 0 first; with force yield on
   (experimental, off by default: `force_yield.py`) the comb gives way along its teeth while the
   force is above half the limit, and comes back to the plan once it has dropped;
-- a stop (any `arm/stop`), a force above the limit, or heartbeat silence starts the stop ramp
-  (`stop_ramp.py`) on the very next command; after a force stop the comb then backs out
-  (`retract.py`). Every stop ends with an ArmEvent "stopped" and its reason, and is logged;
-  completion gives "done". A backend error gives "fault", after which the driver refuses to move.
+- a stop (any `arm/stop`) or heartbeat silence starts the stop ramp (`stop_ramp.py`) on the very
+  next command; a force above the limit, while running or while stopping for any reason, makes the
+  comb give way out of the hair from the very next command (`give_way.py`), following a head that
+  keeps coming, before the arm ramps to rest. Every stop ends with an ArmEvent "stopped" and its
+  reason, and is logged; completion gives "done". A backend error gives "fault", after which the
+  driver refuses to move.
 
 Status: idle -> moving -> (done) idle, or moving -> stopping -> stopped; "stopped" allows a new run.
 The user's force limit and comb speed (`ui/settings`) take effect on the next accepted run.
@@ -46,8 +48,8 @@ from common.messages import (
 )
 from services.arm_jaco.backend import ArmBackend, JointReading
 from services.arm_jaco.force_yield import ForceYield, YieldSettings
+from services.arm_jaco.give_way import GiveWay, GiveWaySettings
 from services.arm_jaco.preview_gate import PreviewGate, Refused
-from services.arm_jaco.retract import plan_retract, retract_direction
 from services.arm_jaco.stop_ramp import stop_ramp
 from services.arm_jaco.trajectory_check import check_trajectory
 from services.arm_jaco.watchdog import HeartbeatWatchdog
@@ -74,8 +76,7 @@ class DriverSettings:
     force_limit_n: float = 5.0  # until the user sets theirs
     heartbeat_timeout_s: float = 0.5
     max_preview_age_s: float = 60.0
-    retract_m: float = 0.05
-    retract_speed_m_s: float = 0.02
+    give_way: GiveWaySettings = field(default_factory=GiveWaySettings)
     force_yield: YieldSettings = field(default_factory=YieldSettings)
     control_rate_hz: float = CONTROL_RATE_HZ
     tool: jm.Tool = field(default_factory=jm.comb_tool)
@@ -104,6 +105,7 @@ class _Run:
     planned_prev: np.ndarray | None = None  # the last planned (unyielded) target
     achieved_m: float = 0.0  # yield achieved over the run (what arm/state reports)
     peak_achieved_m: float = 0.0
+    gave_way_in_vain: bool = False  # a give-way that ended with the force still high: not again
 
 
 class ArmDriver:
@@ -119,7 +121,7 @@ class ArmDriver:
         self._q_cmd, self._v_cmd = self.reading.q.copy(), np.zeros(jm.N_JOINTS)
         self._run: _Run | None = None
         self._queue, self._queued = np.empty((0, jm.N_JOINTS)), 0  # stop targets and how many were played
-        self._retract_pending = False
+        self._give_way: GiveWay | None = None  # giving way out of the hair, while stopping
         self._ending: tuple[str, str] | None = None  # the run ends with this event after this cycle's command
         self._events: list[ArmEvent] = []
         self._stroke: SimStroke | None = None
@@ -178,7 +180,7 @@ class ArmDriver:
         self._waiting = None  # a stop also cancels an accept still waiting for its preview
         why = f"stop from {stop.source or 'an unnamed sender'}" + (f": {stop.reason}" if stop.reason else "")
         if self.status in ("moving", "stopping"):
-            self._begin_stop(why if self.status == "moving" else f"{self.stop_reason}; then {why}", retract=False)
+            self._begin_stop(why if self.status == "moving" else f"{self.stop_reason}; then {why}")
         else:
             self.log.warning("%s (the arm was not moving)", why)
             self._event("", "stopped", f"{why} (the arm was not moving)")
@@ -200,6 +202,8 @@ class ArmDriver:
                 self.reading = self.backend.read()
                 if self.status == "moving":
                     self._watch(now_s)
+                elif self.status == "stopping":
+                    self._watch_stopping()
                 self._command(self._next_target())
                 if self._ending is not None:  # after the last command, so the stroke includes it
                     self._finish(*self._ending)
@@ -213,10 +217,17 @@ class ArmDriver:
         run, force = self._run, self.reading.force_n
         run.force_yield.update(force)
         if force > run.force_limit_n:
-            self._begin_stop(f"force {force:.1f} N over the {run.force_limit_n:.1f} N limit", retract=True)
+            self._begin_give_way(f"force {force:.1f} N over the {run.force_limit_n:.1f} N limit")
         elif self.watchdog.expired(now_s):
             self._begin_stop(f"no heartbeat for {self.watchdog.silence_s(now_s):.2f} s "
-                             f"(limit {self.watchdog.timeout_s:.2f} s)", retract=False)
+                             f"(limit {self.watchdog.timeout_s:.2f} s)")
+
+    def _watch_stopping(self) -> None:
+        """While stopping, a force that rises over the limit (a head moving into the comb) makes
+        the comb give way too, whatever the stop was for."""
+        force = self.reading.force_n
+        if self._give_way is None and not self._run.gave_way_in_vain and force > self._run.force_limit_n:
+            self._begin_give_way(f"{self.stop_reason}; then force {force:.1f} N over the {self._run.force_limit_n:.1f} N limit")
 
     def _next_target(self) -> np.ndarray:
         run = self._run
@@ -229,8 +240,11 @@ class ArmDriver:
                 self._ending = ("done", "")
             return target
         if self.status == "stopping":
-            if self._queued == len(self._queue) and self._retract_pending:
-                self._plan_retract()
+            if self._give_way is not None:
+                target = self._give_way.step(self._q_cmd, self._v_cmd, self.reading.force_n)
+                if target is not None:
+                    return target
+                self._end_give_way()
             if self._queued < len(self._queue):
                 self._queued += 1
                 return self._queue[self._queued - 1]
@@ -281,26 +295,30 @@ class ArmDriver:
         self.backend.command(q, v)
         self._q_cmd, self._v_cmd = np.array(q, dtype=np.float64), v
 
-    def _begin_stop(self, reason: str, retract: bool) -> None:
+    def _begin_stop(self, reason: str) -> None:
         self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
-        self._retract_pending = retract and self.settings.retract_m > 0
+        self._give_way = None
         self.status, self.stop_reason = "stopping", reason
         self.watchdog.disarm()
         self.log.warning("stopping %s: %s", self._run.preview.trajectory_id, reason)
 
-    def _plan_retract(self) -> None:
-        """The ramp is played out and the arm is at rest: plan the way out of the hair."""
-        self._retract_pending = False
+    def _begin_give_way(self, reason: str) -> None:
+        """From this cycle on the comb gives way out of the hair (give_way.py), then ramps to rest."""
         run, s = self._run, self.settings
-        approach = run.preview.comb_poses[0] if len(run.preview.comb_poses) else None
-        comb = jm.forward_kinematics(self._q_cmd, s.tool)[:3, 3]
-        direction = retract_direction(approach, comb, s.safety.head_centre)
-        plan = plan_retract(self._q_cmd, direction, s.retract_m, s.retract_speed_m_s, s.tool, self.limits())
-        if plan.q is None:
-            self.stop_reason += f"; not retracted: {plan.problem}"
-            return
-        self.stop_reason += f"; retracted {plan.distance_m * 100:.1f} cm" + (f" ({plan.problem})" if plan.problem else "")
-        self._queue, self._queued = plan.q[1:], 0
+        self._queue, self._queued = np.empty((0, jm.N_JOINTS)), 0
+        self._give_way = GiveWay(s.give_way, self._q_cmd, s.tool, self.limits(), run.force_limit_n,
+                                 s.safety.head_centre, self.dt)
+        self.status, self.stop_reason = "stopping", reason
+        self.watchdog.disarm()
+        self.log.warning("stopping %s: %s; giving way", run.preview.trajectory_id, reason)
+
+    def _end_give_way(self) -> None:
+        """Given way far enough (or as far as the arm may): ramp to rest from the motion it has."""
+        give_way, self._give_way = self._give_way, None
+        self._run.gave_way_in_vain = bool(give_way.problem)
+        self.stop_reason += f"; gave way {give_way.moved_m(self._q_cmd) * 100:.1f} cm" + (
+            f" ({give_way.problem})" if give_way.problem else "")
+        self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
 
     def _finish(self, event: str, reason: str) -> None:
         run, self._run, self._ending = self._run, None, None

@@ -6,7 +6,7 @@ depth below the measured surface presses on skin. Rather than let the force clim
 limit and abort the stroke, the driver moves the comb back along its teeth (tool -z, out of the
 hair) while the force is above a share of the limit, and lets it return to the planned depth once
 the force has dropped well below that. Only while the stroke runs: once a stop begins, the stop
-ramp and the retract run as planned (yield on top of a stop ramp, tried near a singular pose in
+ramp or giving way runs as planned (yield on top of a stop ramp, tried near a singular pose in
 the swaying-head study, made the force worse: sway_study.py). This is the hybrid position/force
 idea the paper leaves to future work, in its simplest form. Off by default: the study found it
 cuts the typical force but worsens the worst force stop (the arm_jaco README has the figures).

@@ -18,6 +18,7 @@ from services.arm_jaco.arm_driver import (
 )
 from services.arm_jaco.backend import ArmBackend
 from services.arm_jaco.force_yield import YieldSettings
+from services.arm_jaco.give_way import GiveWaySettings
 
 
 @dataclass(kw_only=True)
@@ -25,11 +26,12 @@ class Settings:
     """[arm_jaco]: which arm, and the driver's own limits (the head and workspace are in [safety])."""
 
     backend: str = spec("sim", choices=("sim", "jaco"), doc="sim: the simulated arm in the world of [sim]; jaco: a JACO 2 over USB")
-    force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc="stop and retract above this force until the user sets theirs (ui/settings); 15 N at most")
+    force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc="above this force the comb gives way out of the hair and the arm stops, until the user sets theirs (ui/settings); 15 N at most")
     heartbeat_timeout_s: float = spec(0.5, lo=0.1, hi=0.5, doc="stop when whoever accepted the stroke is silent this long")
     max_preview_age_s: float = spec(60.0, lo=1, hi=600, doc="an accept for an older preview is refused")
-    retract_m: float = spec(0.05, lo=0.0, hi=0.15, doc="how far the comb backs out of the hair after a force stop")
-    retract_speed_m_s: float = spec(0.02, lo=0.005, hi=0.05, doc="comb speed of that retract")
+    give_way_m: float = spec(0.05, lo=0.005, hi=0.15, doc="after a force trip the comb gives way out of the hair at least this far")
+    give_way_max_m: float = spec(0.15, lo=0.005, hi=0.3, doc="and at most this far, following a head that keeps pressing")
+    give_way_speed_m_s: float = spec(0.05, lo=0.01, hi=0.1, doc="the comb's speed out of the hair as it gives way")
     force_yield: bool = spec(False, doc="experimental: above half the force limit the comb gives way out of the hair (force_yield.py); off by default: in sway_study it cut the p90 force but worsened the worst stop")
     force_yield_max_m: float = spec(0.02, lo=0.001, hi=0.03, doc="how far the comb may give way")
     jaco_sdk_path: str = spec("", doc="jaco: path of Kinova.API.USBCommandLayerUbuntu.so (Kinova SDK 5.x)")
@@ -54,7 +56,8 @@ def run(ctx: ServiceContext) -> None:
     driver_settings = DriverSettings(
         safety=ctx.config.section("safety", SafetySettings), force_limit_n=s.force_limit_n,
         heartbeat_timeout_s=s.heartbeat_timeout_s, max_preview_age_s=s.max_preview_age_s,
-        retract_m=s.retract_m, retract_speed_m_s=s.retract_speed_m_s,
+        give_way=GiveWaySettings(distance_m=s.give_way_m, max_distance_m=max(s.give_way_m, s.give_way_max_m),
+                                 speed_m_s=s.give_way_speed_m_s),
         force_yield=YieldSettings(enabled=s.force_yield, max_offset_m=s.force_yield_max_m))
     inbox = ctx.bus.inbox("arm/stop", "arm/trajectory", "arm/decision", "ui/heartbeat", "ui/settings")
     state_out, events_out = ctx.bus.publisher("arm/state"), ctx.bus.publisher("arm/event")

@@ -130,6 +130,32 @@ def test_a_stop_cancels_an_accept_still_waiting_for_its_preview():
     assert h.kinds() == ["stopped"] and np.array_equal(h.states[-1].q, jm.HOME_Q)
 
 
+def test_a_force_that_rises_while_stopping_for_a_stop_makes_the_comb_give_way_too():
+    """A STOP, then the head moves into the comb while the arm slows down: the force over the
+    limit while stopping makes the comb give way out of it, as a force trip while running does."""
+    pressing = {"from": None}
+
+    def contact(T, t):  # 6 N from 0.05 s after the stop until the comb is 2 cm away from there
+        start = pressing["from"]
+        if start is None or t < start[0] + 0.05:
+            return 0.0
+        return 6.0 if np.linalg.norm(T[:3, 3] - start[1]) < 0.02 else 0.0
+
+    h = Harness(contact=contact)
+    preview = slow_move()
+    h.accept(preview)
+    h.run(60, beat_for=preview.trajectory_id)
+    h.driver.stop(Stop(reason="user pressed STOP", source="ui"))
+    pressing["from"] = (1000.0 + h.now, jm.forward_kinematics(h.states[-1].q, TOOL)[:3, 3])
+    h.run(1000, beat_for=preview.trajectory_id, until=lambda c: c.state.status == "stopped")
+    assert stop_cycles(h.states[60].dq, jm.JointLimits().acceleration, DT) > 6, "the force comes during the ramp"
+    assert h.kinds() == ["started", "stopped"]
+    assert re.match(r"stop from ui: user pressed STOP; then force 6\.0 N over the 5\.0 N limit; gave way 5\.\d cm$",
+                    h.events[1].reason), h.events[1].reason
+    moved = jm.forward_kinematics(h.states[-1].q, TOOL)[:3, 3] - pressing["from"][1]
+    assert np.linalg.norm(moved) > 0.045 and np.max(np.abs(h.states[-1].dq)) == 0.0
+
+
 def test_a_second_accept_while_moving_is_refused():
     h = Harness()
     first = slow_move()
@@ -184,7 +210,7 @@ NO_YIELD = YieldSettings(enabled=False)
 NO_SKULL = SafetySettings(skull_keep_out=False)
 
 
-def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world):
+def test_force_over_the_limit_makes_the_comb_give_way_out_of_the_hair_at_once(world):
     # A press 5 mm past the scalp: the skull keep-out refuses that by design, so it is off here.
     h = Harness(contact=WorldContact(world), safety=NO_SKULL, force_yield=NO_YIELD)
     poses = bench_strokes.press_poses(world.head_pose(0.0), world.head, depth_m=0.005)
@@ -198,11 +224,16 @@ def test_force_over_the_limit_stops_and_retracts_the_comb_out_of_the_hair(world)
     assert forces[tripped] > 5.0 and np.all(forces[:tripped] <= 5.0), "it stops on the first reading over 5 N"
     assert h.states[tripped].progress < 1.0, "before the press is over"
     assert h.kinds() == ["started", "stopped"]
-    assert h.events[1].reason.startswith(f"force {forces[tripped]:.1f} N over the 5.0 N limit; retracted 5.0 cm")
-    start = jm.forward_kinematics(h.states[tripped].q, TOOL)[:3, 3]
-    end = jm.forward_kinematics(h.states[-1].q, TOOL)[:3, 3]
-    out = -preview.comb_poses[0][:3, 2]  # against the teeth of the approach
-    assert (end - start) @ out > 0.045, "the comb backed out along the approach"
+    assert re.match(rf"force {forces[tripped]:.1f} N over the 5.0 N limit; gave way 5\.\d cm$", h.events[1].reason), h.events[1].reason
+    start = jm.forward_kinematics(h.states[tripped].q, TOOL)
+    tips = jm.forward_kinematics(np.array([s.q for s in h.states[tripped:]]), TOOL)[:, :3, 3]
+    out = -start[:3, 2]  # back along the teeth, out of the hair
+    along = (tips - start[:3, 3]) @ out
+    assert along[-1] > 0.045, "the comb came out of the hair along its teeth"
+    turn = int(np.argmin(along))
+    assert along[turn] > -0.001 and turn < 15, "within 0.15 s and 1 mm it was on its way out (the joints' accelerations)"
+    assert np.all(np.diff(along[turn:]) >= -1e-6), "and never went back in"
+    assert forces[tripped:].max() < 5.0 + 1.0, "the force falls instead of rising after the trip"
     assert forces[-1] < 0.5 and np.max(np.abs(h.states[-1].dq)) == 0.0
 
 

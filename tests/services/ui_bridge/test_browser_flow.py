@@ -132,7 +132,7 @@ def _preview(page, watch, name, first: int = 0) -> int:
                              "not on the hair")
         tried.append(((x, y), text))
         if text.startswith("Check the preview"):
-            # Enabled once the arm is idle (after a force stop it first retracts).
+            # Enabled once the arm is idle (after a force stop the comb first gives way).
             expect(page.get_by_role("button", name="Accept")).to_be_enabled(timeout=20_000)
             shot(page, f"{name}_preview")
             return i
