@@ -18,7 +18,7 @@ parameters into a URDF for pytorch-kinematics, and the tests check that both agr
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -81,6 +81,21 @@ class JointLimits:
     def bounded(self) -> np.ndarray:
         """(6,) bool: which joints have a finite range (joints 2 and 3 on the JACO)."""
         return np.isfinite(self.lower) & np.isfinite(self.upper)
+
+
+# The arm's own accelerations, as a multiple of the planned ones above. Kinova publishes none; at
+# 3x (1.8 rad/s^2 on joints 1-3, ~1.3 m/s^2 at a 0.7 m lever) the JACO 2 is well within its
+# actuators' torques, but this is an assumption to check on a real arm. Only giving way after a
+# force trip (services/arm_jaco/give_way.py) uses more than the planned accelerations; the
+# simulated arm is given this capability.
+CAPABILITY_ACCELERATION_SCALE = 3.0
+
+
+def arm_capability(planned: JointLimits | None = None) -> JointLimits:
+    """What the arm itself can do: the planned limits' ranges, speeds and jerks, with
+    CAPABILITY_ACCELERATION_SCALE times their accelerations."""
+    planned = planned or JointLimits()
+    return replace(planned, acceleration=planned.acceleration * CAPABILITY_ACCELERATION_SCALE)
 
 
 @dataclass(frozen=True)

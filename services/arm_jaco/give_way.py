@@ -4,10 +4,10 @@ A comb that stands still in the hair of a head moving into it keeps pressing. A 
 0.2 s along the path) followed by a retract planned from rest let the force climb after a 5 N
 trip, to 10.5 N and 21.3 N in strokes on the running system with the simulated head swaying.
 Giving way instead, each control cycle from the trip on sheds the path's motion and builds motion
-out of the hair, as fast as the joints' accelerations allow:
+out of the hair, as fast as the arm can accelerate (`jm.arm_capability`: 3x the planned accelerations):
 
     v_goal = DLS(J) [speed * out, 0]                   out: unit, base frame (out_of_hair)
-    v_next = v + s (v_goal - v)                         s <= 1: no joint changes speed by more than a_j dt
+    v_next = v + s (v_goal - v)                         s <= 1: no joint changes speed by more than A_j dt
     v_next = v_next * min(1, min_j vmax_j / |v_next_j|) and no joint moves faster than its limit
 
 It keeps going while the force is above `release_fraction` of the limit and until the comb is
@@ -89,7 +89,7 @@ class GiveWay:
         twist = np.concatenate([s.speed_m_s * self.direction, np.zeros(3)])
         goal = J.T @ np.linalg.solve(J @ J.T + _DAMPING**2 * np.eye(6), twist)
         change = goal - v
-        reach = joints.acceleration * self.dt
+        reach = jm.arm_capability(joints).acceleration * self.dt
         v_next = v + change * min(1.0, float(np.min(reach / np.maximum(np.abs(change), 1e-12))))
         v_next *= min(1.0, float(np.min(joints.velocity / np.maximum(np.abs(v_next), 1e-12))))
         q_next = q + v_next * self.dt

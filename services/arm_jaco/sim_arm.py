@@ -1,7 +1,8 @@
 """The simulated JACO 2: joint servo at the control rate, force from the simulated world's contact model.
 
 Servo: exact tracking of the commanded joint positions, one control cycle at a time, within the
-arm's velocity and acceleration limits: the velocity that reaches the target in one cycle is
+arm's own velocity and acceleration limits (`jm.arm_capability()`: the planned speeds, 3x the
+planned accelerations): the velocity that reaches the target in one cycle is
 clamped to the velocity limit and to the speed from which the target (moving at the commanded
 velocity) can still be met without overshoot, then to a change of at most acceleration * dt from
 the previous cycle's. A validated trajectory is within those limits, so the arm follows it
@@ -86,7 +87,7 @@ class SimArm(ArmBackend):
         contact: Callable[[np.ndarray, float], float],
         *,
         dt: float,
-        joints: jm.JointLimits | None = None,
+        joints: jm.JointLimits | None = None,  # the arm's own limits (default: jm.arm_capability())
         tool: jm.Tool | None = None,
         q0: np.ndarray = jm.HOME_Q,
         clock: Callable[[], float] = time.time,
@@ -96,7 +97,7 @@ class SimArm(ArmBackend):
         """contact(T_base_comb, t_s) -> N; clock: the world's time in s; on_stroke: called with each
         executed stroke (`WorldContact.comb`); max_stroke_s: the longest run recorded."""
         self.contact, self.dt, self.clock, self.on_stroke = contact, dt, clock, on_stroke
-        self.joints = joints or jm.JointLimits()
+        self.joints = joints or jm.arm_capability()
         self.tool = tool or jm.comb_tool()
         self._q = np.array(q0, dtype=np.float64)
         self._v = np.zeros(jm.N_JOINTS)

@@ -261,8 +261,8 @@ def test_the_comb_gives_way_instead_of_pressing_on_past_half_the_limit(world):
 
 
 # Stand-ins for a Jacobian that misleads the yield (as near a singular pose): one joint's column
-# negated. Without the guard, wrist joint 6's turns the comb by ~2.5 deg and joint 5's pushes it
-# ~6 mm across its teeth's line during the press below.
+# negated. Without the guard, wrist joint 6's turns the comb by ~2.3 deg and joint 5's pushes it
+# ~2.7 mm across its teeth's line during the press below (on the arm's own accelerations).
 MISLEADING = {"turns": np.array([1, 1, 1, 1, 1, -1.0]), "pushes sideways": np.array([1, 1, 1, 1, -1.0, 1])}
 
 
@@ -300,8 +300,8 @@ def test_a_yield_that_would_turn_the_comb_or_push_it_sideways_is_dropped(world, 
     assert max(s.yield_m for s in h.states) > 0.002, "the comb did give way"
     if guard:
         assert turn <= np.radians(1.0) + 1e-9 and sideways <= 0.002 + 1e-9, (np.degrees(turn), sideways)
-    else:  # the stand-in misleads: what held the comb above is the guard
-        assert turn > np.radians(2.0) or sideways > 0.004, (np.degrees(turn), sideways)
+    else:  # the stand-in misleads past the guard's own bounds: what held the comb above is the guard
+        assert turn > np.radians(1.5) or sideways > 0.0025, (np.degrees(turn), sideways)
 
 
 def test_a_press_deeper_than_the_comb_can_give_way_still_stops_on_force(world):

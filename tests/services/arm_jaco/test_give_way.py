@@ -42,14 +42,14 @@ def run(give_way: GiveWay, q, v, force, cycles=1000):
     return np.array(qs), np.array(vs)
 
 
-def test_it_backs_out_within_the_joint_limits_and_ends_once_far_enough_with_the_force_gone():
+def test_it_backs_out_within_the_arms_limits_and_ends_once_far_enough_with_the_force_gone():
     q0 = jm.HOME_Q
     settings = GiveWaySettings(distance_m=0.03, max_distance_m=0.1, speed_m_s=0.05)
     give_way = GiveWay(settings, q0, TOOL, LIMITS, 5.0, HEAD, DT)
     qs, vs = run(give_way, q0, np.zeros(6), lambda k, q: 6.0 if k < 20 else 0.5)
     joints = LIMITS.joints
     assert np.all(np.abs(vs) <= joints.velocity + 1e-9)
-    assert np.all(np.abs(np.diff(vs, axis=0)) <= joints.acceleration * DT + 1e-9)
+    assert np.all(np.abs(np.diff(vs, axis=0)) <= jm.arm_capability(joints).acceleration * DT + 1e-9)
     moved = [give_way.moved_m(q) for q in qs]
     assert np.all(np.diff(moved) >= -1e-9) and 0.03 <= moved[-1] < 0.035
     assert give_way.done and give_way.problem == ""
@@ -66,11 +66,11 @@ def test_a_force_that_stays_high_is_followed_out_to_the_maximum_and_said():
     assert give_way.problem == "the force stayed over 1.5 N all the way"
 
 
-def test_motion_along_the_path_is_shed_at_the_joints_acceleration_limits():
+def test_motion_along_the_path_is_shed_within_the_arms_accelerations():
     v_path = np.array([0.2, 0.0, 0.0, 0.0, 0.0, 0.0])
     give_way = GiveWay(GiveWaySettings(), jm.HOME_Q, TOOL, LIMITS, 5.0, HEAD, DT)
     _, vs = run(give_way, jm.HOME_Q, v_path, lambda k, q: 6.0, cycles=100)
-    assert np.all(np.abs(np.diff(vs, axis=0)) <= LIMITS.joints.acceleration * DT + 1e-9)
+    assert np.all(np.abs(np.diff(vs, axis=0)) <= jm.arm_capability(LIMITS.joints).acceleration * DT + 1e-9)
     assert abs(vs[-1][0]) < 0.05, "joint 1's path motion is gone after a second"
 
 

@@ -10,7 +10,7 @@ from services.arm_jaco.sim_arm import SimArm, WorldContact
 
 from .conftest import TOOL, slow_move
 
-JOINTS = jm.JointLimits()
+JOINTS = jm.arm_capability()  # what the simulated arm itself can do
 
 
 def test_a_validated_trajectory_is_followed_exactly_and_recorded():
