@@ -10,6 +10,7 @@ import pytest
 from benchmarks.system import listen
 from common.bus import open_bus
 from tests.common.samples import samples
+from tests.conftest import REPO
 
 AGE_MS = 40.0  # how old the frame is when its mask is published
 
@@ -48,3 +49,9 @@ def test_the_machine_speed_probe_times_its_loop():
 
     short, long = machine_speed_ms(200_000, repeats=3), machine_speed_ms(800_000, repeats=3)
     assert 0 < short < long and 2.0 < long / short < 8.0, (short, long)  # four times the steps, about four times the time
+
+
+def test_the_page_driver_starts_the_system_from_this_checkout():
+    from benchmarks.page_driver import REPO as DRIVER_REPO
+
+    assert DRIVER_REPO == REPO and (DRIVER_REPO / "pyproject.toml").is_file()
