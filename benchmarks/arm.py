@@ -5,8 +5,9 @@ meets the scalp where planned) as processes, and from this process measures, by 
 (one machine, one clock):
 - stop: `arm/stop` sent -> the first `arm/state` with status "stopping" (reaction) and the first
   with zero joint velocity (at rest), during a slow joint move at the comb speed limit;
-- force limit: the first `arm/state` reporting a force over the 5 N limit -> at rest, while the
-  comb is pressed into the simulated head (`bench_strokes.press`, force yield off), with the peak force reached;
+- force limit: the first `arm/state` reporting a force over the 5 N limit -> the first back under
+  it, as the comb gives way, while it is pressed into the simulated head (`bench_strokes.press`,
+  force yield off), with the peak force from the trip until the arm is at rest;
 - watchdog: the last `ui/heartbeat` sent -> the first `arm/state` with status "stopping"
   (0.5 s of silence is the rule; the rest is the driver's reaction).
 Each as p50 / p95 over `2 x --seconds` runs (10 by default).
@@ -148,9 +149,10 @@ def _force_run(bus: Bus, rec: _Recorder, poses: np.ndarray, limit_n: float) -> t
     if end.event != "stopped" or not end.reason.startswith("force"):
         return None
     over = rec.first_state(lambda s: s.force_n > limit_n, t0, "force over the limit")
-    still = rec.first_state(lambda s: not np.any(s.dq), over.stamp_ns, "state at rest")
+    under = rec.first_state(lambda s: s.force_n <= limit_n, over.stamp_ns, "force back under the limit")
+    still = rec.first_state(lambda s: not np.any(s.dq) and s.status != "moving", over.stamp_ns, "state at rest")
     peak = max(s.force_n for s in list(rec.states) if over.stamp_ns <= s.stamp_ns <= still.stamp_ns)
-    return (still.stamp_ns - over.stamp_ns) / 1e6, peak
+    return (under.stamp_ns - over.stamp_ns) / 1e6, peak
 
 
 def _row(measure: str, values: list[float], unit: str = "ms") -> dict:
@@ -187,8 +189,8 @@ def bench_command(args: argparse.Namespace) -> dict:
             _row("stop: arm/stop sent -> zero velocity", [s[1] for s in stops]),
             _row("watchdog: last heartbeat -> status stopping", watchdog)]
     if tripped:
-        rows += [_row("force: first reading over 5 N -> zero velocity", [f[0] for f in tripped]),
-                 _row("force: peak during that stop", [f[1] for f in tripped], unit="N")]
+        rows += [_row("force: first reading over 5 N -> back under 5 N (giving way)", [f[0] for f in tripped]),
+                 _row("force: peak from the trip until at rest", [f[1] for f in tripped], unit="N")]
     notes = [(f"joint speed when stopped: {np.median([s[2] for s in stops]):.3f} rad/s median (a joint move at the 0.05 m/s "
               "comb limit); the ramp to rest takes |v| / 0.6 rad/s^2 on joints 1-3"),
              "stamps: the sender's message stamp to the stamp of arm_jaco's arm/state (publish time); 100 Hz control loop",
