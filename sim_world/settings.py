@@ -25,6 +25,8 @@ class SimSettings:
     head_x_m: float = spec(DEFAULT_CENTRE_M[0], lo=-1.5, hi=1.5, doc="head centre in the robot base frame")
     head_y_m: float = spec(DEFAULT_CENTRE_M[1], lo=-1.5, hi=1.5)
     head_z_m: float = spec(DEFAULT_CENTRE_M[2], lo=-1.0, hi=2.0)
+    camera_follows_head: bool = spec(True, doc="false: the Kinect stays where it films a person at the default "
+                                     "position (a mounted camera) while head_x/y/z_m move the person")
 
 
 def build_world(s: SimSettings):
@@ -37,4 +39,6 @@ def build_world(s: SimSettings):
         style = HairStyle.parse(s.style, color=s.color)
     except ValueError as exc:
         raise ConfigError(f"[sim] style/color: {exc}") from None
-    return World(style, seed=s.seed, head=HeadParams(centre_m=(s.head_x_m, s.head_y_m, s.head_z_m)), motion=s.motion)
+    around = None if s.camera_follows_head else HeadParams().pose()
+    return World(style, seed=s.seed, head=HeadParams(centre_m=(s.head_x_m, s.head_y_m, s.head_z_m)), motion=s.motion,
+                 cameras_around=around)

@@ -46,12 +46,16 @@ class World:
         randomize: str = "mild",
         motion: float = 1.0,
         view_jitter: bool = False,
+        cameras_around: np.ndarray | None = None,
     ) -> None:
         """motion: scale of the person's sway (0 = still); view_jitter: move each view's camera
-        by a seeded random offset (for datasets)."""
+        by a seeded random offset (for datasets); cameras_around: the pose (4x4, base frame) the
+        views' cameras are placed around, as a mounted Kinect is (default: the head's own rest pose,
+        so the cameras follow a person placed elsewhere)."""
         self.style, self.seed, self.randomize, self.view_jitter = style, seed, randomize, view_jitter
         self.head = Head(head or HeadParams())
         self.T_base_head_rest = self.head.T_base_head
+        self.T_base_views = self.T_base_head_rest if cameras_around is None else np.asarray(cameras_around, dtype=np.float64)
         self.strands = grow_strands(self.head, style, self._rng("hair"))
         self.appearance = Appearance.sample(self._rng("appearance"), randomize)
         self.motion = HeadMotion.sample(self._rng("motion"), motion)
@@ -76,11 +80,11 @@ class World:
     def camera(self, view: str) -> Camera:
         """The Kinect for a named view (camera.py), jittered per seed if view_jitter."""
         if not self.view_jitter:
-            return view_camera(view, self.T_base_head_rest)
+            return view_camera(view, self.T_base_views)
         rng = self._rng("camera", _view_id(view))
         return view_camera(
             view,
-            self.T_base_head_rest,
+            self.T_base_views,
             distance_m=float(rng.uniform(0.65, 1.05)),
             elevation_m=float(rng.uniform(-0.02, 0.25)),
             azimuth_jitter_rad=float(rng.normal(0, 0.2)),

@@ -55,3 +55,22 @@ def test_hair_grows_above_the_hairline_not_on_the_face():
     forehead_low = head.project_to_surface(np.array([[0.12, 0.0, 0.0]]))
     crown = head.project_to_surface(np.array([[0.0, 0.0, 0.2]]))
     assert head.above_hairline_m(forehead_low)[0] < 0 < head.above_hairline_m(crown)[0]
+
+
+def test_a_mounted_camera_stays_put_while_the_person_moves():
+    """[sim] camera_follows_head = false: the views are placed around the default head pose, so a
+    person sitting 6 cm to the side is seen 6 cm to the side (the default moves the camera along)."""
+    from sim_world.settings import SimSettings, build_world
+
+    base = SimSettings(motion=0.0, view="front")
+    moved = {"head_y_m": base.head_y_m + 0.06}
+    still = build_world(base)
+    follows = build_world(SimSettings(**{**base.__dict__, **moved}))
+    mounted = build_world(SimSettings(**{**base.__dict__, **moved, "camera_follows_head": False}))
+    T = still.camera("front").T_base_cam
+    assert np.allclose(mounted.camera("front").T_base_cam, T)
+    assert np.allclose(follows.camera("front").T_base_cam[:3, 3] - T[:3, 3], [0.0, 0.06, 0.0])
+    column = [np.nonzero(w.render("front", 0.0).hair_mask)[1].mean() for w in (still, follows, mounted)]
+    assert abs(column[1] - column[0]) < 2.0, "a following camera sees the person where it was"
+    # The front camera looks along -x, so base +y is image right: ~525 px * 0.06 m / 0.8 m = 39 px.
+    assert 30.0 < column[2] - column[0] < 50.0, column
