@@ -1,0 +1,127 @@
+"""Head tracking: how the head has moved since a reference frame, from the hair the camera sees.
+
+A model fitted to the hair alone misplaces the head by 15-40 mm (`studies/head_sphere_study.py`):
+the hair layer's thickness is unknown. The camera is mounted, though, so the head's motion can be
+measured instead, by registering each frame's hair to the hair of a reference frame taken where
+the head's position is known (where the arm was set up). The registration is projective ICP
+(as KinectFusion's): current hair points, moved by the estimate, are projected into the reference
+depth image, matched to the reference's surface there, and the motion minimising the
+point-to-plane distances (Tukey-weighted) is solved for, a few times. The centroid shift of the
+hair starts it, so motions of 10 cm and more are found.
+
+Frames: camera frame, OpenCV axes, metres. `HeadMotion.T_cam` maps reference points of the head to
+where they are now (camera frame); `in_base` gives the same in the base frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from common.geometry import back_project
+from common.hair_plane import MAD_TO_SIGMA, TUKEY_C, hair_points
+
+MAX_POINTS = 600
+# Correspondences farther apart than this are dropped, and the iterations at each: coarse, then
+# finer. Started from a previous frame's motion (a few mm away at 30 Hz), only the last level runs.
+LEVELS = ((0.03, 3), (0.015, 3), (0.008, 4))
+MIN_MATCHES = 100
+CONVERGED_M = 1e-4  # a last step this small (at the finest matching distance) ends the iterations
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The reference frame's surface: vertices and normals per pixel (H, W, 3), camera frame, NaN
+    where there is no depth or no hair, and the hair's centroid (3,)."""
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    centroid: np.ndarray
+    K: np.ndarray
+
+    @classmethod
+    def from_frame(cls, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray) -> Reference:
+        h, w = depth_mm.shape
+        xs, ys = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        z = np.where((depth_mm > 0) & hair, depth_mm * 0.001, np.nan)
+        vertices = back_project(np.stack([xs, ys], axis=-1), z, K)
+        # Normals from the neighbours right and below (NaN where either is missing), toward the camera.
+        normals = np.full_like(vertices, np.nan)
+        du, dv = vertices[:-1, 1:] - vertices[:-1, :-1], vertices[1:, :-1] - vertices[:-1, :-1]
+        n = np.cross(du, dv)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        n *= -np.sign(np.sum(n * vertices[:-1, :-1], axis=-1, keepdims=True))
+        normals[:-1, :-1] = n
+        centroid = np.nanmean(vertices[np.isfinite(vertices[..., 2])], axis=0)
+        return cls(vertices, normals, centroid, np.asarray(K, dtype=np.float64))
+
+
+@dataclass(frozen=True)
+class HeadMotion:
+    """T_cam (4, 4): the head's motion from the reference, camera frame. matched: points matched
+    in the last iteration; rms_m: their weighted point-to-plane RMS; ok: enough matches."""
+
+    T_cam: np.ndarray
+    matched: int
+    rms_m: float
+    ok: bool
+
+    def in_base(self, T_base_cam: np.ndarray) -> np.ndarray:
+        """The same motion in the base frame (4, 4)."""
+        return T_base_cam @ self.T_cam @ np.linalg.inv(T_base_cam)
+
+
+def _step(points: np.ndarray, targets: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, float]:
+    """The small rigid motion (4, 4) taking `points` toward the planes (targets, normals), Tukey
+    weighted, and the weighted RMS of the distances before it."""
+    r = np.sum((points - targets) * normals, axis=1)
+    scale = max(MAD_TO_SIGMA * float(np.median(np.abs(r))), 5e-4)
+    u = r / (TUKEY_C * scale)
+    w = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+    px, py, pz = points.T
+    nx, ny, nz = normals.T
+    A = np.column_stack([py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx, nx, ny, nz])
+    Aw = A * w[:, None]
+    x = np.linalg.solve(Aw.T @ A + 1e-9 * np.eye(6), -(Aw.T @ r))
+    wx, wy, wz = x[:3]
+    T = np.eye(4)
+    T[:3, :3] = np.array([[1.0, -wz, wy], [wz, 1.0, -wx], [-wy, wx, 1.0]])
+    U, _, Vt = np.linalg.svd(T[:3, :3])  # back onto a rotation
+    T[:3, :3] = U @ Vt
+    T[:3, 3] = x[3:]
+    return T, float(np.sqrt(np.sum(w * r * r) / max(np.sum(w), 1e-12)))
+
+
+def track(reference: Reference, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray,
+          start: np.ndarray | None = None) -> HeadMotion:
+    """The head's motion from `reference` to this frame (depth uint16 mm, hair mask bool), from
+    `start` (4, 4, camera frame: the last frame's motion; default: the hair centroid's shift)."""
+    points = hair_points(hair, depth_mm, K, 0.001, max_points=MAX_POINTS)
+    if len(points) < MIN_MATCHES:
+        return HeadMotion(np.eye(4), 0, float("nan"), False)
+    # The estimate is the head's motion M; registering maps current points back by M^-1.
+    levels = LEVELS[-1:] if start is not None else LEVELS
+    if start is None:
+        start = np.eye(4)
+        start[:3, 3] = points.mean(axis=0) - reference.centroid
+    back = np.linalg.inv(start)
+    schedule = [near for near, count in levels for _ in range(count)]
+    h, w = reference.vertices.shape[:2]
+    matched, rms = 0, float("nan")
+    for k, near in enumerate(schedule):
+        moved = points @ back[:3, :3].T + back[:3, 3]
+        uv = moved[:, :2] / moved[:, 2:3] * [reference.K[0, 0], reference.K[1, 1]] + [reference.K[0, 2], reference.K[1, 2]]
+        u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
+        inside = np.flatnonzero((u >= 0) & (u < w) & (v >= 0) & (v < h) & (moved[:, 2] > 0))
+        targets, normals = reference.vertices[v[inside], u[inside]], reference.normals[v[inside], u[inside]]
+        gap = moved[inside] - targets
+        good = np.isfinite(normals[:, 0]) & (np.einsum("ij,ij->i", gap, gap) < near * near)
+        matched = int(good.sum())
+        if matched < MIN_MATCHES:
+            break
+        step, rms = _step(moved[inside][good], targets[good], normals[good])
+        back = step @ back
+        if near == LEVELS[-1][0] and np.linalg.norm(step[:3, 3]) < CONVERGED_M:
+            break
+    return HeadMotion(np.linalg.inv(back), matched, rms, matched >= MIN_MATCHES)
