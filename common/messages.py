@@ -68,6 +68,19 @@ class HairMask(FromFrame):
 
 
 @dataclass(kw_only=True)
+class HeadEstimate(FromFrame):
+    """Where the head is in a frame: its position in the head reference frame (`hairbot
+    head-reference`), moved by the motion the hair shows since then."""
+
+    ok: bool = spec(doc="false: no estimate from this frame; `reason` says why")
+    centre_m: np.ndarray = spec(dtype="float64", shape=(3,), doc="head centre, base frame, m")
+    motion: np.ndarray = spec(dtype="float64", shape=(4, 4), doc="the head's rigid motion since the reference frame, base frame")
+    matched: int = spec(0, lo=0, hi=1_000_000, doc="hair points matched to the reference")
+    rms_m: float = spec(0.0, lo=0.0, hi=1.0, doc="their point-to-plane RMS, m")
+    reason: str = spec("", max_len=300)
+
+
+@dataclass(kw_only=True)
 class PathRequest(Message):
     """A start point picked by the user (a click on the camera view) and how to plan from it."""
 

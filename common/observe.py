@@ -72,6 +72,10 @@ class Visualizer:
             rr.log(f"{topic}/depth", rr.DepthImage(msg.depth, meter=1.0 / msg.depth_scale))
         elif isinstance(msg, m.HairMask) and self._image_due(topic, stamp):
             rr.log(topic, rr.SegmentationImage(msg.mask))
+        elif isinstance(msg, m.HeadEstimate) and msg.ok:
+            # The head as a sphere of an adult head's size at the estimated centre, base frame.
+            rr.log(topic, rr.Ellipsoids3D(centers=[msg.centre_m], half_sizes=[[0.09, 0.09, 0.09]], colors=[(80, 200, 120)]))
+            rr.log(f"{topic}/matched", rr.Scalars(float(msg.matched)))
         elif isinstance(msg, m.PathCandidate) and msg.ok:
             rr.log(topic, rr.LineStrips2D([msg.points], colors=[(255, 140, 0)]))
         elif isinstance(msg, m.TrajectoryPreview) and msg.ok:

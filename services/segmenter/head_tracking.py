@@ -125,3 +125,72 @@ def track(reference: Reference, depth_mm: np.ndarray, hair: np.ndarray, K: np.nd
         if near == LEVELS[-1][0] and np.linalg.norm(step[:3, 3]) < CONVERGED_M:
             break
     return HeadMotion(np.linalg.inv(back), matched, rms, matched >= MIN_MATCHES)
+
+
+@dataclass(frozen=True)
+class HeadReference:
+    """The reference frame a head estimate counts from: its depth (uint16 mm) and hair mask, the
+    camera (K, T_base_cam) and where the head centre was then (base frame, m). Saved by
+    `hairbot head-reference` as an .npz file."""
+
+    depth_mm: np.ndarray
+    hair: np.ndarray
+    K: np.ndarray
+    T_base_cam: np.ndarray
+    head_centre_m: np.ndarray
+
+    def save(self, path) -> None:
+        np.savez_compressed(path, depth_mm=self.depth_mm, hair=self.hair, K=self.K, T_base_cam=self.T_base_cam,
+                            head_centre_m=self.head_centre_m)
+
+    @classmethod
+    def load(cls, path) -> HeadReference:
+        with np.load(path) as data:
+            missing = {"depth_mm", "hair", "K", "T_base_cam", "head_centre_m"} - set(data.files)
+            if missing:
+                raise ValueError(f"{path}: not a head reference (missing {', '.join(sorted(missing))}); "
+                                 "make one with `hairbot head-reference`")
+            return cls(data["depth_mm"].astype(np.uint16), data["hair"].astype(bool), data["K"].astype(np.float64),
+                       data["T_base_cam"].astype(np.float64), data["head_centre_m"].astype(np.float64).reshape(3))
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One frame's head estimate: ok, centre (3,) and motion (4, 4) in the base frame, matched
+    points, RMS (m), and why not when not ok."""
+
+    ok: bool
+    centre_m: np.ndarray
+    motion: np.ndarray
+    matched: int
+    rms_m: float
+    reason: str = ""
+
+
+CAMERA_MOVED_M = 0.005  # a camera this far from where the reference was taken: its motion is not the head's
+
+
+class HeadTracker:
+    """Frame by frame: each starts from the last frame's motion, or from the hair's centroid after
+    a frame that was not tracked."""
+
+    def __init__(self, reference: HeadReference) -> None:
+        self.reference = reference
+        self._surface = Reference.from_frame(reference.depth_mm, reference.hair, reference.K)
+        self._last: np.ndarray | None = None
+
+    def update(self, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray) -> Estimate:
+        ref = self.reference
+        if (np.linalg.norm(np.asarray(T_base_cam)[:3, 3] - ref.T_base_cam[:3, 3]) > CAMERA_MOVED_M
+                or depth_mm.shape != ref.depth_mm.shape or not np.allclose(K, ref.K, atol=0.5)):
+            self._last = None
+            return Estimate(False, ref.head_centre_m.copy(), np.eye(4), 0, 0.0,
+                            "the camera is not where the head reference was taken: make a new one (`hairbot head-reference`)")
+        motion = track(self._surface, depth_mm, hair, K, start=self._last)
+        if not motion.ok:
+            self._last = None
+            return Estimate(False, ref.head_centre_m.copy(), np.eye(4), motion.matched, 0.0,
+                            f"too little hair matched the reference ({motion.matched} points)")
+        self._last = motion.T_cam
+        M = motion.in_base(ref.T_base_cam)
+        return Estimate(True, M[:3, :3] @ ref.head_centre_m + M[:3, 3], M, motion.matched, motion.rms_m)

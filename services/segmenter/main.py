@@ -1,4 +1,5 @@
-"""segmenter: finds the hair in each camera frame and publishes hair/mask with the hair plane."""
+"""segmenter: finds the hair in each camera frame and publishes hair/mask with the hair plane, and
+head/estimate when it has a head reference."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import ConfigError
-from common.messages import HairMask
+from common.messages import HairMask, HeadEstimate
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.segmenter.guided_upsampling import UPSAMPLINGS
@@ -28,6 +29,19 @@ class Settings:
     max_hz: float = spec(30.0, lo=0.5, hi=120, doc="at most this many masks per second")
     box_margin: float = spec(BOX_MARGIN, lo=0.0, hi=2.0,
                              doc="margin of the box the network sees, x the hair's size (weights trained on boxes; about 0.6 x their --roi-margin)")
+    head_reference: str = spec("", doc="a head reference file (`hairbot head-reference`): head/estimate is published from it; empty: none")
+
+
+def open_head_tracker(path: str):
+    """The head tracker of a reference file, or None without one."""
+    if not path:
+        return None
+    from services.segmenter.head_tracking import HeadReference, HeadTracker
+
+    try:
+        return HeadTracker(HeadReference.load(path))
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"[segmenter] head_reference {path!r}: {exc}") from None
 
 
 def run(ctx: ServiceContext) -> None:
@@ -48,8 +62,10 @@ def run(ctx: ServiceContext) -> None:
                                            box_margin=s.box_margin)
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
+    tracker = open_head_tracker(s.head_reference)
     inbox = ctx.bus.inbox("camera/rgbd")
     out = ctx.bus.publisher("hair/mask")
+    heads = ctx.bus.publisher("head/estimate") if tracker is not None else None
     min_gap = 1.0 / s.max_hz
     last = 0.0
     while ctx.running():
@@ -68,3 +84,8 @@ def run(ctx: ServiceContext) -> None:
             plane_normal=plane.normal if plane is not None else np.array([0.0, 0.0, -1.0]),
             infer_ms=result.timing.network_ms, refine_ms=result.timing.refine_ms + result.timing.plane_ms,
         ))
+        if tracker is not None:  # after the mask: its latency is what the planner waits on
+            depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
+            head = tracker.update(depth_mm, result.mask, frame.K, frame.T_base_cam)
+            heads.put(HeadEstimate(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, ok=head.ok, centre_m=head.centre_m,
+                                   motion=head.motion, matched=head.matched, rms_m=min(head.rms_m, 1.0), reason=head.reason))

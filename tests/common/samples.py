@@ -29,6 +29,8 @@ def samples() -> dict[str, m.Message]:
         "hair/mask": m.HairMask(**frame, mask=mask, probability=(mask * 230).astype(np.uint8), plane_ok=True,
                                 plane_point=np.array([0.0, -0.05, 0.8]), plane_normal=np.array([0.0, 0.0, -1.0]),
                                 infer_ms=12.5, refine_ms=2.0),
+        "head/estimate": m.HeadEstimate(**frame, ok=True, centre_m=np.array([0.42, 0.05, 0.55]), motion=_pose(0.02),
+                                        matched=540, rms_m=0.002),
         "path/request": m.PathRequest(request_id="r1", x=320.0, y=100.5, method="straight", flip=True, straightness=0.4),
         "path/candidate": m.PathCandidate(**frame, request_id="r1", path_id="p1", ok=True, method="image",
                                           params={"step_px": 6.0}, points=rng.uniform(0, 400, (17, 2)).astype(np.float32),

@@ -24,3 +24,23 @@ def test_rerun_save_records_camera_entities(up_env, tmp_path):
     stats = subprocess.run(["rerun", "rrd", "stats", str(rrd)], capture_output=True, text=True, timeout=60)
     for entity in ("/camera/rgbd", "/camera/rgbd/rgb", "/camera/rgbd/depth"):
         assert f"{entity}:" in stats.stdout, stats.stdout + stats.stderr
+
+
+def test_every_sample_message_is_logged_to_a_recording_file(tmp_path):
+    """The visualizer turns each topic's sample message (the head estimate's sphere too) into
+    rerun archetypes; the saved file holds the head's entity."""
+    import rerun as rr
+
+    from common.observe import Visualizer
+    from tests.common.samples import samples
+
+    rrd = tmp_path / "samples.rrd"
+    rr.init("hairbot-test", spawn=False)
+    rr.save(str(rrd))
+    visualizer = Visualizer(max_image_hz=1000.0)
+    for topic, message in samples().items():
+        visualizer.log(topic, message)
+    rr.disconnect()
+    stats = subprocess.run(["rerun", "rrd", "stats", str(rrd)], capture_output=True, text=True, timeout=60)
+    for entity in ("/head/estimate", "/arm/state/force_n", "/hair/mask"):
+        assert f"{entity}:" in stats.stdout, stats.stdout + stats.stderr
