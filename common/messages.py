@@ -125,6 +125,8 @@ class TrajectoryPreview(FromFrame):
     peak_joint_speed: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad/s")
     peak_comb_speed: float = spec(lo=0, hi=10, doc="m/s")
     expected_force_n: float = spec(0.0, lo=0, hi=1000, doc="estimated peak force on the comb; 0 = not estimated")
+    head_centre_m: np.ndarray = spec(lambda: np.zeros(3), dtype="float64", shape=(3,),
+                                     doc="the head centre the stroke was planned around, base frame, m")
     unreachable: list[str] = spec(list, doc="one line per path point that failed IK: 'index: reason'")
 
 

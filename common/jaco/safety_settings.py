@@ -19,6 +19,7 @@ import numpy as np
 
 from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
 from common.jaco.speed_zone import SpeedZone
+from common.messages import HeadEstimate
 from common.wire import spec
 
 DEFAULT_HEAD_CENTRE_M = (0.40, 0.05, 0.55)  # base frame, metres
@@ -41,18 +42,45 @@ class SafetySettings:
                                     "the comb speed applies within slow_within_m of the head sphere")
     slow_within_m: float = spec(0.06, lo=0.0, hi=0.5, doc="how far from the head sphere the comb speed applies "
                                 "(then the limit rises over 0.1 m to transit_speed_m_s)")
+    follow_head: bool = spec(False, doc="plan and check against the head the camera sees (head/estimate: needs "
+                             "[segmenter] head_reference); head_x/y/z_m then bound it")
+    head_bounds_m: float = spec(0.10, lo=0.0, hi=0.3, doc="follow_head: the estimate must be this near head_x/y/z_m")
+    head_moved_m: float = spec(0.03, lo=0.005, hi=0.1, doc="follow_head: a head this far from where a stroke was "
+                               "planned stops it (the comb gives way)")
+    head_estimate_max_age_s: float = spec(0.5, lo=0.05, hi=5.0, doc="follow_head: an older estimate is none")
 
     @property
     def head_centre(self) -> np.ndarray:
         return np.array([self.head_x_m, self.head_y_m, self.head_z_m])
 
-    def limits(self, comb_speed_m_s: float) -> SafetyLimits:
-        low, high = workspace_around(self.head_centre, self.workspace_half_extent_m)
+    def limits(self, comb_speed_m_s: float, head_centre: np.ndarray | None = None) -> SafetyLimits:
+        """The limits with the head (and the person's keep-outs under it) at `head_centre`, base
+        frame (default: the configured head_x/y/z_m)."""
+        centre = self.head_centre if head_centre is None else np.asarray(head_centre, dtype=np.float64).reshape(3)
+        low, high = workspace_around(centre, self.workspace_half_extent_m)
         # The comb may enter the sphere by its depth plus 5 mm: a single hair plane puts the teeth
         # up to ~0.3 mm deeper than planned on a curved head (KINEMATICS.md).
-        keep_out = HeadKeepOut(self.head_centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))
-        body = BodyKeepOut.below_head(self.head_centre) if self.body_keep_out else None
-        skull = SkullKeepOut.of_head(self.head_centre) if self.skull_keep_out else None
-        zone = SpeedZone(self.head_centre, self.head_radius_m, self.transit_speed_m_s, self.slow_within_m)
+        keep_out = HeadKeepOut(centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))
+        body = BodyKeepOut.below_head(centre) if self.body_keep_out else None
+        skull = SkullKeepOut.of_head(centre) if self.skull_keep_out else None
+        zone = SpeedZone(centre, self.head_radius_m, self.transit_speed_m_s, self.slow_within_m)
         return SafetyLimits(workspace_min=low, workspace_max=high, comb_speed_m_s=comb_speed_m_s,
                             max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull, speed_zone=zone)
+
+    def head_to_plan(self, estimate: HeadEstimate | None, age_s: float) -> tuple[np.ndarray | None, str]:
+        """Where to place the head for planning and checking: the configured centre, or with
+        follow_head the latest estimate (`age_s` since it arrived), if it is ok, fresh and within
+        head_bounds_m of the configured centre; otherwise (None, why)."""
+        if not self.follow_head:
+            return self.head_centre, ""
+        if estimate is None or age_s > self.head_estimate_max_age_s:
+            return None, ("no recent head estimate (head/estimate): is the segmenter running with "
+                          "[segmenter] head_reference set?")
+        if not estimate.ok:
+            return None, f"the head is not seen well enough: {estimate.reason}"
+        off = float(np.linalg.norm(estimate.centre_m - self.head_centre))
+        if off > self.head_bounds_m:
+            return None, (f"the person is not where the arm was set up for: the head is {off * 100:.0f} cm from "
+                          f"there (at most {self.head_bounds_m * 100:.0f} cm)")
+        return np.asarray(estimate.centre_m, dtype=np.float64), ""
+

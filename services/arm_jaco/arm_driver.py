@@ -40,6 +40,7 @@ from common.messages import (
     ArmEvent,
     ArmState,
     Decision,
+    HeadEstimate,
     Heartbeat,
     SimStroke,
     Stop,
@@ -106,6 +107,7 @@ class _Run:
     achieved_m: float = 0.0  # yield achieved over the run (what arm/state reports)
     peak_achieved_m: float = 0.0
     gave_way_in_vain: bool = False  # a give-way that ended with the force still high: not again
+    head_centre: np.ndarray | None = None  # where the head was when the run was accepted (base frame)
 
 
 class ArmDriver:
@@ -126,6 +128,7 @@ class ArmDriver:
         self._events: list[ArmEvent] = []
         self._stroke: SimStroke | None = None
         self._waiting: tuple[Decision, float] | None = None  # an accept whose preview has not arrived
+        self._head: tuple[HeadEstimate, float] | None = None  # the latest head/estimate and when it came
 
     # ---- inputs, between cycles ----
 
@@ -134,6 +137,14 @@ class ArmDriver:
         if self._waiting is not None and self._waiting[0].trajectory_id == preview.trajectory_id:
             decision, self._waiting = self._waiting[0], None
             self.decide(decision, now_s)
+
+    def head(self, estimate: HeadEstimate, now_s: float) -> None:
+        self._head = (estimate, now_s)
+
+    def head_centre(self, now_s: float) -> tuple[np.ndarray | None, str]:
+        """Where the head is to check against ([safety] follow_head), or (None, why)."""
+        estimate, arrived = self._head if self._head is not None else (None, 0.0)
+        return self.settings.safety.head_to_plan(estimate, now_s - arrived)
 
     def user_settings(self, settings: UserSettings) -> None:
         self.user = settings
@@ -155,7 +166,13 @@ class ArmDriver:
             if self.status == "fault":
                 raise Refused(f"the arm is in fault ({self.stop_reason}): restart arm_jaco")
             preview = self.gate.open(decision, now_s)
-            problems = check_trajectory(preview, self.reading.q, self.limits(), self.settings.tool)
+            centre, why = self.head_centre(now_s)
+            if centre is None:
+                raise Refused(why)
+            moved = float(np.linalg.norm(preview.head_centre_m - centre))
+            if self.settings.safety.follow_head and moved > self.settings.safety.head_moved_m:
+                raise Refused(f"the head moved {moved * 100:.1f} cm since this stroke was planned: plan it again")
+            problems = check_trajectory(preview, self.reading.q, self.limits(centre), self.settings.tool)
             if problems:
                 raise Refused("; ".join(problems))
         except Refused as exc:
@@ -169,7 +186,7 @@ class ArmDriver:
             return
         force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
         self._run = _Run(preview, force_limit, ForceYield(self.settings.force_yield, force_limit, self.dt),
-                         planned_prev=self._q_cmd.copy())
+                         planned_prev=self._q_cmd.copy(), head_centre=centre)
         self.status, self.stop_reason, self.progress = "moving", "", 0.0
         self.watchdog.arm(preview.trajectory_id, now_s)
         self.log.info("running %s (%.1f s, accepted by %s, force limit %.1f N)", preview.trajectory_id,
@@ -185,10 +202,13 @@ class ArmDriver:
             self.log.warning("%s (the arm was not moving)", why)
             self._event("", "stopped", f"{why} (the arm was not moving)")
 
-    def limits(self) -> SafetyLimits:
-        """The limits a run accepted now is checked against (the user's comb speed)."""
+    def limits(self, head_centre: np.ndarray | None = None) -> SafetyLimits:
+        """The limits a run accepted now is checked against (the user's comb speed), the head at
+        `head_centre` (default: the run's, else the configured one)."""
         speed = self.user.comb_speed_m_s if self.user else TimingSettings().comb_speed_m_s
-        return replace(self.settings.safety.limits(speed), joints=self.settings.joints,
+        if head_centre is None and self._run is not None:
+            head_centre = self._run.head_centre
+        return replace(self.settings.safety.limits(speed, head_centre), joints=self.settings.joints,
                        control_rate_hz=self.settings.control_rate_hz)
 
     # ---- the control cycle ----
@@ -221,6 +241,12 @@ class ArmDriver:
         elif self.watchdog.expired(now_s):
             self._begin_stop(f"no heartbeat for {self.watchdog.silence_s(now_s):.2f} s "
                              f"(limit {self.watchdog.timeout_s:.2f} s)")
+        elif self.settings.safety.follow_head:
+            centre, why = self.head_centre(now_s)
+            if centre is None:  # the comb is in the hair of a head no longer seen: out of it
+                self._begin_give_way(f"lost the head: {why}")
+            elif (moved := float(np.linalg.norm(centre - run.head_centre))) > self.settings.safety.head_moved_m:
+                self._begin_give_way(f"the head moved {moved * 100:.1f} cm since the stroke was planned")
 
     def _watch_stopping(self) -> None:
         """While stopping, a force that rises over the limit (a head moving into the comb) makes
@@ -307,7 +333,7 @@ class ArmDriver:
         run, s = self._run, self.settings
         self._queue, self._queued = np.empty((0, jm.N_JOINTS)), 0
         self._give_way = GiveWay(s.give_way, self._q_cmd, s.tool, self.limits(), run.force_limit_n,
-                                 s.safety.head_centre, self.dt)
+                                 run.head_centre if run.head_centre is not None else s.safety.head_centre, self.dt)
         self.status, self.stop_reason = "stopping", reason
         self.watchdog.disarm()
         self.log.warning("stopping %s: %s; giving way", run.preview.trajectory_id, reason)

@@ -59,7 +59,7 @@ def run(ctx: ServiceContext) -> None:
         give_way=GiveWaySettings(distance_m=s.give_way_m, max_distance_m=max(s.give_way_m, s.give_way_max_m),
                                  speed_m_s=s.give_way_speed_m_s),
         force_yield=YieldSettings(enabled=s.force_yield, max_offset_m=s.force_yield_max_m))
-    inbox = ctx.bus.inbox("arm/stop", "arm/trajectory", "arm/decision", "ui/heartbeat", "ui/settings")
+    inbox = ctx.bus.inbox("arm/stop", "arm/trajectory", "arm/decision", "ui/heartbeat", "ui/settings", "head/estimate")
     state_out, events_out = ctx.bus.publisher("arm/state"), ctx.bus.publisher("arm/event")
     strokes_out = ctx.bus.publisher("sim/stroke")
     with open_backend(s, ctx.config) as backend:
@@ -69,6 +69,8 @@ def run(ctx: ServiceContext) -> None:
             now = time.monotonic()
             for m in inbox.drain("ui/settings"):
                 driver.user_settings(m)
+            for m in inbox.drain("head/estimate"):
+                driver.head(m, now)
             for m in inbox.drain("arm/trajectory"):
                 driver.preview(m, now)
             for m in inbox.drain("ui/heartbeat"):

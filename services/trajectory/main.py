@@ -21,7 +21,8 @@ class Settings:
 
 def run(ctx: ServiceContext) -> None:
     desk = PreviewDesk(ctx.config.section("safety", SafetySettings), history_s=ctx.settings.history_s)
-    inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "arm/state", "ui/settings", "arm/decision")
+    inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "head/estimate", "arm/state", "ui/settings",
+                          "arm/decision")
     out = ctx.bus.publisher("arm/trajectory")
     while ctx.running():
         got = inbox.get(timeout=0.1)
@@ -33,8 +34,10 @@ def run(ctx: ServiceContext) -> None:
         elif got.topic == "hair/mask":
             desk.add_mask(msg)
             began = time.perf_counter()
-            if desk.prepare(msg):  # before the click that needs it
+            if desk.prepare(msg, time.monotonic()):  # before the click that needs it
                 ctx.log.info("ready configuration for frame %d's hair plane: %.0f ms", msg.frame_seq, (time.perf_counter() - began) * 1e3)
+        elif got.topic == "head/estimate":
+            desk.add_head(msg, time.monotonic())
         elif got.topic == "arm/state":
             desk.arm = msg
         elif got.topic == "ui/settings":
@@ -44,7 +47,7 @@ def run(ctx: ServiceContext) -> None:
                 ctx.log.info("preview %s rejected by %s", msg.trajectory_id, msg.source or "the user")
         elif msg.ok:
             began, queued = time.perf_counter(), queued_ns()
-            preview = desk.preview(msg)
+            preview = desk.preview(msg, time.monotonic())
             out.put(preview)
             if desk.last_profile is not None:  # where the time went: `hairbot bench ui` reads these lines
                 ctx.log.info("path %s: answered in %.0f ms (waited for a core %.0f ms), plan %s", msg.path_id,

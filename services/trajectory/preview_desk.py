@@ -11,6 +11,7 @@ exact id and hash.
 
 from __future__ import annotations
 
+import time
 import uuid
 
 import numpy as np
@@ -19,7 +20,16 @@ from common.frame_history import FrameHistory, FrameUnavailable
 from common.hair_plane import HairPlane
 from common.jaco.limits import SafetyLimits
 from common.jaco.safety_settings import SafetySettings
-from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, TrajectoryPreview, UserSettings, trajectory_hash
+from common.messages import (
+    ArmState,
+    HairMask,
+    HeadEstimate,
+    PathCandidate,
+    RgbdFrame,
+    TrajectoryPreview,
+    UserSettings,
+    trajectory_hash,
+)
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
@@ -36,6 +46,17 @@ class PreviewDesk:
         self.user = UserSettings()
         self.ready = ReadyCache()
         self.last_profile: PlanProfile | None = None  # where the last preview's planning time went
+        self.head: tuple[HeadEstimate, float] | None = None  # the latest head/estimate and when it came (s)
+
+    def add_head(self, estimate: HeadEstimate, now_s: float) -> None:
+        self.head = (estimate, now_s)
+
+    def head_centre(self, now_s: float | None = None) -> tuple[np.ndarray | None, str]:
+        """Where the head is for planning ([safety] follow_head) at `now_s` (monotonic s; default
+        now), or (None, why)."""
+        now_s = time.monotonic() if now_s is None else now_s
+        estimate, arrived = self.head if self.head is not None else (None, 0.0)
+        return self.safety.head_to_plan(estimate, now_s - arrived)
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -43,7 +64,7 @@ class PreviewDesk:
     def add_mask(self, mask: HairMask) -> None:
         self.history.add_mask(mask)
 
-    def prepare(self, mask: HairMask) -> bool:
+    def prepare(self, mask: HairMask, now_s: float | None = None) -> bool:
         """Find the ready configuration for this mask's hair plane and the arm's joints now, unless
         known (~0.1-0.3 s once per side of the head and rest position). True if it searched."""
         if self.arm is None or self.arm.status in ("moving", "stopping") or not mask.plane_ok:
@@ -52,25 +73,31 @@ class PreviewDesk:
             frame = self.history.frame(mask.frame_seq)
         except FrameUnavailable:
             return False
-        settings, limits = self._settings()
+        centre, _ = self.head_centre(now_s)
+        if centre is None:
+            return False
+        settings, limits = self._settings(centre)
         outward = HairPlane(mask.plane_point, mask.plane_normal).in_base(np.asarray(frame.T_base_cam))[1]
         searched = self.ready.computed
         self.ready.configuration(outward, self.arm.q, limits, fallback_seeds(settings.fallback_seeds, settings.joints),
                                  settings.tool, settings.ik, settings.timing)
         return self.ready.computed > searched
 
-    def _settings(self) -> tuple[PlannerSettings, SafetyLimits]:
-        """The planner settings and limits at the user's comb speed."""
-        limits = self.safety.limits(self.user.comb_speed_m_s)
+    def _settings(self, head_centre: np.ndarray) -> tuple[PlannerSettings, SafetyLimits]:
+        """The planner settings and limits at the user's comb speed, the head at `head_centre`."""
+        limits = self.safety.limits(self.user.comb_speed_m_s, head_centre)
         return timed_within(self.planner, limits), limits
 
-    def preview(self, c: PathCandidate) -> TrajectoryPreview:
+    def preview(self, c: PathCandidate, now_s: float | None = None) -> TrajectoryPreview:
         """The preview of what the arm would do along candidate `c`, or ok=False with the reason."""
         base = dict(frame_stamp_ns=c.frame_stamp_ns, frame_seq=c.frame_seq, trajectory_id=uuid.uuid4().hex[:12],
                     path_id=c.path_id, request_id=c.request_id)
         self.last_profile = None
+        centre, why = self.head_centre(now_s)
+        if centre is None:
+            return _refusal(base, why)
         try:
-            plan = self._plan(c)
+            plan = self._plan(c, centre)
         except (FrameUnavailable, MissingDepthError, ValueError) as exc:
             return _refusal(base, str(exc))
         self.last_profile = plan.profile
@@ -86,9 +113,10 @@ class PreviewDesk:
         return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q,
                                  comb_poses=poses, duration_s=float(t.duration),
                                  peak_joint_speed=np.asarray(t.peak_joint_speed, float),
-                                 peak_comb_speed=float(t.peak_comb_speed), expected_force_n=min(force.peak_n, 1000.0))
+                                 peak_comb_speed=float(t.peak_comb_speed), expected_force_n=min(force.peak_n, 1000.0),
+                                 head_centre_m=centre)
 
-    def _plan(self, c: PathCandidate) -> StrokePlan:
+    def _plan(self, c: PathCandidate, head_centre: np.ndarray) -> StrokePlan:
         if not c.ok or len(c.points) < 2:
             raise ValueError(f"no path to follow: {c.reason or 'the path has fewer than 2 points'}")
         if self.arm is None:
@@ -101,7 +129,7 @@ class PreviewDesk:
             raise ValueError("too few hair pixels had depth to fit the hair plane: move the camera or the head")
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
-        settings, limits = self._settings()
+        settings, limits = self._settings(head_centre)
         return plan_stroke(np.asarray(c.points, np.float64), _depth_mm(frame), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
 

@@ -12,7 +12,7 @@ from benchmarks import arm_strokes as bench_strokes
 from common.errors import HardwareUnavailable
 from common.jaco import model as jm
 from common.jaco.safety_settings import SafetySettings
-from common.messages import Decision, Heartbeat, Stop, UserSettings
+from common.messages import Decision, HeadEstimate, Heartbeat, Stop, UserSettings
 from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
 from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
@@ -344,3 +344,63 @@ def test_a_backend_error_faults_the_driver_and_it_refuses_to_move():
     h.accept(slow_move())
     h.run(1)
     assert h.kinds()[-1] == "rejected" and "fault" in h.events[-1].reason
+
+
+FOLLOW = SafetySettings(follow_head=True)
+
+
+def head_at(offset_m) -> HeadEstimate:
+    return HeadEstimate(frame_stamp_ns=1, frame_seq=1, ok=True, centre_m=FOLLOW.head_centre + np.asarray(offset_m, float),
+                        motion=np.eye(4), matched=500, rms_m=0.002)
+
+
+def planned_here(preview):
+    """The preview as the trajectory service sends it with follow_head: planned around the configured head."""
+    return replace(preview, head_centre_m=FOLLOW.head_centre)
+
+
+def test_with_follow_head_nothing_starts_without_a_head_estimate_or_after_the_head_moved():
+    h = Harness(safety=FOLLOW)
+    h.accept(planned_here(slow_move()))
+    h.run(2)
+    assert h.kinds() == ["rejected"] and "no recent head estimate" in h.events[0].reason
+    h.driver.head(head_at((0.04, 0.0, 0.0)), h.now)
+    preview = planned_here(slow_move())
+    h.accept(preview)
+    h.run(2)
+    assert h.kinds()[1] == "rejected" and "the head moved 4.0 cm since this stroke was planned" in h.events[1].reason
+    h.driver.head(head_at((0.12, 0.0, 0.0)), h.now)
+    h.accept(planned_here(slow_move()))
+    h.run(1)
+    assert "not where the arm was set up for" in h.events[2].reason
+    h.driver.head(head_at((0.01, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    h.run(2, beat_for=preview.trajectory_id)
+    assert h.kinds()[3] == "started"
+
+
+def test_with_follow_head_a_head_that_moves_mid_stroke_stops_it_and_the_comb_gives_way():
+    h = Harness(safety=FOLLOW)
+    preview = planned_here(slow_move())
+    h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    for k in range(40):  # estimates at 25 Hz, the head still
+        h.run(1, beat_for=preview.trajectory_id)
+        if k % 4 == 0:
+            h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    assert h.states[-1].status == "moving"
+    h.driver.head(head_at((0.0, 0.035, 0.0)), h.now)
+    h.run(1, beat_for=preview.trajectory_id)
+    assert h.states[-1].status == "stopping", "stopped in the cycle after the estimate came"
+    assert h.states[-1].stop_reason.startswith("the head moved 3.5 cm since the stroke was planned")
+
+
+def test_with_follow_head_a_head_no_longer_seen_stops_the_stroke():
+    h = Harness(safety=FOLLOW)
+    preview = planned_here(slow_move())
+    h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    h.run(45, beat_for=preview.trajectory_id)  # no estimate for 0.45 s: still fresh enough
+    assert h.states[-1].status == "moving"
+    h.run(10, beat_for=preview.trajectory_id)
+    assert h.states[-1].status == "stopping" and "lost the head: no recent head estimate" in h.states[-1].stop_reason

@@ -91,3 +91,21 @@ def test_the_ready_configuration_is_found_when_the_mask_arrives_not_at_the_click
     assert any(p.ok for p in previews) and desk.ready.computed == 1  # no click searched again
     assert desk.last_profile is not None and "ik" in desk.last_profile.ms
     assert not desk_for(scene, status="moving").prepare(mask)
+
+
+def test_with_follow_head_previews_wait_for_the_head_and_say_where_they_were_planned(scene):
+    from common.messages import HeadEstimate
+
+    desk = desk_for(scene)
+    desk.safety = SafetySettings(follow_head=True)
+    c = next(candidates(scene))
+    assert "no recent head estimate" in desk.preview(c, now_s=10.0).reason
+    moved = desk.safety.head_centre + [0.0, 0.2, 0.0]
+    desk.add_head(HeadEstimate(frame_stamp_ns=1, frame_seq=1, ok=True, centre_m=moved, motion=np.eye(4), matched=500), 10.0)
+    assert "not where the arm was set up for" in desk.preview(c, now_s=10.1).reason
+    here = desk.safety.head_centre + [0.0, 0.0, 0.004]
+    desk.add_head(HeadEstimate(frame_stamp_ns=1, frame_seq=1, ok=True, centre_m=here, motion=np.eye(4), matched=500), 10.0)
+    previews = [desk.preview(c, now_s=10.1) for c in candidates(scene)]
+    good = [p for p in previews if p.ok]
+    assert good and all(np.allclose(p.head_centre_m, here) for p in good)
+    assert "no recent head estimate" in desk.preview(c, now_s=11.0).reason
