@@ -34,8 +34,9 @@ LIMIT_N = DriverSettings().force_limit_n
 SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enabled=False)}
 
 
-def plans_for(world, clicks: int, seed: int = 1) -> list:
-    """Ok stroke plans from HOME for clicks on each view's frame at t = 0."""
+def plans_for(world, clicks: int, seed: int = 1, limits=None, views: tuple[str, ...] | None = None) -> list:
+    """Ok stroke plans from HOME for clicks on each view's frame at t = 0 (within `limits`;
+    default: [safety]'s defaults at 5 cm/s; views: default all three)."""
     from common.hair_plane import fit_hair_plane, hair_points
     from common.jaco.safety_settings import SafetySettings
     from services.planner.frame_planner import DepthView, FramePlanner
@@ -45,9 +46,9 @@ def plans_for(world, clicks: int, seed: int = 1) -> list:
     from sim_world.camera import VIEWS
     from sim_world.clicks import sample_clicks
 
-    limits = SafetySettings().limits(0.05)
+    limits = limits or SafetySettings().limits(0.05)
     plans = []
-    for view in VIEWS:
+    for view in views or VIEWS:
         frame = world.render(view, 0.0)
         found = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
@@ -63,12 +64,17 @@ def plans_for(world, clicks: int, seed: int = 1) -> list:
     return plans
 
 
-def run_once(world, plan, delay_s: float, force_yield: YieldSettings) -> dict:
-    """One accepted run from HOME, starting `delay_s` after the planned frame; its outcome."""
+def run_once(world, plan, delay_s: float, force_yield: YieldSettings, safety=None, head=None) -> dict:
+    """One accepted run from HOME, starting `delay_s` after the planned frame; its outcome. With
+    `safety` ([safety] settings) and `head` (a HeadEstimate, fed to the driver every cycle), the
+    preview is stamped as planned around that head."""
     clock = {"t": delay_s}
     arm = SimArm(WorldContact(world), dt=DT, clock=lambda: clock["t"])
-    driver = ArmDriver(arm, DriverSettings(force_yield=force_yield))
+    driver = ArmDriver(arm, DriverSettings(force_yield=force_yield, **({"safety": safety} if safety else {})))
     preview = preview_of(plan.trajectory, plan.comb.poses)
+    if head is not None:
+        preview.head_centre_m = np.array(head.centre_m)
+        driver.head(head, 0.0)
     driver.preview(preview, 0.0)
     driver.decide(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash, accept=True,
                            source="sway_study"), 0.0)
@@ -77,6 +83,8 @@ def run_once(world, plan, delay_s: float, force_yield: YieldSettings) -> dict:
         now += DT
         clock["t"] = delay_s + now
         driver.heartbeat(Heartbeat(source="sway_study", trajectory_id=preview.trajectory_id), now)
+        if head is not None:
+            driver.head(head, now)
         cycle = driver.step(now)
         forces.append(cycle.state.force_n)
         yields.append(cycle.state.yield_m)
