@@ -44,6 +44,12 @@ class RgbdFrame(Message):
     rgb: np.ndarray = spec(dtype="uint8", shape=(None, None, 3), max_elems=MAX_W * MAX_H * 3, compress="jpeg")
     depth: np.ndarray = spec(dtype="uint16", shape=(None, None), max_elems=MAX_W * MAX_H, compress="png", doc="0 = no reading")
 
+    def depth_mm(self) -> np.ndarray:
+        """The depth in millimetres (uint16, 0 = no reading), whatever the depth_scale."""
+        if self.depth_scale == 0.001:
+            return self.depth
+        return np.round(self.depth * self.depth_scale * 1000).astype(np.uint16)
+
     def check(self) -> None:
         h, w = self.rgb.shape[:2]
         if self.depth.shape != (h, w) or not (0 < w <= MAX_W and 0 < h <= MAX_H):

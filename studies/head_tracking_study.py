@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from common.jaco.safety_settings import DEFAULT_HEAD_CENTRE_M
-from services.segmenter.head_tracking import Reference, track
+from services.segmenter.head_tracking import ReferenceSurface, track
 
 
 def study(styles: list[str], offsets: list[tuple[float, float, float]], motion: float, times: list[float]) -> dict:
@@ -39,7 +39,7 @@ def study(styles: list[str], offsets: list[tuple[float, float, float]], motion: 
                            head=HeadParams(centre_m=tuple(home + np.asarray(offset))))
             for view in VIEWS:
                 ref = still.render(view, 0.0)
-                reference = Reference.from_frame(ref.depth_mm, ref.hair_mask, ref.K)
+                reference = ReferenceSurface.from_frame(ref.depth_mm, ref.hair_mask, ref.K)
                 for t in times:
                     frame = person.render(view, t)
                     started = time.perf_counter()
@@ -62,7 +62,7 @@ def study(styles: list[str], offsets: list[tuple[float, float, float]], motion: 
             "rows": rows}
 
 
-def _offsets(text: str) -> list[tuple[float, float, float]]:
+def parse_offsets(text: str) -> list[tuple[float, float, float]]:
     out = []
     for part in text.split(";"):
         x, y, z = (float(v) for v in part.split(","))
@@ -79,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--times", default="0,1.5,3", help="frame times, s (comma-separated)")
     parser.add_argument("--rows", action="store_true", help="print every frame's row too")
     args = parser.parse_args(argv)
-    result = study(args.styles.split(","), _offsets(args.offsets), args.motion, [float(t) for t in args.times.split(",")])
+    result = study(args.styles.split(","), parse_offsets(args.offsets), args.motion, [float(t) for t in args.times.split(",")])
     if not args.rows:
         result.pop("rows")
     print(json.dumps(result, indent=2))

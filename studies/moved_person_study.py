@@ -25,7 +25,7 @@ from common.jaco.safety_settings import SafetySettings
 from common.messages import HeadEstimate
 from services.arm_jaco.force_yield import YieldSettings
 from services.segmenter.head_tracking import HeadReference, HeadTracker
-from studies.head_tracking_study import _offsets
+from studies.head_tracking_study import parse_offsets
 from studies.sway_study import plans_for, run_once
 
 FRAME_DT = 1.0 / 30.0
@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--offsets", default="0,0,0;0,0.06,0;0.06,0,0;0,0.12,0", help="m from the configured head (x,y,z;...)")
     parser.add_argument("--clicks", type=int, default=8)
     args = parser.parse_args(argv)
-    print(json.dumps(study(args.style, args.view, _offsets(args.offsets), args.clicks), indent=2))
+    print(json.dumps(study(args.style, args.view, parse_offsets(args.offsets), args.clicks), indent=2))
     return 0
 
 

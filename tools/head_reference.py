@@ -60,8 +60,7 @@ def _run(args: argparse.Namespace) -> int:
     except HairbotError as exc:
         print(f"hairbot head-reference: {exc}", file=sys.stderr)
         return 1
-    depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
-    HeadReference(depth_mm, mask.mask.astype(bool), frame.K, frame.T_base_cam, centre).save(args.out)
+    HeadReference(frame.depth_mm(), mask.mask.astype(bool), frame.K, frame.T_base_cam, centre).save(args.out)
     print(f"saved {args.out}: frame {frame.seq}, {int(mask.mask.sum())} hair pixels, head centre "
           f"{', '.join(f'{v:.3f}' for v in centre)} m; set [segmenter] head_reference = \"{args.out}\"")
     return 0

@@ -31,7 +31,7 @@ CONVERGED_M = 1e-4  # a last step this small (at the finest matching distance) e
 
 
 @dataclass(frozen=True)
-class Reference:
+class ReferenceSurface:
     """The reference frame's surface: vertices and normals per pixel (H, W, 3), camera frame, NaN
     where there is no depth or no hair, and the hair's centroid (3,)."""
 
@@ -41,7 +41,7 @@ class Reference:
     K: np.ndarray
 
     @classmethod
-    def from_frame(cls, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray) -> Reference:
+    def from_frame(cls, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray) -> ReferenceSurface:
         h, w = depth_mm.shape
         xs, ys = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
         z = np.where((depth_mm > 0) & hair, depth_mm * 0.001, np.nan)
@@ -93,7 +93,7 @@ def _step(points: np.ndarray, targets: np.ndarray, normals: np.ndarray) -> tuple
     return T, float(np.sqrt(np.sum(w * r * r) / max(np.sum(w), 1e-12)))
 
 
-def track(reference: Reference, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray,
+def track(reference: ReferenceSurface, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray,
           start: np.ndarray | None = None) -> HeadMotion:
     """The head's motion from `reference` to this frame (depth uint16 mm, hair mask bool), from
     `start` (4, 4, camera frame: the last frame's motion; default: the hair centroid's shift)."""
@@ -109,7 +109,7 @@ def track(reference: Reference, depth_mm: np.ndarray, hair: np.ndarray, K: np.nd
     schedule = [near for near, count in levels for _ in range(count)]
     h, w = reference.vertices.shape[:2]
     matched, rms = 0, float("nan")
-    for k, near in enumerate(schedule):
+    for near in schedule:
         moved = points @ back[:3, :3].T + back[:3, 3]
         uv = moved[:, :2] / moved[:, 2:3] * [reference.K[0, 0], reference.K[1, 1]] + [reference.K[0, 2], reference.K[1, 2]]
         u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
@@ -176,7 +176,7 @@ class HeadTracker:
 
     def __init__(self, reference: HeadReference) -> None:
         self.reference = reference
-        self._surface = Reference.from_frame(reference.depth_mm, reference.hair, reference.K)
+        self._surface = ReferenceSurface.from_frame(reference.depth_mm, reference.hair, reference.K)
         self._last: np.ndarray | None = None
 
     def update(self, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray) -> Estimate:

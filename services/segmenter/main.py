@@ -85,7 +85,6 @@ def run(ctx: ServiceContext) -> None:
             infer_ms=result.timing.network_ms, refine_ms=result.timing.refine_ms + result.timing.plane_ms,
         ))
         if tracker is not None:  # after the mask: its latency is what the planner waits on
-            depth_mm = frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
-            head = tracker.update(depth_mm, result.mask, frame.K, frame.T_base_cam)
+            head = tracker.update(frame.depth_mm(), result.mask, frame.K, frame.T_base_cam)
             heads.put(HeadEstimate(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, ok=head.ok, centre_m=head.centre_m,
                                    motion=head.motion, matched=head.matched, rms_m=min(head.rms_m, 1.0), reason=head.reason))

@@ -109,7 +109,7 @@ class PreviewDesk:
         poses = np.ascontiguousarray(plan.comb.poses, dtype=np.float64)
         q = np.ascontiguousarray(t.q, dtype=np.float64)
         frame = self.history.frame(c.frame_seq)  # the frame the plan used
-        force = expected_force(plan.comb.poses[plan.comb.stroke], _depth_mm(frame), frame.K, np.asarray(frame.T_base_cam))
+        force = expected_force(plan.comb.poses[plan.comb.stroke], frame.depth_mm(), frame.K, np.asarray(frame.T_base_cam))
         return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q,
                                  comb_poses=poses, duration_s=float(t.duration),
                                  peak_joint_speed=np.asarray(t.peak_joint_speed, float),
@@ -130,12 +130,8 @@ class PreviewDesk:
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
         settings, limits = self._settings(head_centre)
-        return plan_stroke(np.asarray(c.points, np.float64), _depth_mm(frame), frame.K, T_cam, plane, self.arm.q,
+        return plan_stroke(np.asarray(c.points, np.float64), frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
-
-
-def _depth_mm(frame: RgbdFrame) -> np.ndarray:
-    return frame.depth if frame.depth_scale == 0.001 else np.round(frame.depth * frame.depth_scale * 1000).astype(np.uint16)
 
 
 # What each IK failure and limit violation means to the person watching (IKFailure / ViolationKind values).

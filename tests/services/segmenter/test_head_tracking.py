@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.segmenter.head_tracking import Reference, track
+from services.segmenter.head_tracking import ReferenceSurface, track
 from sim_world import sphere_scene as hs
 
 T_BASE_CAM = hs.camera_pose("left")
@@ -29,7 +29,7 @@ def lumpy_head(shift_base: np.ndarray) -> np.ndarray:
 
 def test_the_motion_of_a_moved_shape_is_found_from_the_centroid_start():
     reference_depth = lumpy_head(np.zeros(3))
-    reference = Reference.from_frame(reference_depth, reference_depth > 0, hs.KINECT_K)
+    reference = ReferenceSurface.from_frame(reference_depth, reference_depth > 0, hs.KINECT_K)
     shift = np.array([0.06, -0.03, 0.02])
     depth = lumpy_head(shift)
     motion = track(reference, depth, depth > 0, hs.KINECT_K)
@@ -41,7 +41,7 @@ def test_the_motion_of_a_moved_shape_is_found_from_the_centroid_start():
 
 def test_a_warm_start_converges_and_too_little_hair_is_not_ok():
     reference_depth = lumpy_head(np.zeros(3))
-    reference = Reference.from_frame(reference_depth, reference_depth > 0, hs.KINECT_K)
+    reference = ReferenceSurface.from_frame(reference_depth, reference_depth > 0, hs.KINECT_K)
     shift = np.array([0.0, 0.01, 0.0])
     depth = lumpy_head(shift)
     warm = np.eye(4)
