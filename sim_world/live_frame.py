@@ -53,6 +53,25 @@ class HeadMotion:
         return rigid(r[0], r[1], r[2], _PIVOT_HEAD + d) @ back
 
 
+@dataclass(frozen=True)
+class HeadShift:
+    """The person shifts in the seat: the head moves by `offset_m` (base frame) from `start_s`,
+    over `duration_s` (a smoothstep, so it starts and ends at rest)."""
+
+    offset_m: tuple[float, float, float]
+    start_s: float
+    duration_s: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.duration_s <= 0.0:
+            raise ValueError("a head shift needs a positive duration")
+
+    def at(self, t: float) -> np.ndarray:
+        """How far the head has shifted at time t (s), base frame (m)."""
+        x = min(max((t - self.start_s) / self.duration_s, 0.0), 1.0)
+        return np.asarray(self.offset_m, dtype=np.float64) * (x * x * (3.0 - 2.0 * x))
+
+
 def anchor_points(layers: ViewLayers, rng: np.random.Generator, count: int = 300) -> np.ndarray:
     """(N, 3) camera-frame points on the person, back-projected from the view's depth."""
     ys, xs = np.nonzero(np.isfinite(layers.fg_depth_m))

@@ -15,7 +15,7 @@ from .combing import StrokeResult, comb
 from .contact import Contact, ContactModel
 from .hair_layer import HairLayer
 from .head import Head, HeadParams
-from .live_frame import HeadMotion, LiveView, image_motion
+from .live_frame import HeadMotion, HeadShift, LiveView, image_motion
 from .neatness import neatness
 from .raymarch import trace_head
 from .sim_frame import SimFrame
@@ -47,11 +47,13 @@ class World:
         motion: float = 1.0,
         view_jitter: bool = False,
         cameras_around: np.ndarray | None = None,
+        shift: HeadShift | None = None,
     ) -> None:
         """motion: scale of the person's sway (0 = still); view_jitter: move each view's camera
         by a seeded random offset (for datasets); cameras_around: the pose (4x4, base frame) the
         views' cameras are placed around, as a mounted Kinect is (default: the head's own rest pose,
-        so the cameras follow a person placed elsewhere)."""
+        so the cameras follow a person placed elsewhere); shift: the person shifts in the seat at
+        some time, on top of the sway."""
         self.style, self.seed, self.randomize, self.view_jitter = style, seed, randomize, view_jitter
         self.head = Head(head or HeadParams())
         self.T_base_head_rest = self.head.T_base_head
@@ -59,6 +61,7 @@ class World:
         self.strands = grow_strands(self.head, style, self._rng("hair"))
         self.appearance = Appearance.sample(self._rng("appearance"), randomize)
         self.motion = HeadMotion.sample(self._rng("motion"), motion)
+        self.shift = shift
         self._heads: dict[str, HeadLayer] = {}
         self._live: dict[str, LiveView] = {}
         self._height: np.ndarray | None = None
@@ -70,7 +73,15 @@ class World:
 
     def head_pose(self, t: float = 0.0) -> np.ndarray:
         """T_base_head (4x4) at time t (s)."""
-        return self.T_base_head_rest @ self.motion.delta(t)
+        return self.T_base_head_rest @ self.head_delta(t)
+
+    def head_delta(self, t: float = 0.0) -> np.ndarray:
+        """The head's motion from rest at time t (4x4, head frame): sway, then any shift."""
+        delta = self.motion.delta(t)
+        if self.shift is not None:
+            delta = delta.copy()
+            delta[:3, 3] += self.T_base_head_rest[:3, :3].T @ self.shift.at(t)
+        return delta
 
     def strands_base(self, t: float = 0.0) -> np.ndarray:
         """(S, P, 3) strand vertices in the base frame at time t."""
@@ -139,7 +150,7 @@ class World:
         """The view's live layers, their image motion at t, and the frame's noise generator."""
         layers = self.layers(view)
         live = self._live[view]
-        A, plane = image_motion(layers, live.anchors, self.T_base_head_rest, self.motion.delta(t))
+        A, plane = image_motion(layers, live.anchors, self.T_base_head_rest, self.head_delta(t))
         return live, A, plane, self._rng("noise", _view_id(view), int(round(t * 1e6)) % (1 << 63))
 
     def apply_stroke(self, poses: np.ndarray, times_s: np.ndarray, width_m: float, depth_m: float) -> StrokeResult:

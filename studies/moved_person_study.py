@@ -5,7 +5,7 @@ The simulated Kinect is mounted (it films the default position); the head refere
 the same person sitting at the configured position (as `hairbot head-reference` takes it). Then
 the person sits `--offsets` away and sways. Per offset:
 - the head estimate (services/segmenter/head_tracking.py) over a second of frames at 30 Hz,
-  warm-started frame to frame, against the true head centre: its error (mm) and cost (ms);
+  each frame on its own, against the true head centre: its error (mm) and cost (ms);
 - with `[safety] follow_head` off (the keep-outs at the configured head) and on (at the estimate):
   clicks on the frame are planned and each ok plan runs in the driver on the simulated arm, the
   person swaying; the ok plans, force stops and peak force (median, max), or the refusal.
@@ -32,7 +32,7 @@ FRAME_DT = 1.0 / 30.0
 
 
 def estimate_head(tracker: HeadTracker, world, view: str, seconds: float = 1.0) -> tuple[HeadEstimate, list[float], list[float]]:
-    """The last of a second of warm-started estimates, and every frame's error (m) and cost (ms)."""
+    """The last of a second of estimates, and every frame's error (m) and cost (ms)."""
     errors, costs, head = [], [], None
     for k in range(int(seconds / FRAME_DT)):
         frame = world.render(view, k * FRAME_DT)

@@ -45,7 +45,7 @@ class SafetySettings:
     follow_head: bool = spec(False, doc="plan and check against the head the camera sees (head/estimate: needs "
                              "[segmenter] head_reference); head_x/y/z_m then bound it")
     head_bounds_m: float = spec(0.10, lo=0.0, hi=0.3, doc="follow_head: the estimate must be this near head_x/y/z_m")
-    head_moved_m: float = spec(0.03, lo=0.005, hi=0.1, doc="follow_head: a head this far from where a stroke was "
+    head_moved_m: float = spec(0.02, lo=0.005, hi=0.1, doc="follow_head: a head this far from where a stroke was "
                                "planned stops it (the comb gives way)")
     head_estimate_max_age_s: float = spec(0.5, lo=0.05, hi=5.0, doc="follow_head: an older estimate is none")
 

@@ -6,10 +6,13 @@ trip, to 10.5 N and 21.3 N in strokes on the running system with the simulated h
 Giving way instead, each control cycle from the trip on sheds the path's motion and builds motion
 out of the hair, as fast as the arm can accelerate (`jm.arm_capability`: 3x the planned accelerations):
 
-    v_goal = DLS(J) [speed * out, 0]                   out: unit, base frame (out_of_hair)
+    v_goal = DLS(J_p) speed * out                      out: unit, base frame (out_of_hair)
     v_next = v + s (v_goal - v)                         s <= 1: no joint changes speed by more than A_j dt
     v_next = v_next * min(1, min_j vmax_j / |v_next_j|) and no joint moves faster than its limit
 
+J_p is the translational half of the Jacobian: the comb may turn as it leaves, and so the joints'
+accelerations move it out faster than holding its orientation would (1.7x at a pose where the
+head-shift study tripped; the sway study's worst force after a trip fell from 6.75 to 5.71 N).
 It keeps going while the force is above `release_fraction` of the limit and until the comb is
 `distance_m` out, so a head that keeps coming is followed, up to `max_distance_m`; then the arm
 ramps to rest. A force that does not fall over all that way is not the hair's (a sensor fault):
@@ -86,8 +89,8 @@ class GiveWay:
             self.done, self.problem = True, f"the force stayed over {self.release_n:.1f} N all the way"
             return None
         J, _ = jm.jacobian(q, self.tool)
-        twist = np.concatenate([s.speed_m_s * self.direction, np.zeros(3)])
-        goal = J.T @ np.linalg.solve(J @ J.T + _DAMPING**2 * np.eye(6), twist)
+        Jp = J[:3]
+        goal = Jp.T @ np.linalg.solve(Jp @ Jp.T + _DAMPING**2 * np.eye(3), s.speed_m_s * self.direction)
         change = goal - v
         reach = jm.arm_capability(joints).acceleration * self.dt
         v_next = v + change * min(1.0, float(np.min(reach / np.maximum(np.abs(change), 1e-12))))

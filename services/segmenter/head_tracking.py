@@ -6,8 +6,13 @@ measured instead, by registering each frame's hair to the hair of a reference fr
 the head's position is known (where the arm was set up). The registration is projective ICP
 (as KinectFusion's): current hair points, moved by the estimate, are projected into the reference
 depth image, matched to the reference's surface there, and the motion minimising the
-point-to-plane distances (Tukey-weighted) is solved for, a few times. The centroid shift of the
-hair starts it, so motions of 10 cm and more are found.
+point-to-plane distances (Tukey-weighted) is solved for, a few times, coarse to fine.
+
+Every frame starts from the shift of the hair's centroid, never from the last frame's motion. The
+hair is a smooth, nearly round surface, along which point-to-plane ICP slides freely; started from
+the last frame's motion the error built up frame by frame, to a median 8 mm and a max 41 mm over a
+3 cm shift in the seat, where the centroid, an absolute anchor, keeps it at 1.4 mm median and 6 mm
+max (27 shifts, 3 styles, 3 views: `python -m studies.head_shift_study` prints the live figures).
 
 Frames: camera frame, OpenCV axes, metres. `HeadMotion.T_cam` maps reference points of the head to
 where they are now (camera frame); `in_base` gives the same in the base frame.
@@ -23,9 +28,8 @@ from common.geometry import back_project
 from common.hair_plane import MAD_TO_SIGMA, TUKEY_C, hair_points
 
 MAX_POINTS = 600
-# Correspondences farther apart than this are dropped, and the iterations at each: coarse, then
-# finer. Started from a previous frame's motion (a few mm away at 30 Hz), only the last level runs.
-LEVELS = ((0.03, 3), (0.015, 3), (0.008, 4))
+# Correspondences farther apart than this are dropped, and the iterations at each: coarse, then finer.
+LEVELS = ((0.03, 2), (0.015, 2), (0.008, 3))
 MIN_MATCHES = 100
 CONVERGED_M = 1e-4  # a last step this small (at the finest matching distance) ends the iterations
 
@@ -93,20 +97,16 @@ def _step(points: np.ndarray, targets: np.ndarray, normals: np.ndarray) -> tuple
     return T, float(np.sqrt(np.sum(w * r * r) / max(np.sum(w), 1e-12)))
 
 
-def track(reference: ReferenceSurface, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray,
-          start: np.ndarray | None = None) -> HeadMotion:
-    """The head's motion from `reference` to this frame (depth uint16 mm, hair mask bool), from
-    `start` (4, 4, camera frame: the last frame's motion; default: the hair centroid's shift)."""
+def track(reference: ReferenceSurface, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray) -> HeadMotion:
+    """The head's motion from `reference` to this frame (depth uint16 mm, hair mask bool)."""
     points = hair_points(hair, depth_mm, K, 0.001, max_points=MAX_POINTS)
     if len(points) < MIN_MATCHES:
         return HeadMotion(np.eye(4), 0, float("nan"), False)
-    # The estimate is the head's motion M; registering maps current points back by M^-1.
-    levels = LEVELS[-1:] if start is not None else LEVELS
-    if start is None:
-        start = np.eye(4)
-        start[:3, 3] = points.mean(axis=0) - reference.centroid
-    back = np.linalg.inv(start)
-    schedule = [near for near, count in levels for _ in range(count)]
+    # The estimate is the head's motion M; registering maps current points back by M^-1, from the
+    # centroid's shift.
+    back = np.eye(4)
+    back[:3, 3] = reference.centroid - points.mean(axis=0)
+    schedule = [near for near, count in LEVELS for _ in range(count)]
     h, w = reference.vertices.shape[:2]
     matched, rms = 0, float("nan")
     for near in schedule:
@@ -171,26 +171,21 @@ CAMERA_MOVED_M = 0.005  # a camera this far from where the reference was taken: 
 
 
 class HeadTracker:
-    """Frame by frame: each starts from the last frame's motion, or from the hair's centroid after
-    a frame that was not tracked."""
+    """Frame by frame, each frame on its own (see above), for one mounted camera and reference."""
 
     def __init__(self, reference: HeadReference) -> None:
         self.reference = reference
         self._surface = ReferenceSurface.from_frame(reference.depth_mm, reference.hair, reference.K)
-        self._last: np.ndarray | None = None
 
     def update(self, depth_mm: np.ndarray, hair: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray) -> Estimate:
         ref = self.reference
         if (np.linalg.norm(np.asarray(T_base_cam)[:3, 3] - ref.T_base_cam[:3, 3]) > CAMERA_MOVED_M
                 or depth_mm.shape != ref.depth_mm.shape or not np.allclose(K, ref.K, atol=0.5)):
-            self._last = None
             return Estimate(False, ref.head_centre_m.copy(), np.eye(4), 0, 0.0,
                             "the camera is not where the head reference was taken: make a new one (`hairbot head-reference`)")
-        motion = track(self._surface, depth_mm, hair, K, start=self._last)
+        motion = track(self._surface, depth_mm, hair, K)
         if not motion.ok:
-            self._last = None
             return Estimate(False, ref.head_centre_m.copy(), np.eye(4), motion.matched, 0.0,
                             f"too little hair matched the reference ({motion.matched} points)")
-        self._last = motion.T_cam
         M = motion.in_base(ref.T_base_cam)
         return Estimate(True, M[:3, :3] @ ref.head_centre_m + M[:3, 3], M, motion.matched, motion.rms_m)

@@ -132,3 +132,25 @@ def test_sway_as_an_image_warp_stays_close_to_the_exact_projection(swaying_world
     errors = np.concatenate(errors)
     assert max(motion) > 2.0  # the head does move by pixels
     assert np.median(errors) < 1.2 and errors.max() < 3.0  # parallax the affine map cannot follow
+
+
+def test_a_shift_in_the_seat_moves_the_head_and_its_image_by_the_offset_smoothly():
+    from sim_world.head import HeadParams
+    from sim_world.live_frame import HeadShift
+
+    style = HairStyle.parse("short-wavy", color="black", teased=0.4, density=0.4)
+    mount = HeadParams().pose()
+    still = World(style, seed=11, motion=0.0, cameras_around=mount)
+    shifted = World(style, seed=11, motion=0.0, cameras_around=mount, shift=HeadShift((0.0, 0.03, 0.0), 1.0, 0.3))
+    rest = still.head_pose(0.0)
+    assert np.allclose(shifted.head_pose(0.9), rest)
+    halfway = shifted.head_pose(1.15)[:3, 3] - rest[:3, 3]
+    assert np.allclose(halfway, [0.0, 0.015, 0.0], atol=1e-9)
+    after = shifted.head_pose(2.0)
+    assert np.allclose(after[:3, 3] - rest[:3, 3], [0.0, 0.03, 0.0]) and np.allclose(after[:3, :3], rest[:3, :3])
+    # The image moves with the head: the hair's depth points lie 3 cm over, to a few millimetres.
+    a, b = shifted.render("left", 0.0), shifted.render("left", 2.0)
+    ya, xa = np.nonzero(a.hair_mask & (a.depth_mm > 0))
+    yb, xb = np.nonzero(b.hair_mask & (b.depth_mm > 0))
+    moved = _back_project(b, b.depth_mm, yb, xb).mean(0) - _back_project(a, a.depth_mm, ya, xa).mean(0)
+    assert abs(moved[1] - 0.03) < 0.006 and abs(moved[0]) < 0.006 and abs(moved[2]) < 0.006, moved

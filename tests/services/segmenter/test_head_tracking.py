@@ -39,13 +39,11 @@ def test_the_motion_of_a_moved_shape_is_found_from_the_centroid_start():
     assert np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))) < 1.0
 
 
-def test_a_warm_start_converges_and_too_little_hair_is_not_ok():
+def test_a_small_move_is_found_to_the_millimetre_and_too_little_hair_is_not_ok():
     reference_depth = lumpy_head(np.zeros(3))
     reference = ReferenceSurface.from_frame(reference_depth, reference_depth > 0, hs.KINECT_K)
     shift = np.array([0.0, 0.01, 0.0])
     depth = lumpy_head(shift)
-    warm = np.eye(4)
-    warm[:3, 3] = np.linalg.inv(T_BASE_CAM)[:3, :3] @ [0.0, 0.008, 0.0]  # the last frame's, 2 mm behind
-    motion = track(reference, depth, depth > 0, hs.KINECT_K, start=warm)
+    motion = track(reference, depth, depth > 0, hs.KINECT_K)
     assert np.linalg.norm(moved_centre(motion) - shift) < 0.001, moved_centre(motion)
     assert not track(reference, depth, np.zeros(depth.shape, bool), hs.KINECT_K).ok
