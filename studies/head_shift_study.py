@@ -5,17 +5,20 @@ The simulated Kinect is mounted (it films the configured position), the head ref
 frame of the person there (as `hairbot head-reference` takes it), and `[safety] follow_head` is on.
 Clicks on a frame are planned around the head estimate, as the trajectory service plans them; each
 ok plan runs in the real `ArmDriver` on the simulated arm, and `--after` seconds after the comb
-first touches the hair the person (who also sways) shifts by `--shift` metres over `--over` seconds. The camera runs at 30 Hz:
-each frame is tracked (services/segmenter/head_tracking.py) and its estimate reaches the driver
-`--latency` seconds after the frame (camera, segmenter and bus), as head/estimate does.
+first touches the hair the person (who also sways) shifts by each of `--shifts` (metres, base
+frame) over `--over` seconds. The camera runs at 30 Hz: each frame is tracked
+(services/segmenter/head_tracking.py) and its estimate reaches the driver `--latency` seconds
+after the frame (camera, segmenter and bus), as head/estimate does.
 
-Per run: the time from the start of the shift to the driver's reaction (its stop reason says the
-head moved) and to the comb leaving the hair (no force), the estimate's error while the head moves,
-the largest force after the shift began, and the comb's deepest intrusion into the skull keep-out
-of the head where it truly is at each cycle (`SkullKeepOut`, which allows `allowance_mm`).
+A shift within `[safety] head_moved_m` makes the rest of the stroke follow the head (unless
+`--no-follow`); a larger one stops it. Per run: the time from the start of the shift to the
+driver's reaction (stopping) and to the comb leaving the hair (no force), the estimate's error
+while the head moves, the largest force after the shift began, and the comb's deepest intrusion
+into the skull keep-out of the head where it truly is at each cycle (`SkullKeepOut`, which allows
+`allowance_mm`).
 
     python -m studies.head_shift_study [--styles medium-wavy] [--views left] [--clicks 6]
-        [--shifts 0,0.03,0] [--over 0.3] [--after 1.0] [--latency 0.07] [--runs]
+        [--shifts 0,0.03,0] [--over 0.3] [--after 1.0] [--latency 0.07] [--no-follow] [--runs]
 """
 
 from __future__ import annotations
@@ -116,12 +119,14 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
 
 
 def study(styles: list[str], views: list[str], clicks: int, shifts: list[tuple[float, float, float]], over_s: float,
-          after_s: float, latency_s: float) -> dict:
+          after_s: float, latency_s: float, follow: bool = True) -> dict:
     from sim_world.head import HeadParams
     from sim_world.style import HairStyle
     from sim_world.world import World
 
     safety = SafetySettings(follow_head=True)
+    if not follow:
+        safety = SafetySettings(follow_head=True, shift_stroke_from_m=safety.head_moved_m)
     mount = HeadParams().pose()
     runs, refused, planned = [], [], 0
     for style in styles:
@@ -151,9 +156,12 @@ def study(styles: list[str], views: list[str], clicks: int, shifts: list[tuple[f
         return max(values) if values else None
 
     return {"styles": styles, "views": views, "shifts_m": [list(s) for s in shifts], "over_s": over_s,
-            "after_s": after_s, "latency_s": latency_s, "head_moved_m": safety.head_moved_m, "ok_plans": planned,
+            "after_s": after_s, "latency_s": latency_s, "head_moved_m": safety.head_moved_m,
+            "stroke_follows_from_m": safety.shift_stroke_from_m if follow else None, "ok_plans": planned,
             "refused": refused, "runs": len(runs), "shifted_mid_stroke": len(shifted),
             "reacted": sum(r["reacted_after_s"] is not None for r in shifted),
+            "done": sum(r["outcome"] == "done" for r in shifted),
+            "followed_the_head": sum("followed the head" in r["reason"] for r in shifted),
             "reacted_after_shift_began_s_max": most("reacted_after_s"),
             "reacted_after_head_passed_head_moved_m_s_max": most("reacted_after_passing_s"),
             "reacted_after_head_moved_all_the_way_s_max": most("reacted_after_moved_s"),
@@ -173,10 +181,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--over", type=float, default=0.3, help="s the shift takes")
     parser.add_argument("--after", type=float, default=1.0, help="s after the comb first touches the hair")
     parser.add_argument("--latency", type=float, default=0.07, help="s from a frame to its estimate at the driver")
+    parser.add_argument("--no-follow", action="store_true", help="the rest of a stroke does not follow a small move")
     parser.add_argument("--runs", action="store_true", help="print every run too")
     args = parser.parse_args(argv)
     result = study(args.styles.split(","), args.views.split(","), args.clicks, parse_offsets(args.shifts), args.over,
-                   args.after, args.latency)
+                   args.after, args.latency, not args.no_follow)
     if not args.runs:
         result.pop("every_run")
     print(json.dumps(result, indent=2))

@@ -47,6 +47,9 @@ class SafetySettings:
     head_bounds_m: float = spec(0.10, lo=0.0, hi=0.3, doc="follow_head: the estimate must be this near head_x/y/z_m")
     head_moved_m: float = spec(0.02, lo=0.005, hi=0.1, doc="follow_head: a head this far from where a stroke was "
                                "planned stops it (the comb gives way)")
+    shift_stroke_from_m: float = spec(0.005, lo=0.0, hi=0.1, doc="follow_head: a head that moved more than this since a "
+                                      "stroke was planned (and at most head_moved_m) shifts the rest of the stroke "
+                                      "with it; head_moved_m or more: no shifting")
     head_estimate_max_age_s: float = spec(0.5, lo=0.05, hi=5.0, doc="follow_head: an older estimate is none")
 
     @property

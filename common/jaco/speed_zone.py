@@ -33,12 +33,15 @@ class SpeedZone:
         if self.radius_m <= 0 or self.far_m_s <= 0 or self.slow_within_m < 0 or self.ramp_m <= 0:
             raise ValueError("SpeedZone: radius, far speed and ramp must be > 0, slow_within_m >= 0")
 
+    def nearness(self, points: np.ndarray) -> np.ndarray:
+        """(...,) 1 within `slow_within_m` of the head sphere, falling over `ramp_m` to 0 beyond."""
+        gap = np.linalg.norm(np.asarray(points, dtype=np.float64) - self.centre, axis=-1) - self.radius_m
+        return 1.0 - np.clip((gap - self.slow_within_m) / self.ramp_m, 0.0, 1.0)
+
     def limit(self, points: np.ndarray, near_m_s: float) -> np.ndarray:
         """(...,) the comb's speed limit (m/s) at points (..., 3): `near_m_s` near the head, never
         below it (a comb speed above the far speed applies everywhere)."""
-        gap = np.linalg.norm(np.asarray(points, dtype=np.float64) - self.centre, axis=-1) - self.radius_m
-        ramp = np.clip((gap - self.slow_within_m) / self.ramp_m, 0.0, 1.0)
-        return near_m_s + max(self.far_m_s - near_m_s, 0.0) * ramp
+        return near_m_s + max(self.far_m_s - near_m_s, 0.0) * (1.0 - self.nearness(points))
 
 
 def comb_speed_limit(zone: SpeedZone | None, comb_speed_m_s: float, points: np.ndarray) -> np.ndarray:

@@ -33,7 +33,7 @@ import numpy as np
 from common.comb import FORCE_HARD_CAP_N
 from common.errors import HardwareUnavailable
 from common.jaco import model as jm
-from common.jaco.limits import SafetyLimits
+from common.jaco.limits import SafetyLimits, pose_violations
 from common.jaco.safety_settings import SafetySettings
 from common.jaco.timing import TimingSettings
 from common.messages import (
@@ -52,6 +52,7 @@ from services.arm_jaco.force_yield import ForceYield, YieldSettings
 from services.arm_jaco.give_way import GiveWay, GiveWaySettings
 from services.arm_jaco.preview_gate import PreviewGate, Refused
 from services.arm_jaco.stop_ramp import stop_ramp
+from services.arm_jaco.stroke_shift import StrokeShift, shifted_joints
 from services.arm_jaco.trajectory_check import check_trajectory
 from services.arm_jaco.watchdog import HeartbeatWatchdog
 
@@ -108,6 +109,9 @@ class _Run:
     peak_achieved_m: float = 0.0
     gave_way_in_vain: bool = False  # a give-way that ended with the force still high: not again
     head_centre: np.ndarray | None = None  # where the head was when the run was accepted (base frame)
+    shift: StrokeShift | None = None  # follow_head: the rest of the stroke follows a head that moved a little
+    peak_shift_m: float = 0.0
+    shift_dq: np.ndarray = field(default_factory=lambda: np.zeros(jm.N_JOINTS))  # the joints' shift last cycle
 
 
 class ArmDriver:
@@ -185,8 +189,11 @@ class ArmDriver:
             self._fault(str(exc))
             return
         force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
+        safety = self.settings.safety
+        shift = (StrokeShift(safety.shift_stroke_from_m)
+                 if safety.follow_head and safety.shift_stroke_from_m < safety.head_moved_m else None)
         self._run = _Run(preview, force_limit, ForceYield(self.settings.force_yield, force_limit, self.dt),
-                         planned_prev=self._q_cmd.copy(), head_centre=centre)
+                         planned_prev=self._q_cmd.copy(), head_centre=centre, shift=shift)
         self.status, self.stop_reason, self.progress = "moving", "", 0.0
         self.watchdog.arm(preview.trajectory_id, now_s)
         self.log.info("running %s (%.1f s, accepted by %s, force limit %.1f N)", preview.trajectory_id,
@@ -247,6 +254,8 @@ class ArmDriver:
                 self._begin_give_way(f"lost the head: {why}")
             elif (moved := float(np.linalg.norm(centre - run.head_centre))) > self.settings.safety.head_moved_m:
                 self._begin_give_way(f"the head moved {moved * 100:.1f} cm since the stroke was planned")
+            elif run.shift is not None:
+                run.shift.advance(centre - run.head_centre, self.dt)
 
     def _watch_stopping(self) -> None:
         """While stopping, a force that rises over the limit (a head moving into the comb) makes
@@ -261,7 +270,11 @@ class ArmDriver:
             run.k += 1
             last = len(run.preview.q) - 1
             self.progress = run.k / last if last else 1.0
-            target = self._yielded(run.preview.q[run.k])
+            planned, problem = self._shifted(run.preview.q[run.k])
+            if problem:
+                self._begin_give_way(f"the stroke could not follow the head ({problem})")
+                return self._next_target()
+            target = self._yielded(planned)
             if run.k == last:
                 self._ending = ("done", "")
             return target
@@ -276,6 +289,33 @@ class ArmDriver:
                 return self._queue[self._queued - 1]
             self._ending = ("stopped", self.stop_reason)
         return self._q_cmd  # hold
+
+    def _shifted(self, planned: np.ndarray) -> tuple[np.ndarray, str]:
+        """The planned sample moved with the head (stroke_shift.py), checked against the limits
+        around the moved head and the joints' speeds from the last command; (sample, problem)."""
+        run = self._run
+        if run.shift is None or not np.any(run.shift.applied):
+            return planned, ""
+        tool, limits = self.settings.tool, self.limits(run.head_centre + run.shift.applied)
+        # The planned comb where it is to the moved head as it was to the planned one: how near the head.
+        near = float(limits.speed_zone.nearness(jm.forward_kinematics(planned, tool)[:3, 3] + run.shift.applied))
+        offset = run.shift.applied * near
+        run.peak_shift_m = max(run.peak_shift_m, float(np.linalg.norm(offset)))
+        q = shifted_joints(planned, offset, tool)
+        speed = np.abs(q - self._q_cmd) / self.dt
+        if np.any(speed > self.settings.joints.velocity):
+            # A joint near its speed limit on the plan: keep the last cycle's joint offset (the
+            # plan's own joint speeds) this cycle rather than change the shift.
+            q = planned + run.shift_dq
+            speed = np.abs(q - self._q_cmd) / self.dt
+            if np.any(speed > self.settings.joints.velocity * (1.0 + 1e-6)):
+                joint = int(np.argmax(speed / self.settings.joints.velocity))
+                return q, f"joint {joint + 1} would move at {speed[joint]:.2f} rad/s, over its limit"
+        problems = pose_violations(q[None], tool, limits)
+        if problems:
+            return q, str(problems[0])
+        run.shift_dq = q - planned
+        return q, ""
 
     def _yielded(self, planned: np.ndarray) -> np.ndarray:
         """The next command: the planned step taken from the last command, plus this cycle's
@@ -355,6 +395,8 @@ class ArmDriver:
             self._stroke = SimStroke(trajectory_id=run.preview.trajectory_id, poses=executed.poses,
                                      times_s=executed.times_s, width_m=executed.width_m, depth_m=executed.depth_m)
         yielded_mm = run.peak_achieved_m * 1000
+        if run.peak_shift_m >= 0.0005:
+            reason += ("; " if reason else "") + f"the stroke followed the head by up to {run.peak_shift_m * 1000:.0f} mm"
         if yielded_mm >= 0.5:
             reason += ("; " if reason else "") + f"the comb gave way up to {yielded_mm:.0f} mm to keep the force down"
         if event == "done":

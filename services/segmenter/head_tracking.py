@@ -9,10 +9,11 @@ depth image, matched to the reference's surface there, and the motion minimising
 point-to-plane distances (Tukey-weighted) is solved for, a few times, coarse to fine.
 
 Every frame starts from the shift of the hair's centroid, never from the last frame's motion. The
-hair is a smooth, nearly round surface, along which point-to-plane ICP slides freely; started from
-the last frame's motion the error built up frame by frame, to a median 8 mm and a max 41 mm over a
-3 cm shift in the seat, where the centroid, an absolute anchor, keeps it at 1.4 mm median and 6 mm
-max (27 shifts, 3 styles, 3 views: `python -m studies.head_shift_study` prints the live figures).
+hair is a smooth, nearly round surface, along which point-to-plane ICP slides freely: warm-started
+from the last frame, the error built up frame by frame, to 5-22 mm median (34 mm max) per style
+and view over a 3 cm shift in the seat. The centroid, an absolute anchor, keeps it at 1.4 mm median
+and 4.4 mm max over 243 frames of such shifts (`python -m studies.head_tracking_study --moving`,
+its docstring's command).
 
 Frames: camera frame, OpenCV axes, metres. `HeadMotion.T_cam` maps reference points of the head to
 where they are now (camera frame); `in_base` gives the same in the base frame.

@@ -25,3 +25,10 @@ def test_after_the_shift_the_comb_stays_out_of_the_moved_heads_skull_and_the_for
     assert shifted["deepest_skull_intrusion_mm_max"] <= shifted["allowance_mm"]
     assert shifted["peak_force_after_shift_n_max"] < 5.0
     assert shifted["estimate_error_while_moving_mm_max"] < 10.0
+
+
+def test_after_a_1_cm_shift_the_rest_of_each_stroke_follows_the_head_and_is_done():
+    small = study(["medium-wavy"], ["left"], 6, [(0.012, 0.0, 0.0)], over_s=0.3, after_s=1.0, latency_s=0.07)
+    assert small["shifted_mid_stroke"] >= 2 and small["done"] == small["followed_the_head"] == small["shifted_mid_stroke"], small
+    assert small["deepest_skull_intrusion_mm_max"] <= small["allowance_mm"]
+    assert small["peak_force_after_shift_n_max"] < 5.0

@@ -404,3 +404,58 @@ def test_with_follow_head_a_head_no_longer_seen_stops_the_stroke():
     assert h.states[-1].status == "moving"
     h.run(10, beat_for=preview.trajectory_id)
     assert h.states[-1].status == "stopping" and "lost the head: no recent head estimate" in h.states[-1].stop_reason
+
+
+def test_with_follow_head_the_rest_of_the_stroke_follows_a_head_that_moved_a_little():
+    # The shift is whole near the head (in the speed zone's slow part): here that reaches slow_move.
+    h = Harness(safety=replace(FOLLOW, slow_within_m=0.5))
+    preview = planned_here(slow_move())
+    h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    h.run(40, beat_for=preview.trajectory_id)
+    before = jm.forward_kinematics(np.asarray(h.states[-1].q), TOOL)
+    assert np.allclose(h.states[-1].q, preview.q[38])  # still the plan (a state reads the joints the last command set)
+    for k in range(100):  # the head 1.2 cm over, estimates at 25 Hz; the shift follows at 2 cm/s
+        if k % 4 == 0:
+            h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
+        h.run(1, beat_for=preview.trajectory_id)
+    assert h.states[-1].status == "moving"
+    k = 138
+    here = jm.forward_kinematics(np.asarray(h.states[-1].q), TOOL)
+    planned = jm.forward_kinematics(preview.q[k], TOOL)
+    assert np.allclose(here[:3, 3] - planned[:3, 3], [0.0, 0.012, 0.0], atol=2e-4), here[:3, 3] - planned[:3, 3]
+    assert np.allclose(here[:3, :3], planned[:3, :3], atol=1e-3) and not np.allclose(here, before)
+    # No jump on the way: the comb's speed stayed near the plan's (at most the shift's 2 cm/s more).
+    poses = jm.forward_kinematics(np.asarray([s.q for s in h.states[1:]]), TOOL)[:, :3, 3]
+    plan = jm.forward_kinematics(preview.q[:len(h.states) - 1], TOOL)[:, :3, 3]
+    extra = np.linalg.norm(np.diff(poses, axis=0), axis=1) - np.linalg.norm(np.diff(plan, axis=0), axis=1)
+    assert extra.max() / DT < 0.025  # 2 cm/s, and the joints are solved to a few hundredths of a mm
+    while h.driver.status == "moving":
+        h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
+        h.run(4, beat_for=preview.trajectory_id)
+    assert h.kinds() == ["started", "done"], h.events
+    assert "the stroke followed the head by up to 12 mm" in h.events[-1].reason
+
+
+def test_the_stroke_does_not_follow_the_sway_inside_the_dead_band():
+    h = Harness(safety=FOLLOW)
+    preview = planned_here(slow_move())
+    h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    for k in range(120):
+        if k % 4 == 0:
+            h.driver.head(head_at((0.0, 0.004 * np.sin(k / 10), 0.002)), h.now)
+        h.run(1, beat_for=preview.trajectory_id)
+    assert np.allclose([s.q for s in h.states[1:]], preview.q[:119])  # a state reads the joints the last command set
+
+
+def test_far_from_the_head_the_plan_is_not_shifted():
+    h = Harness(safety=FOLLOW)  # slow_move stays 0.3 m and more from the head: beyond the slow zone's ramp
+    preview = planned_here(slow_move())
+    h.driver.head(head_at((0.0, 0.0, 0.0)), h.now)
+    h.accept(preview)
+    for k in range(120):
+        if k % 4 == 0:
+            h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
+        h.run(1, beat_for=preview.trajectory_id)
+    assert np.allclose([s.q for s in h.states[1:]], preview.q[:119])

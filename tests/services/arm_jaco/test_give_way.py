@@ -88,3 +88,4 @@ def test_settings_are_checked():
         GiveWaySettings(distance_m=0.2, max_distance_m=0.1)
     with pytest.raises(ValueError):
         GiveWaySettings(release_fraction=1.0)
+
