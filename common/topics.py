@@ -42,7 +42,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           "Colour + registered depth at the camera's rate (30 Hz)."),
     Topic("hair/mask", m.HairMask, QoS.STREAM, ("segmenter",), ("planner", "trajectory", "ui_bridge"),
           "Hair mask of each processed frame, its probability and the hair plane."),
-    Topic("head/estimate", m.HeadEstimate, QoS.STREAM, ("segmenter",), ("trajectory", "arm_jaco", "any app"),
+    Topic("head/estimate", m.HeadEstimate, QoS.STREAM, ("segmenter",), ("trajectory", "arm_jaco", "ui_bridge", "any app"),
           "Where the head is, per processed frame, when the segmenter has a head reference ([segmenter] head_reference)."),
     Topic("path/request", m.PathRequest, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("planner",),
           "A start point to plan from. Also served as a Zenoh query on the same key (reply: PathCandidate)."),

@@ -44,9 +44,15 @@ def capture(bus, timeout_s: float) -> tuple[RgbdFrame, HairMask]:
                        "are camera_kinect and the segmenter running (`hairbot status`), and is the person in view?")
 
 
-def _run(args: argparse.Namespace) -> int:
+def take_reference(bus, centre: np.ndarray, timeout_s: float):
+    """The next frame with its hair mask as a HeadReference with the head at `centre`, and the mask."""
     from services.segmenter.head_tracking import HeadReference
 
+    frame, mask = capture(bus, timeout_s)
+    return HeadReference(frame.depth_mm(), mask.mask.astype(bool), frame.K, frame.T_base_cam, centre), frame, mask
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         config = config_from_args(args)
         if args.head:
@@ -56,11 +62,11 @@ def _run(args: argparse.Namespace) -> int:
         else:
             centre = config.section("safety", SafetySettings).head_centre
         with open_bus(config.section("bus", BusSettings), "head-reference", alive=False) as bus:
-            frame, mask = capture(bus, args.timeout)
+            reference, frame, mask = take_reference(bus, centre, args.timeout)
     except HairbotError as exc:
         print(f"hairbot head-reference: {exc}", file=sys.stderr)
         return 1
-    HeadReference(frame.depth_mm(), mask.mask.astype(bool), frame.K, frame.T_base_cam, centre).save(args.out)
+    reference.save(args.out)
     print(f"saved {args.out}: frame {frame.seq}, {int(mask.mask.sum())} hair pixels, head centre "
           f"{', '.join(f'{v:.3f}' for v in centre)} m; set [segmenter] head_reference = \"{args.out}\"")
     return 0

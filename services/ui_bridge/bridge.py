@@ -17,10 +17,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from common.errors import MessageError
-from common.messages import ArmState, HairMask, RgbdFrame, UserSettings
+from common.messages import ArmState, HairMask, HeadEstimate, RgbdFrame, UserSettings
 from common.wire import Message
-from services.ui_bridge.comb_projection import comb_pixel
+from services.ui_bridge.comb_projection import comb_pixel, project_to_pixels
 from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
 from services.ui_bridge.page_client import PageClient, Socket
 from services.ui_bridge.service_health import health
@@ -35,6 +37,7 @@ from services.ui_bridge.stroke_session import SessionTiming, StrokeSession
 
 ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the page
 ARM_STALE_S = 1.0
+HEAD_STALE_S = 1.0  # head/estimate comes with each hair mask (~25 Hz)
 
 
 def frame_packet(header: dict, jpeg: bytes) -> bytes:
@@ -56,7 +59,9 @@ def compose(frame: RgbdFrame, mask: HairMask | None) -> tuple[bytes, ShownView]:
 class Bridge:
     def __init__(self, publish: Callable[[str, Message], Any], store: SettingsStore, log: logging.Logger,
                  timing: SessionTiming | None = None, mask_max_age_s: float = 0.5, hold_view_s: float = 0.3,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, head_centre_m: tuple[float, float, float] | None = None):
+        """head_centre_m: where the arm was set up for the head ([safety] head_x/y/z_m); the page
+        says how far the head estimate is from it."""
         self._publish, self.store, self.log, self._clock = publish, store, log, clock
         self.settings, warning = store.load()
         if warning:
@@ -71,6 +76,9 @@ class Bridge:
         self._packet: tuple[int, bytes] | None = None  # (frame seq, packet) of the newest composed view
         self._encoding = asyncio.Lock()
         self._arm: ArmState | None = None
+        self._head: HeadEstimate | None = None
+        self._head_at = -math.inf
+        self._head_home = None if head_centre_m is None else np.asarray(head_centre_m, dtype=np.float64)
         self._arm_at = self._arm_sent_at = -math.inf
         self._last_event: dict | None = None
         self._session_version = -1
@@ -95,6 +103,8 @@ class Bridge:
             self._arm, self._arm_at = msg, now
             if now - self._arm_sent_at >= ARM_UPDATE_PERIOD_S:
                 self._offer_all("arm", self._arm_message())
+        elif topic == "head/estimate":
+            self._head, self._head_at = msg, now
         elif topic == "arm/event":
             self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}
             self.session.on_arm_event(msg)
@@ -246,9 +256,21 @@ class Bridge:
     def _settings_message(self, error: str = "") -> dict:
         return {"type": "settings", "values": as_dict(self.settings), "limits": field_limits(), "error": error}
 
+    def _head_message(self) -> dict | None:
+        """What the page shows of the head estimate: None when there is none (no head reference)."""
+        h, age = self._head, self._clock() - self._head_at
+        if h is None or age > HEAD_STALE_S:
+            return None
+        off = None if self._head_home is None else round(1000 * float(np.linalg.norm(h.centre_m - self._head_home)), 0)
+        f = self._frame
+        px = project_to_pixels(np.asarray(h.centre_m)[None], f.K, f.T_base_cam) if f is not None and h.ok else []
+        return {"ok": h.ok, "reason": h.reason, "off_mm": off,
+                "px": [round(float(px[0, 0]), 1), round(float(px[0, 1]), 1)] if len(px) else None}
+
     def _arm_message(self) -> dict:
         a, age = self._arm, self._clock() - self._arm_at
-        base = {"type": "arm", "force_limit_n": self.settings.force_limit_n, "last_event": self._last_event}
+        base = {"type": "arm", "force_limit_n": self.settings.force_limit_n, "last_event": self._last_event,
+                "head": self._head_message()}
         if a is None or age > ARM_STALE_S:
             return base | {"known": False, "age_s": None if a is None else round(age, 1)}
         f = self._frame

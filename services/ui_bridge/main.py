@@ -14,6 +14,7 @@ import zenoh
 
 from common import keys
 from common.errors import HairbotError
+from common.jaco.safety_settings import SafetySettings
 from common.runtime import ServiceContext
 from common.wire import spec
 from services.ui_bridge.bind_policy import bind_refusal
@@ -22,7 +23,7 @@ from services.ui_bridge.settings_store import SettingsStore, default_settings_pa
 from services.ui_bridge.stroke_session import SessionTiming
 from services.ui_bridge.web_server import WebServer
 
-INPUTS = ("camera/rgbd", "hair/mask", "path/candidate", "arm/trajectory", "arm/state", "arm/event")
+INPUTS = ("camera/rgbd", "hair/mask", "head/estimate", "path/candidate", "arm/trajectory", "arm/state", "arm/event")
 OUTPUTS = ("path/request", "arm/decision", "arm/stop", "ui/heartbeat", "ui/settings")
 
 
@@ -51,8 +52,9 @@ def run(ctx: ServiceContext) -> None:
     publishers = {name: ctx.bus.publisher(name) for name in OUTPUTS}
     store = SettingsStore(Path(s.settings_file).expanduser() if s.settings_file else default_settings_path())
     timing = SessionTiming(s.plan_timeout_s, s.preview_timeout_s, s.start_timeout_s)
+    head = tuple(ctx.config.section("safety", SafetySettings).head_centre)
     server = WebServer(lambda: Bridge(lambda topic, msg: publishers[topic].put(msg), store, ctx.log, timing,
-                                      s.mask_max_age_s, s.hold_view_s), s.host, s.port, s.token)
+                                      s.mask_max_age_s, s.hold_view_s, head_centre_m=head), s.host, s.port, s.token)
     server.start()
     bridge = server.bridge
     assert bridge is not None

@@ -153,6 +153,11 @@ function renderArm() {
     const progress = session && arm.trajectory_id === session.stroke_id ? arm.progress : 0;
     if ($("progress").value !== progress) $("progress").value = progress;
   }
+  const h = arm.head;
+  setText("arm-head", !h ? "not tracked (no head reference)" : h.ok
+    ? (h.off_mm === null ? "seen" : `seen, ${h.off_mm.toFixed(0)} mm from where the arm was set up for`)
+    : `not seen well enough: ${h.reason}`);
+  view.setHead(h && h.ok ? h.px : null);
   const e = arm.last_event;
   const reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.event !== "started" && e.event !== "done" && e.reason;
   setText("arm-reason", reason ? `Last stop: ${reason}` : "");

@@ -5,6 +5,7 @@
 
 const PATH_INK = "#ffb000";   // amber path over a dark outline: visible on every hair colour
 const OUTLINE = "#000000";
+const HEAD_INK = "#40c8ff";   // the head estimate: not the path's amber, not the cursor's white
 const CURSOR_STEP = 8;        // pixels per arrow key press; Shift moves 4x as far
 
 export class CameraView {
@@ -19,6 +20,7 @@ export class CameraView {
     this.combDuration = 0;
     this.previewSince = 0;
     this.armComb = null;        // [x, y] where the arm's comb is while it runs the stroke
+    this.head = null;           // [x, y] the head estimate's centre, when the head is tracked
     this.request = null;        // {x, y} the picked start
     this.cursor = null;         // keyboard cursor, image pixels
     this.scanLine = null;       // {axis: "y" | "x", value, fixed} drawn by switch scanning
@@ -41,6 +43,12 @@ export class CameraView {
       this.canvas.width = header.w;
       this.canvas.height = header.h;
     }
+    this.dirty = true;
+  }
+
+  setHead(px) {
+    if (JSON.stringify(px) === JSON.stringify(this.head)) return;
+    this.head = px;
     this.dirty = true;
   }
 
@@ -117,6 +125,7 @@ export class CameraView {
       }
     }
     if (this.request) this.ring(this.request.x, this.request.y, 9, PATH_INK);
+    if (this.head) this.ring(this.head[0], this.head[1], 6, HEAD_INK);  // the head estimate's centre
     // The cursor is for the keyboard: shown when focus came by keyboard, not over a mouse click's path.
     if (this.cursor && (this.canvas.matches(":focus-visible") || this.keyed)) this.crosshair(this.cursor.x, this.cursor.y);
     if (this.scanLine) this.scanGuide(this.scanLine);

@@ -246,3 +246,27 @@ def test_arm_updates_are_throttled_and_carry_the_comb_pixel(tmp_path):
         clock.t += 2.0
         assert b._arm_message()["known"] is False
     run(body)
+
+
+def test_the_arm_message_says_where_the_head_is_against_where_the_arm_was_set_up_for(tmp_path):
+    from common.messages import HeadEstimate
+
+    home = (0.0, 0.05, 0.6)  # in front of the test camera (T_base_cam = identity)
+    clock = Clock()
+    b = Bridge(lambda topic, msg: None, SettingsStore(tmp_path / "ui.json"), LOG, clock=clock, head_centre_m=home)
+    b.on_bus("camera/rgbd", frame(1))
+    assert b._arm_message()["head"] is None  # no head reference: nothing tracked
+    seen = HeadEstimate(frame_stamp_ns=1, frame_seq=1, ok=True, centre_m=np.array([0.0, 0.05, 0.624]), motion=np.eye(4),
+                        matched=400, rms_m=0.002)
+    b.on_bus("head/estimate", seen)
+    head = b._arm_message()["head"]
+    assert head["ok"] and head["off_mm"] == 24.0
+    u, v = K[0, 0] * 0.0 / 0.624 + K[0, 2], K[1, 1] * 0.05 / 0.624 + K[1, 2]
+    assert np.allclose(head["px"], [u, v], atol=0.1)
+    lost = HeadEstimate(frame_stamp_ns=2, frame_seq=2, ok=False, centre_m=np.array(home), motion=np.eye(4), matched=40,
+                        rms_m=0.0, reason="too little hair matched the reference (40 points)")
+    b.on_bus("head/estimate", lost)
+    head = b._arm_message()["head"]
+    assert not head["ok"] and head["px"] is None and "too little hair" in head["reason"]
+    clock.t += 2.0
+    assert b._arm_message()["head"] is None  # an estimate a second old is none

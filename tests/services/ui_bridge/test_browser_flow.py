@@ -227,3 +227,9 @@ def test_stop_mid_stroke_halts_the_arm(page, system):
     text = wait_notice(page, "The stroke stopped", timeout=3)
     assert "STOP pressed on the web page" in text  # the arm's own words for why
     shot(page, "ui_stopped")
+
+
+def test_without_a_head_reference_the_page_says_the_head_is_not_tracked(page, system):
+    from playwright.sync_api import expect
+
+    expect(page.locator("#arm-head")).to_have_text("not tracked (no head reference)", timeout=10_000)
