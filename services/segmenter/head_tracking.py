@@ -11,8 +11,8 @@ point-to-plane distances (Tukey-weighted) is solved for, a few times, coarse to 
 Every frame starts from the shift of the hair's centroid, never from the last frame's motion. The
 hair is a smooth, nearly round surface, along which point-to-plane ICP slides freely: warm-started
 from the last frame, the error built up frame by frame, to 5-22 mm median (34 mm max) per style
-and view over a 3 cm shift in the seat. The centroid, an absolute anchor, keeps it at 1.4 mm median
-and 4.4 mm max over 243 frames of such shifts (`python -m studies.head_tracking_study --moving`,
+and view over a 3 cm shift in the seat. The centroid, an absolute anchor, keeps it at 1.2 mm median
+and 4.1 mm max over 243 frames of such shifts (`python -m studies.head_tracking_study --moving`,
 its docstring's command).
 
 Frames: camera frame, OpenCV axes, metres. `HeadMotion.T_cam` maps reference points of the head to
@@ -30,9 +30,9 @@ from common.hair_plane import MAD_TO_SIGMA, TUKEY_C, hair_points
 
 MAX_POINTS = 600
 # Correspondences farther apart than this are dropped, and the iterations at each: coarse, then finer.
-LEVELS = ((0.03, 2), (0.015, 2), (0.008, 3))
+LEVELS = ((0.03, 2), (0.015, 1), (0.008, 2))
 MIN_MATCHES = 100
-CONVERGED_M = 1e-4  # a last step this small (at the finest matching distance) ends the iterations
+CONVERGED_M = 1e-4  # a step this small ends a level's iterations
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,16 @@ class HeadMotion:
         return T_base_cam @ self.T_cam @ np.linalg.inv(T_base_cam)
 
 
+def _rotation(w: np.ndarray) -> np.ndarray:
+    """The rotation (3, 3) of rotation vector w (rad), by Rodrigues' formula."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return np.eye(3)
+    kx, ky, kz = w / angle
+    k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
 def _step(points: np.ndarray, targets: np.ndarray, normals: np.ndarray) -> tuple[np.ndarray, float]:
     """The small rigid motion (4, 4) taking `points` toward the planes (targets, normals), Tukey
     weighted, and the weighted RMS of the distances before it."""
@@ -89,11 +99,8 @@ def _step(points: np.ndarray, targets: np.ndarray, normals: np.ndarray) -> tuple
     A = np.column_stack([py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx, nx, ny, nz])
     Aw = A * w[:, None]
     x = np.linalg.solve(Aw.T @ A + 1e-9 * np.eye(6), -(Aw.T @ r))
-    wx, wy, wz = x[:3]
     T = np.eye(4)
-    T[:3, :3] = np.array([[1.0, -wz, wy], [wz, 1.0, -wx], [-wy, wx, 1.0]])
-    U, _, Vt = np.linalg.svd(T[:3, :3])  # back onto a rotation
-    T[:3, :3] = U @ Vt
+    T[:3, :3] = _rotation(x[:3])
     T[:3, 3] = x[3:]
     return T, float(np.sqrt(np.sum(w * r * r) / max(np.sum(w), 1e-12)))
 
@@ -107,24 +114,27 @@ def track(reference: ReferenceSurface, depth_mm: np.ndarray, hair: np.ndarray, K
     # centroid's shift.
     back = np.eye(4)
     back[:3, 3] = reference.centroid - points.mean(axis=0)
-    schedule = [near for near, count in LEVELS for _ in range(count)]
     h, w = reference.vertices.shape[:2]
+    vertices, normals_at = reference.vertices.reshape(-1, 3), reference.normals.reshape(-1, 3)
+    (fx, fy), (cx, cy) = np.diag(reference.K)[:2], reference.K[:2, 2]
     matched, rms = 0, float("nan")
-    for near in schedule:
-        moved = points @ back[:3, :3].T + back[:3, 3]
-        uv = moved[:, :2] / moved[:, 2:3] * [reference.K[0, 0], reference.K[1, 1]] + [reference.K[0, 2], reference.K[1, 2]]
-        u, v = np.round(uv[:, 0]).astype(int), np.round(uv[:, 1]).astype(int)
-        inside = np.flatnonzero((u >= 0) & (u < w) & (v >= 0) & (v < h) & (moved[:, 2] > 0))
-        targets, normals = reference.vertices[v[inside], u[inside]], reference.normals[v[inside], u[inside]]
-        gap = moved[inside] - targets
-        good = np.isfinite(normals[:, 0]) & (np.einsum("ij,ij->i", gap, gap) < near * near)
-        matched = int(good.sum())
-        if matched < MIN_MATCHES:
-            break
-        step, rms = _step(moved[inside][good], targets[good], normals[good])
-        back = step @ back
-        if near == LEVELS[-1][0] and np.linalg.norm(step[:3, 3]) < CONVERGED_M:
-            break
+    for near, count in LEVELS:
+        for _ in range(count):
+            moved = points @ back[:3, :3].T + back[:3, 3]
+            u = np.round(moved[:, 0] / moved[:, 2] * fx + cx).astype(int)
+            v = np.round(moved[:, 1] / moved[:, 2] * fy + cy).astype(int)
+            inside = np.flatnonzero((u >= 0) & (u < w) & (v >= 0) & (v < h) & (moved[:, 2] > 0))
+            at = v[inside] * w + u[inside]
+            targets, normals = vertices[at], normals_at[at]
+            gap = moved[inside] - targets
+            good = np.isfinite(normals[:, 0]) & (np.einsum("ij,ij->i", gap, gap) < near * near)
+            matched = int(good.sum())
+            if matched < MIN_MATCHES:
+                return HeadMotion(np.linalg.inv(back), matched, rms, False)
+            step, rms = _step(moved[inside][good], targets[good], normals[good])
+            back = step @ back
+            if np.linalg.norm(step[:3, 3]) < CONVERGED_M:  # this level has converged: on to the next
+                break
     return HeadMotion(np.linalg.inv(back), matched, rms, matched >= MIN_MATCHES)
 
 
