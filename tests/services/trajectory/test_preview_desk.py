@@ -109,3 +109,27 @@ def test_with_follow_head_previews_wait_for_the_head_and_say_where_they_were_pla
     good = [p for p in previews if p.ok]
     assert good and all(np.allclose(p.head_centre_m, here) for p in good)
     assert "no recent head estimate" in desk.preview(c, now_s=11.0).reason
+
+
+def test_with_follow_head_plans_keep_to_one_head_centre_while_the_estimate_jitters(scene):
+    """A new centre with every frame's estimate would search the ready configuration on every mask."""
+    from common.messages import HeadEstimate
+
+    _, _, mask, _ = scene
+    desk = desk_for(scene)
+    desk.safety = SafetySettings(follow_head=True)
+    home = desk.safety.head_centre
+
+    def seen(offset, at):
+        desk.add_head(HeadEstimate(frame_stamp_ns=1, frame_seq=1, ok=True, centre_m=home + offset, motion=np.eye(4),
+                                   matched=500), at)
+
+    seen([0.0, 0.0, 0.001], 10.0)
+    assert desk.prepare(mask, now_s=10.0) and desk.ready.computed == 1
+    for k, jitter in enumerate(([0.002, 0.0, 0.0], [0.0, -0.003, 0.002], [-0.002, 0.002, -0.001])):
+        seen(jitter, 10.0 + k / 30)
+        assert not desk.prepare(mask, now_s=10.0 + k / 30)  # within 5 mm of the planning centre: no search
+        assert np.allclose(desk.head_centre(10.0 + k / 30)[0], home + [0.0, 0.0, 0.001])
+    seen([0.0, 0.008, 0.0], 10.2)
+    assert np.allclose(desk.head_centre(10.2)[0], home + [0.0, 0.008, 0.0])  # moved 8 mm: plans follow it
+    assert desk.prepare(mask, now_s=10.2) and desk.ready.computed == 2
