@@ -47,7 +47,6 @@ class PreviewDesk:
         self.ready = ReadyCache()
         self.last_profile: PlanProfile | None = None  # where the last preview's planning time went
         self.head: tuple[HeadEstimate, float] | None = None  # the latest head/estimate and when it came (s)
-        self._planning_head: np.ndarray | None = None  # the head centre plans are made around (follow_head)
 
     def add_head(self, estimate: HeadEstimate, now_s: float) -> None:
         self.head = (estimate, now_s)
@@ -57,16 +56,7 @@ class PreviewDesk:
         now), or (None, why)."""
         now_s = time.monotonic() if now_s is None else now_s
         estimate, arrived = self.head if self.head is not None else (None, 0.0)
-        centre, why = self.safety.head_to_plan(estimate, now_s - arrived)
-        if centre is None or not self.safety.follow_head:
-            return centre, why
-        # Plans keep to one head centre until the estimate is shift_stroke_from_m from it (the band
-        # the driver's stroke shift ignores too): the ready configuration, ~0.1-0.3 s to find, is
-        # cached per set of limits, and a centre that changed with every frame's estimate searched
-        # on every mask (69 % of a core).
-        if self._planning_head is None or np.linalg.norm(centre - self._planning_head) > self.safety.shift_stroke_from_m:
-            self._planning_head = centre
-        return self._planning_head.copy(), ""
+        return self.safety.head_to_plan(estimate, now_s - arrived)
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)

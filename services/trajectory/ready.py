@@ -16,6 +16,7 @@ current state to the approach would leave the workspace box or cross the head: c
 from __future__ import annotations
 
 import pickle
+from dataclasses import replace
 
 import numpy as np
 
@@ -96,6 +97,24 @@ def _ready_at(
     return None
 
 
+def _about_the_head(safety: SafetyLimits) -> tuple[SafetyLimits, np.ndarray]:
+    """The limits with every placement taken relative to the head sphere's centre (rounded to a
+    nanometre, so that limits built around two centres compare equal), and that centre."""
+    if safety.head is None:
+        return safety, np.zeros(3)
+    c = safety.head.centre
+
+    def rel(p: np.ndarray) -> np.ndarray:
+        return np.round(np.asarray(p) - c, 9)
+
+    about = replace(safety, workspace_min=rel(safety.workspace_min), workspace_max=rel(safety.workspace_max),
+                    head=replace(safety.head, centre=rel(c)),
+                    body=None if safety.body is None else replace(safety.body, top=rel(safety.body.top)),
+                    skull=None if safety.skull is None else replace(safety.skull, centre=rel(safety.skull.centre)),
+                    speed_zone=None if safety.speed_zone is None else replace(safety.speed_zone, centre=rel(safety.speed_zone.centre)))
+    return about, c.copy()
+
+
 class ReadyCache:
     """Ready configurations already found, reused across clicks (finding one costs ~0.1-0.3 s).
 
@@ -106,15 +125,19 @@ class ReadyCache:
     entry is reused for joints within `max_joint_rad` and a normal within `max_angle_rad` of its
     own: the ready pose is only an IK seed and a via point; the move to it was validated from
     (nearly) these joints, and every trajectory through it is validated again in full from the
-    exact current state. "None found" is remembered too.
+    exact current state. "None found" is remembered too. For the same reason an entry is reused
+    for a head (the keep-outs' centre) within `max_head_m` of its own: with `[safety] follow_head`
+    the head moves with every sway, and the search would otherwise run again each time.
 
     It also remembers the first pose of each branch that won a plan on a side (`remember_win`), for
     the next click's IK there (`wins`), matched the same way.
     """
 
-    def __init__(self, max_angle_rad: float = float(np.radians(3.0)), max_joint_rad: float = 1e-3, size: int = 16):
-        self.max_angle_rad, self.max_joint_rad, self.size = max_angle_rad, max_joint_rad, size
-        self._entries: list[tuple[bytes, np.ndarray, np.ndarray, np.ndarray | None]] = []  # key, q, outward, answer
+    def __init__(self, max_angle_rad: float = float(np.radians(3.0)), max_joint_rad: float = 1e-3, size: int = 16,
+                 max_head_m: float = 0.02):
+        self.max_angle_rad, self.max_joint_rad, self.size, self.max_head_m = max_angle_rad, max_joint_rad, size, max_head_m
+        # key, head centre, q, outward, answer
+        self._entries: list[tuple[bytes, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]] = []
         self.computed = 0  # how many lookups had to search (the rest were answered from the cache)
         self._moves: dict[bytes, tuple[np.ndarray, ...]] = {}
         self._wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # q_current, outward, first pose's joints
@@ -129,14 +152,17 @@ class ReadyCache:
         """`ready_configuration` seeded from q_current, then `seeds` (N, 6); cached as above."""
         q_current = np.asarray(q_current, dtype=np.float64)
         n = np.asarray(outward, dtype=np.float64) / np.linalg.norm(outward)
-        key = pickle.dumps((safety, np.asarray(seeds, dtype=np.float64), tool, ik, timing))
-        for i, (k, q, normal, answer) in enumerate(self._entries):
-            if k == key and self._near(q, normal, q_current, n):
+        about, head = _about_the_head(safety)
+        zone = timing.speed_zone  # timed within the limits' speed zone, around the same centre
+        timing_about = timing if zone is None else replace(timing, speed_zone=replace(zone, centre=np.round(zone.centre - head, 9)))
+        key = pickle.dumps((about, np.asarray(seeds, dtype=np.float64), tool, ik, timing_about))
+        for i, (k, centre, q, normal, answer) in enumerate(self._entries):
+            if k == key and np.linalg.norm(centre - head) <= self.max_head_m and self._near(q, normal, q_current, n):
                 self._entries.append(self._entries.pop(i))  # most recently used last
                 return answer
         answer = ready_configuration(outward, q_current, safety, np.vstack([q_current, seeds]), tool, ik, timing)
         self.computed += 1
-        self._entries = (self._entries + [(key, q_current.copy(), n, answer)])[-self.size :]
+        self._entries = (self._entries + [(key, head, q_current.copy(), n, answer)])[-self.size :]
         return answer
 
     def remember_win(self, outward: np.ndarray, q_current: np.ndarray, q_first: np.ndarray) -> None:

@@ -111,8 +111,9 @@ def test_with_follow_head_previews_wait_for_the_head_and_say_where_they_were_pla
     assert "no recent head estimate" in desk.preview(c, now_s=11.0).reason
 
 
-def test_with_follow_head_plans_keep_to_one_head_centre_while_the_estimate_jitters(scene):
-    """A new centre with every frame's estimate would search the ready configuration on every mask."""
+def test_with_follow_head_the_ready_configuration_is_not_searched_again_for_every_sway(scene):
+    """Every frame's estimate places the head a little elsewhere; the ready configuration (an IK
+    seed and via point) is reused within 2 cm of the head it was found for."""
     from common.messages import HeadEstimate
 
     _, _, mask, _ = scene
@@ -126,10 +127,11 @@ def test_with_follow_head_plans_keep_to_one_head_centre_while_the_estimate_jitte
 
     seen([0.0, 0.0, 0.001], 10.0)
     assert desk.prepare(mask, now_s=10.0) and desk.ready.computed == 1
-    for k, jitter in enumerate(([0.002, 0.0, 0.0], [0.0, -0.003, 0.002], [-0.002, 0.002, -0.001])):
-        seen(jitter, 10.0 + k / 30)
-        assert not desk.prepare(mask, now_s=10.0 + k / 30)  # within 5 mm of the planning centre: no search
-        assert np.allclose(desk.head_centre(10.0 + k / 30)[0], home + [0.0, 0.0, 0.001])
-    seen([0.0, 0.008, 0.0], 10.2)
-    assert np.allclose(desk.head_centre(10.2)[0], home + [0.0, 0.008, 0.0])  # moved 8 mm: plans follow it
-    assert desk.prepare(mask, now_s=10.2) and desk.ready.computed == 2
+    for k, sway in enumerate(([0.002, 0.0, 0.0], [0.0, -0.003, 0.002], [0.0, 0.012, 0.0])):
+        seen(sway, 10.0 + k / 30)
+        assert np.allclose(desk.head_centre(10.0 + k / 30)[0], home + sway)  # plans are made around this head
+        assert not desk.prepare(mask, now_s=10.0 + k / 30)
+    seen([0.0, 0.03, 0.0], 10.2)
+    assert desk.prepare(mask, now_s=10.2) and desk.ready.computed == 2  # 3 cm: searched for this head
+    previews = [desk.preview(c, now_s=10.2) for c in candidates(scene)]
+    assert any(p.ok for p in previews) and all(np.allclose(p.head_centre_m, home + [0.0, 0.03, 0.0]) for p in previews if p.ok)
