@@ -36,6 +36,7 @@ def listen(endpoint: str, seconds: float) -> dict:
     """Per-stream counts and hair/mask latencies over `seconds` on a running system."""
     counts: collections.Counter = collections.Counter()
     heads = {"count": 0, "ok": 0}
+    track_ms: list[float] = []
     latency_ms: list[float] = []
     own_ms: list[float] = []
     lock = threading.Lock()
@@ -50,10 +51,11 @@ def listen(endpoint: str, seconds: float) -> dict:
                     latency_ms.append((arrived - mask.frame_stamp_ns) / 1e6)
                     own_ms.append((mask.stamp_ns - mask.frame_stamp_ns) / 1e6)
             elif name == "head/estimate":
-                ok = HeadEstimate.decode(sample.payload.to_bytes()).ok
+                head = HeadEstimate.decode(sample.payload.to_bytes())
                 with lock:
                     heads["count"] += 1
-                    heads["ok"] += int(ok)
+                    heads["ok"] += int(head.ok)
+                    track_ms.append(head.track_ms)
             with lock:
                 counts[name] += 1
 
@@ -64,7 +66,8 @@ def listen(endpoint: str, seconds: float) -> dict:
         with lock:
             elapsed = time.monotonic() - t0
             return {"rates_hz": {n: counts[n] / elapsed for n in streams}, "latency_ms": list(latency_ms),
-                    "own_ms": list(own_ms), "seconds": elapsed, "head_count": heads["count"], "head_ok": heads["ok"]}
+                    "own_ms": list(own_ms), "seconds": elapsed, "head_count": heads["count"], "head_ok": heads["ok"],
+                    "track_ms": list(track_ms)}
 
 
 MOUNTED = ("sim.camera_follows_head=false",)
@@ -103,7 +106,8 @@ def bench_command(args: argparse.Namespace) -> dict:
     rows += [{"measure": "hair/mask: camera frame to mask here", **percentiles_ms(got["latency_ms"])},
              {"measure": "hair/mask: frame stamp to mask stamp (segmenter)", **percentiles_ms(got["own_ms"])}]
     if tracking:
-        rows.append({"measure": "head/estimate: share ok", "value": got["head_ok"] / max(got["head_count"], 1)})
+        rows += [{"measure": "head/estimate: share ok", "value": got["head_ok"] / max(got["head_count"], 1)},
+                 {"measure": "head/estimate: tracking's CPU time in the segmenter", **percentiles_ms(got["track_ms"])}]
     notes = [f"`hairbot up` on the simulated default, every service on this machine; {WARMUP_S:.0f} s warm-up, "
              f"{got['seconds']:.1f} s measured; no page open and no stroke running",
              "targets: hair/mask >= 20 Hz beside the 30 Hz camera; frame to mask p95 <= 100 ms",

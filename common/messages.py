@@ -84,6 +84,7 @@ class HeadEstimate(FromFrame):
     matched: int = spec(0, lo=0, hi=1_000_000, doc="hair points matched to the reference")
     rms_m: float = spec(0.0, lo=0.0, hi=1.0, doc="their point-to-plane RMS, m")
     reason: str = spec("", max_len=300)
+    track_ms: float = spec(0.0, lo=0.0, hi=1e6, doc="the CPU time tracking this frame took the segmenter, ms")
 
 
 @dataclass(kw_only=True)

@@ -85,6 +85,8 @@ def run(ctx: ServiceContext) -> None:
             infer_ms=result.timing.network_ms, refine_ms=result.timing.refine_ms + result.timing.plane_ms,
         ))
         if tracker is not None:  # after the mask: its latency is what the planner waits on
+            started = time.thread_time()  # CPU time: what it costs a core, not the waits of a busy machine
             head = tracker.update(frame.depth_mm(), result.mask, frame.K, frame.T_base_cam)
             heads.put(HeadEstimate(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, ok=head.ok, centre_m=head.centre_m,
-                                   motion=head.motion, matched=head.matched, rms_m=min(head.rms_m, 1.0), reason=head.reason))
+                                   motion=head.motion, matched=head.matched, rms_m=min(head.rms_m, 1.0), reason=head.reason,
+                                   track_ms=(time.thread_time() - started) * 1e3))
