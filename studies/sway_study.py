@@ -34,9 +34,11 @@ LIMIT_N = DriverSettings().force_limit_n
 SETTINGS = {"yield": YieldSettings(enabled=True), "no yield": YieldSettings(enabled=False)}
 
 
-def plans_for(world, clicks: int, seed: int = 1, limits=None, views: tuple[str, ...] | None = None) -> list:
+def plans_for(world, clicks: int, seed: int = 1, limits=None, views: tuple[str, ...] | None = None,
+              points: dict | None = None) -> list:
     """Ok stroke plans from HOME for clicks on each view's frame at t = 0 (within `limits`;
-    default: [safety]'s defaults at 5 cm/s; views: default all three)."""
+    default: [safety]'s defaults at 5 cm/s; views: default all three); `points`: the clicks
+    ((N, 2) pixels) per view instead of `clicks` drawn on the hair."""
     from common.hair_plane import fit_hair_plane, hair_points
     from common.jaco.safety_settings import SafetySettings
     from services.planner.frame_planner import DepthView, FramePlanner
@@ -52,7 +54,8 @@ def plans_for(world, clicks: int, seed: int = 1, limits=None, views: tuple[str, 
         frame = world.render(view, 0.0)
         found = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm * 0.001, frame.K))
-        for x, y in sample_clicks(frame.hair_mask, clicks, np.random.default_rng(seed)):
+        picks = points[view] if points is not None else sample_clicks(frame.hair_mask, clicks, np.random.default_rng(seed))
+        for x, y in picks:
             try:
                 pixels = planner.plan((float(x), float(y)), "image").points
                 plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, found,

@@ -33,7 +33,7 @@ class SafetySettings:
     head_y_m: float = spec(DEFAULT_HEAD_CENTRE_M[1], lo=-1.5, hi=1.5)
     head_z_m: float = spec(DEFAULT_HEAD_CENTRE_M[2], lo=-1.0, hi=2.0)
     head_radius_m: float = spec(0.09, lo=0.03, hi=0.2, doc="the arm's links stay outside this sphere")
-    workspace_half_extent_m: float = spec(0.4, lo=0.1, hi=1.0, doc="the comb stays in a box this far around the head")
+    workspace_half_extent_m: float = spec(0.4, lo=0.1, hi=1.0, doc="the comb stays in a box this far around head_x/y/z_m")
     max_duration_s: float = spec(60.0, lo=1, hi=600, doc="longest trajectory accepted")
     body_keep_out: bool = spec(True, doc="keep the arm's links out of the shoulders and chest below the head")
     skull_keep_out: bool = spec(True, doc="keep the comb's teeth out of the skull and neck (an adult's, around the head centre)")
@@ -58,9 +58,12 @@ class SafetySettings:
 
     def limits(self, comb_speed_m_s: float, head_centre: np.ndarray | None = None) -> SafetyLimits:
         """The limits with the head (and the person's keep-outs under it) at `head_centre`, base
-        frame (default: the configured head_x/y/z_m)."""
+        frame (default: the configured head_x/y/z_m); the workspace box stays at the configured head."""
         centre = self.head_centre if head_centre is None else np.asarray(head_centre, dtype=np.float64).reshape(3)
-        low, high = workspace_around(centre, self.workspace_half_extent_m)
+        # The box is where the arm may go in the room, set up with it: around the configured head,
+        # not the estimate. Moved with a head 6 cm over, it left the arm's rest pose outside and
+        # refused every stroke (studies/moved_person_study.py).
+        low, high = workspace_around(self.head_centre, self.workspace_half_extent_m)
         # The comb may enter the sphere by its depth plus 5 mm: a single hair plane puts the teeth
         # up to ~0.3 mm deeper than planned on a curved head (KINEMATICS.md).
         keep_out = HeadKeepOut(centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))

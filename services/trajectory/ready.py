@@ -98,8 +98,9 @@ def _ready_at(
 
 
 def _about_the_head(safety: SafetyLimits) -> tuple[SafetyLimits, np.ndarray]:
-    """The limits with every placement taken relative to the head sphere's centre (rounded to a
-    nanometre, so that limits built around two centres compare equal), and that centre."""
+    """The limits with the person's keep-outs taken relative to the head sphere's centre (rounded
+    to a nanometre, so that limits built around two centres compare equal), and that centre. The
+    workspace box stays where the arm was set up ([safety]), so it is compared as it is."""
     if safety.head is None:
         return safety, np.zeros(3)
     c = safety.head.centre
@@ -107,8 +108,7 @@ def _about_the_head(safety: SafetyLimits) -> tuple[SafetyLimits, np.ndarray]:
     def rel(p: np.ndarray) -> np.ndarray:
         return np.round(np.asarray(p) - c, 9)
 
-    about = replace(safety, workspace_min=rel(safety.workspace_min), workspace_max=rel(safety.workspace_max),
-                    head=replace(safety.head, centre=rel(c)),
+    about = replace(safety, head=replace(safety.head, centre=rel(c)),
                     body=None if safety.body is None else replace(safety.body, top=rel(safety.body.top)),
                     skull=None if safety.skull is None else replace(safety.skull, centre=rel(safety.skull.centre)),
                     speed_zone=None if safety.speed_zone is None else replace(safety.speed_zone, centre=rel(safety.speed_zone.centre)))

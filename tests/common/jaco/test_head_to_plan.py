@@ -35,12 +35,13 @@ def test_with_follow_head_no_stale_unseen_or_displaced_head_is_planned_around():
         assert centre is None and words in why, why
 
 
-def test_the_keep_outs_move_with_the_head():
+def test_the_keep_outs_move_with_the_head_and_the_workspace_box_stays_where_the_arm_was_set_up():
     safety = SafetySettings()
     moved = CONFIGURED + [0.06, 0.0, -0.03]
     here, there = safety.limits(0.05), safety.limits(0.05, moved)
     assert np.allclose(there.head.centre - here.head.centre, [0.06, 0.0, -0.03])
-    assert np.allclose(there.workspace_min - here.workspace_min, [0.06, 0.0, -0.03])
+    assert np.allclose(there.skull.centre - here.skull.centre, [0.06, 0.0, -0.03])
+    assert np.array_equal(there.workspace_min, here.workspace_min) and np.array_equal(there.workspace_max, here.workspace_max)
     assert np.allclose(there.speed_zone.centre - here.speed_zone.centre, [0.06, 0.0, -0.03])
     probe = np.array([[moved[0], moved[1], moved[2] - 0.25]])  # below the moved head: its chest
     assert there.body.intrusion_xyz(*probe.T[:, :, None]).max() > here.body.intrusion_xyz(*probe.T[:, :, None]).max()
