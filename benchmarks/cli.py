@@ -32,7 +32,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--runs", type=int, default=None, help="strokes: how many strokes to run (default 6)")
     p.add_argument("--clicks", type=int, default=None, help="ui: clicks on the hair (default 24; more give a steadier p95)")
     p.add_argument("--head-tracking", action="store_true",
-                   help="system: the camera mounted, a head reference taken, head/estimate published")
+                   help="system, strokes: the camera mounted, a head reference taken, follow_head on")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="strokes: a setting for `hairbot up` (repeatable)")
     p.set_defaults(func=cmd_bench)
 

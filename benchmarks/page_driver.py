@@ -155,3 +155,22 @@ def click_pixel(page, x: float, y: float, frame_w: int = 640, frame_h: int = 480
     page.evaluate("window.scrollTo(0, 0)")  # the view is at the top; scrolled, the sticky bar could cover it
     box = page.get_by_label("camera view").bounding_box()
     page.mouse.click(box["x"] + (x + 0.5) * box["width"] / frame_w, box["y"] + (y + 0.5) * box["height"] / frame_h)
+
+
+def head_tracking_sets(folder: Path) -> tuple[str, ...]:
+    """`hairbot up` settings for head tracking: the simulated Kinect mounted (it films where the arm
+    was set up for), a head reference taken there on a first run of the camera and the segmenter
+    (the person where the arm was set up for, as `hairbot head-reference` takes it), and
+    `safety.follow_head` on."""
+    from common.bus import BusSettings, open_bus
+    from common.jaco.safety_settings import SafetySettings
+    from tools.head_reference import take_reference
+
+    mounted = ("sim.camera_follows_head=false",)
+    path = folder / "head_reference.npz"
+    with SystemUnderTest(folder / "reference-logs", folder / "reference-ui.json", extra_sets=mounted,
+                         services="camera_kinect,segmenter") as sut, \
+            open_bus(BusSettings(connect=[sut.endpoint]), "head_tracking_sets", alive=False) as bus:
+        reference, _, _ = take_reference(bus, SafetySettings().head_centre, 60.0)
+    reference.save(path)
+    return (*mounted, f"segmenter.head_reference={path}", "safety.follow_head=true")

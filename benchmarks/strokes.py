@@ -8,7 +8,9 @@ From `arm/state` during each run: the peak force, the peak from a force trip on,
 comb gave way (force yield).
 Reports how many strokes ended done, stopped on force, stopped otherwise, or got no path or
 trajectory. `--runs N` strokes (default 6); `--set KEY=VALUE` passes settings to `hairbot up`
-(e.g. `arm_jaco.force_yield=false`, `sim.motion=0`).
+(e.g. `arm_jaco.force_yield=false`, `sim.motion=0`, `sim.head_y_m=0.11` to seat the person
+elsewhere). `--head-tracking`: the camera mounted, a head reference taken with the person where
+the arm was set up for, then `safety.follow_head` on (`page_driver.head_tracking_sets`).
 """
 
 from __future__ import annotations
@@ -71,14 +73,16 @@ def run_strokes(endpoint: str, runs: int, method: str = "image") -> list[dict]:
 
 
 def bench_command(args: argparse.Namespace) -> dict:
-    from benchmarks.page_driver import SystemUnderTest
+    from benchmarks.page_driver import SystemUnderTest, head_tracking_sets
 
     runs = getattr(args, "runs", None) or DEFAULT_RUNS
     sets = tuple(getattr(args, "set", None) or ())
-    with tempfile.TemporaryDirectory(prefix="hairbot-bench-strokes-") as tmp, \
-            SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
-        time.sleep(WARMUP_S)
-        results = run_strokes(sut.endpoint, runs)
+    with tempfile.TemporaryDirectory(prefix="hairbot-bench-strokes-") as tmp:
+        if getattr(args, "head_tracking", False):
+            sets = (*head_tracking_sets(Path(tmp)), *sets)
+        with SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
+            time.sleep(WARMUP_S)
+            results = run_strokes(sut.endpoint, runs)
     rows = [{"start": f"{r['start'][0]},{r['start'][1]}", "outcome": r["outcome"], "peak_force_n": r["peak_force_n"],
              "after_trip_n": "" if r["peak_after_trip_n"] is None else r["peak_after_trip_n"],
              "max_yield_mm": round(1000 * r["max_yield_m"], 1), "reason": r["reason"][:90]} for r in results]

@@ -70,26 +70,8 @@ def listen(endpoint: str, seconds: float) -> dict:
                     "track_ms": list(track_ms)}
 
 
-MOUNTED = ("sim.camera_follows_head=false",)
-
-
-def take_head_reference(folder: Path) -> Path:
-    """A head reference from a first run of the camera and the segmenter, the camera mounted."""
-    from benchmarks.page_driver import SystemUnderTest
-    from common.jaco.safety_settings import SafetySettings
-    from tools.head_reference import take_reference
-
-    path = folder / "head_reference.npz"
-    with SystemUnderTest(folder / "reference-logs", folder / "ui.json", extra_sets=MOUNTED,
-                         services="camera_kinect,segmenter") as sut, \
-            open_bus(BusSettings(connect=[sut.endpoint]), "bench_system", alive=False) as bus:
-        reference, _, _ = take_reference(bus, SafetySettings().head_centre, 60.0)
-    reference.save(path)
-    return path
-
-
 def bench_command(args: argparse.Namespace) -> dict:
-    from benchmarks.page_driver import SystemUnderTest
+    from benchmarks.page_driver import SystemUnderTest, head_tracking_sets
 
     seconds = max(5.0, float(getattr(args, "seconds", 5.0)))
     tracking = bool(getattr(args, "head_tracking", False))
@@ -97,7 +79,7 @@ def bench_command(args: argparse.Namespace) -> dict:
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-system-") as tmp:
         sets: tuple[str, ...] = ()
         if tracking:
-            sets = (*MOUNTED, f"segmenter.head_reference={take_head_reference(Path(tmp))}", "safety.follow_head=true")
+            sets = head_tracking_sets(Path(tmp))
         with SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
             time.sleep(WARMUP_S)
             got = listen(sut.endpoint, seconds)
