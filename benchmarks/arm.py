@@ -39,9 +39,11 @@ from common.messages import (
 from sim_world.head import Head, HeadParams
 
 TOOL = jm.comb_tool()
-# The presses go 5 mm past the scalp on purpose, which the skull keep-out refuses: it is off here
-# and in the arm_jaco process this benchmark starts.
-LIMITS = SafetySettings(skull_keep_out=False).limits(0.05)
+# The presses go 5 mm past the scalp on purpose, which the skull keep-out refuses, and the joint
+# moves start wherever the last press left the comb, beside the head, where a turn of joint 1 can
+# sweep it over the face: the skull and face keep-outs are off here and in the arm_jaco process
+# this benchmark starts (it measures the driver's stops, not where strokes may go).
+LIMITS = SafetySettings(skull_keep_out=False, face_keep_out=False).limits(0.05)
 # Waits get a random part: a whole number of 10 ms cycles after the start event would send every
 # stop at the same phase of the control loop and measure only one case.
 _PHASE = np.random.default_rng(7)
@@ -168,7 +170,7 @@ def bench_command(args: argparse.Namespace) -> dict:
     router = subprocess.Popen([*cli, "router", "--set", f'router.listen=["{endpoint}"]'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     # Force yield off (its default too): the presses measure the force stop itself.
     arm = subprocess.Popen([*cli, "arm_jaco", "--set", connect, "--set", "sim.motion=0", "--set", "arm_jaco.force_yield=false",
-                            "--set", "safety.skull_keep_out=false"],
+                            "--set", "safety.skull_keep_out=false", "--set", "safety.face_keep_out=false"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(1.0)

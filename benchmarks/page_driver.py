@@ -64,7 +64,7 @@ class SyntheticCamera:
             frame = self._frame_cls(source="test", K=self.K, T_base_cam=np.eye(4), depth_scale=0.001, rgb=self.rgb, depth=depth)
             cam.put(frame)
             seg.put(self._mask_cls(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, mask=self.mask, probability=self.mask * 255,
-                                   plane_ok=True, plane_point=np.zeros(3), plane_normal=np.array([0, 0, -1.0]),
+                                   face=np.zeros_like(self.mask), face_ok=False, plane_ok=True, plane_point=np.zeros(3), plane_normal=np.array([0, 0, -1.0]),
                                    infer_ms=0.0, refine_ms=0.0))
 
 

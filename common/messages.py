@@ -58,9 +58,16 @@ class RgbdFrame(Message):
 
 @dataclass(kw_only=True)
 class HairMask(FromFrame):
-    """Where the hair is in a frame, with the plane fitted to its 3D points."""
+    """Where the hair is in a frame, with the plane fitted to its 3D points, and where the face is."""
+
+    VERSION = 2  # 2: the face region
 
     mask: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1, compress="png", doc="1 = hair")
+    face: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1, compress="png",
+                            doc="1 = the person's face (where the depth puts the head's face keep-out, and the "
+                            "skin beside it): no stroke starts or goes there; all 0 when face_ok is false")
+    face_ok: bool = spec(doc="false: the frame had no depth, so no face region (face all 0); the trajectory "
+                         "service and the driver keep the comb off the face either way")
     probability: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, compress="png", doc="smoothed network output, 0..255")
     plane_ok: bool = spec(doc="false when too few hair pixels had depth for a plane")
     plane_point: np.ndarray = spec(dtype="float64", shape=(3,), doc="a point of the hair plane, camera frame, m")
@@ -69,8 +76,8 @@ class HairMask(FromFrame):
     refine_ms: float = spec(lo=0, hi=1e6)
 
     def check(self) -> None:
-        if self.probability.shape != self.mask.shape:
-            raise MessageError("HairMask: probability and mask shapes differ")
+        if self.probability.shape != self.mask.shape or self.face.shape != self.mask.shape:
+            raise MessageError("HairMask: probability, face and mask shapes differ")
 
 
 @dataclass(kw_only=True)

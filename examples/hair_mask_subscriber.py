@@ -11,7 +11,9 @@ conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
 def on_mask(sample):
     m = msgpack.unpackb(sample.payload.to_bytes())
     mask = np.frombuffer(m["mask"]["data"], np.uint8).reshape(m["mask"]["shape"])
-    print(f"frame {m['frame_seq']}: {mask.mean():.1%} hair, plane normal {np.frombuffer(m['plane_normal']['data']).round(2)}")
+    face = np.frombuffer(m["face"]["data"], np.uint8).reshape(m["face"]["shape"])  # schema version 2 on
+    print(f"frame {m['frame_seq']}: {mask.mean():.1%} hair, {face.mean():.1%} face, "
+          f"plane normal {np.frombuffer(m['plane_normal']['data']).round(2)}")
 
 
 with zenoh.open(conf) as session:

@@ -140,7 +140,8 @@ def write_markdown(report: dict, path: Path) -> str:
     load = ", ".join(f"{v:.2f}" for v in report["loadavg"])
     command = (f"hairbot eval-paths --styles-per-length {cfg['styles_per_length']} --views {','.join(cfg['views'])} "
                f"--starts {cfg['starts']} --seed {cfg['seed']} --comb-width-m {cfg['comb_width_m']} "
-               f"--mesh-depth {cfg['mesh_depth']} --max-stroke-m {cfg.get('max_stroke_m', 0.0)} --out DIR")  # fmt: skip
+               f"--mesh-depth {cfg['mesh_depth']} --max-stroke-m {cfg.get('max_stroke_m', 0.0)}"
+               f"{'' if cfg.get('face', True) else ' --no-face'}{' --mask-face' if cfg.get('mask_face') else ''} --out DIR")  # fmt: skip
     table = _table([(m, summary[m]) for m in cfg["methods"]])
     headings = {k: (h, f) for k, h, f, _ in COLUMNS_MD}
     paper = PAPER_RATINGS

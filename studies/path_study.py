@@ -44,6 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from common.jaco.limits import FaceKeepOut
+from common.path_region import points_before
 from services.planner.frame_planner import METHODS, DepthView, FramePlanner
 from services.planner.path_metrics import (
     FrameScore,
@@ -54,8 +56,10 @@ from services.planner.path_metrics import (
     score_stroke,
 )
 from services.planner.plan_result import PlanError
+from services.segmenter.face_region import face_region
 from sim_world.camera import VIEWS
 from sim_world.clicks import sample_clicks
+from sim_world.face_truth import face_truth
 from sim_world.sim_frame import SimFrame
 from sim_world.style import COLORS, CURLS, FLOWS, LENGTHS, PARTINGS, HairStyle
 from sim_world.world import World
@@ -83,6 +87,8 @@ class StudyConfig:
     # The service ends image-based strokes at 0.15 m, for the arm's reach; the paper compared the
     # methods' own paths, so the study does by default (0 = no cap).
     max_stroke_m: float = 0.0
+    face: bool = True  # plan with the face region the segmenter makes from the frame's Kinect depth
+    mask_face: bool = False  # the hair mask takes the true face for hair too (the network's error on real photographs)
 
     def __post_init__(self) -> None:
         if self.styles_per_length < 1 or self.starts < 1 or not self.views:
@@ -139,21 +145,35 @@ class FrameResult:
     mesh_pieces: int  # connected pieces of the hair mesh (0 if it failed)
     scores: dict[str, FrameScore]
     reasons: dict[str, dict[str, int]]  # per method: failure reasons
+    face_px: int  # the true face's pixels (sim_world/face_truth.py)
+    on_face: dict[str, dict[str, int]]  # per method: strokes that touch the true face, and their points on it
     paths: dict[str, list[np.ndarray | None]] = field(repr=False)
 
 
+def planning_mask(frame: SimFrame, true_face: np.ndarray, config: StudyConfig) -> np.ndarray:
+    """The hair mask the planner is given: the true one, or with `mask_face` the true face too."""
+    return frame.hair_mask | true_face if config.mask_face else frame.hair_mask
+
+
 def study_frame(
-    frame: SimFrame, starts: np.ndarray, config: StudyConfig, style: HairStyle, world_seed: int
+    frame: SimFrame, starts: np.ndarray, config: StudyConfig, style: HairStyle, world_seed: int,
+    true_face: np.ndarray | None = None,
 ) -> FrameResult:
-    """Plan every start with every method on one frame and score the paths."""
+    """Plan every start with every method on one frame and score the paths; `true_face` (H, W)
+    bool (default: none) is what strokes on the face are counted against."""
+    true_face = np.zeros_like(frame.hair_mask) if true_face is None else true_face
     truth_depth = frame.depth_clean_mm.astype(np.float32) * 0.001
     mesh_depth = truth_depth if config.mesh_depth == "exact" else frame.depth_mm.astype(np.float32) * 0.001
     depth = DepthView(mesh_depth, frame.K, frame.T_base_cam)
     hair = frame.hair_mask
     median_depth = float(np.median(truth_depth[hair & (truth_depth > 0)]))
     half_width_px = 0.5 * config.comb_width_m * frame.K[0, 0] / median_depth
+    mask = planning_mask(frame, true_face, config)
+    face = None
+    if config.face:  # as the segmenter makes it: Kinect depth, the head where the system knows it, its mask
+        face = face_region(frame.depth_mm, frame.K, frame.T_base_cam, FaceKeepOut.of_head(frame.T_base_head[:3, 3]), mask)
     began = time.perf_counter()
-    planner = FramePlanner(frame.rgb, hair, depth, max_stroke_m=config.max_stroke_m or None)
+    planner = FramePlanner(frame.rgb, mask, depth, max_stroke_m=config.max_stroke_m or None, face=face)
     field_ms = (time.perf_counter() - began) * 1e3
     field_error = float(np.nanmedian(orientation_error_deg(planner.orientation.theta, frame.orientation)[hair]))
     flow_error = float(np.nanmedian(orientation_error_deg(planner.flow.theta(), frame.orientation)[hair]))
@@ -165,7 +185,7 @@ def study_frame(
         mesh_ms = (time.perf_counter() - began) * 1e3
     except PlanError:
         pass  # every mesh start then fails with this reason below
-    scores, reasons, paths = {}, {}, {}
+    scores, reasons, paths, on_face = {}, {}, {}, {}
     for method in METHODS:
         mine: list[np.ndarray | None] = []
         strokes: list[StrokeScore | None] = []
@@ -183,11 +203,17 @@ def study_frame(
                                         result.elapsed_s * 1e3, result.stop_reason))  # fmt: skip
         scores[method] = score_frame(mine, strokes, hair, half_width_px)
         reasons[method], paths[method] = why, mine
+        planned = [p for p in mine if p is not None]
+        touching = [p for p in planned if points_before(true_face, p) < len(p)]
+        on_points = sum(int(true_face[np.round(p[:, 1]).astype(int).clip(0, true_face.shape[0] - 1),
+                                      np.round(p[:, 0]).astype(int).clip(0, true_face.shape[1] - 1)].sum()) for p in planned)
+        on_face[method] = {"strokes": len(touching), "points": on_points}
     return FrameResult(
         style=style.name, length=style.length, curl=style.curl, color=style.color, flow=style.flow,
         view=frame.view, world_seed=world_seed, hair_px=int(hair.sum()), half_width_px=half_width_px,
         field_ms=field_ms, field_error_deg=field_error, flow_error_deg=flow_error, mesh_ms=mesh_ms,
-        mesh_pieces=mesh_pieces, scores=scores, reasons=reasons, paths=paths,
+        mesh_pieces=mesh_pieces, scores=scores, reasons=reasons, paths=paths, face_px=int(true_face.sum()),
+        on_face=on_face,
     )  # fmt: skip
 
 
@@ -199,9 +225,10 @@ def run_study(config: StudyConfig, log=None) -> tuple[list[FrameResult], list[Fi
         for v, view in enumerate(config.views):
             began = time.perf_counter()
             frame = world.render(view, 0.0)
+            true_face = face_truth(world.head, frame)
             rng = np.random.default_rng([config.seed, n, v])
-            starts = sample_clicks(frame.hair_mask, config.starts, rng)
-            result = study_frame(frame, starts, config, item.style, item.world_seed)
+            starts = sample_clicks(planning_mask(frame, true_face, config), config.starts, rng)
+            result = study_frame(frame, starts, config, item.style, item.world_seed, true_face)
             results.append(result)
             if item.index < FIGURE_STYLES_PER_LENGTH and v == n % len(config.views):
                 label = f"{item.style.name} {item.style.color} {view}"
@@ -243,6 +270,9 @@ def summarise(results: list[FrameResult], method: str) -> dict[str, float]:
         "frame_ms_median": _median(prep),
         "stop_reasons": dict(stops.most_common()),
         "failure_reasons": dict(failures.most_common()),
+        "strokes": len(strokes),
+        "strokes_on_face": sum(r.on_face[method]["strokes"] for r in results),
+        "points_on_face": sum(r.on_face[method]["points"] for r in results),
     }
 
 
@@ -259,10 +289,10 @@ def frame_json(r: FrameResult) -> dict:
             "length_px_mean": _mean([s.length_px for s in f.strokes]),
             "length_m_mean": _mean([s.length_m for s in f.strokes]),
             "straightness_mean": _mean([s.straightness for s in f.strokes]),
-            "stop_reasons": stops, "failure_reasons": r.reasons[m],
+            "stop_reasons": stops, "failure_reasons": r.reasons[m], "on_face": r.on_face[m],
         }  # fmt: skip
     keys = ("style", "length", "curl", "color", "flow", "view", "world_seed", "hair_px", "half_width_px", "field_ms",
-            "field_error_deg", "flow_error_deg", "mesh_ms", "mesh_pieces")
+            "field_error_deg", "flow_error_deg", "mesh_ms", "mesh_pieces", "face_px")
     return {**{k: getattr(r, k) for k in keys}, "methods": methods}
 
 
@@ -303,6 +333,16 @@ def study_report(config: StudyConfig, results: list[FrameResult], wall_s: float)
     return report
 
 
+def face_line(report: dict) -> str:
+    """Strokes and path points (comb poses) on the true face, per method."""
+    cfg, summary = report["config"], report["summary"]
+    how = ("with the face region" if cfg["face"] else "without the face region") + (
+        ", the hair mask taking the face for hair" if cfg["mask_face"] else "")
+    per = "; ".join(f"{m} {summary[m]['strokes_on_face']} of {summary[m]['strokes']} strokes, "
+                    f"{summary[m]['points_on_face']} points" for m in cfg["methods"])
+    return f"on the true face ({how}): {per}"
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval-paths", help="score the planners on the paper-style simulated set",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)  # fmt: skip
@@ -314,6 +354,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mesh-depth", choices=MESH_DEPTHS, default="exact", help="what the mesh baseline meshes")
     p.add_argument("--max-stroke-m", type=float, default=0.0,
                    help="end image-based strokes at this length on the hair, as the service does (0.15); 0: no cap")
+    p.add_argument("--no-face", action="store_true", help="plan without the face region (the segmenter's, from the Kinect depth)")
+    p.add_argument("--mask-face", action="store_true",
+                   help="give the planner a hair mask that takes the true face for hair too, as the network does on real photographs")
     p.add_argument("--out", required=True, type=Path, help="folder for paths.md, paths.json, paths.png")
     p.set_defaults(func=run_eval_paths)
 
@@ -322,7 +365,7 @@ def run_eval_paths(args: argparse.Namespace) -> int:
     try:
         config = StudyConfig(args.styles_per_length, tuple(v.strip() for v in args.views.split(",") if v.strip()),
                              args.starts, args.seed, args.comb_width_m, args.mesh_depth,
-                             args.max_stroke_m)  # fmt: skip
+                             args.max_stroke_m, not args.no_face, args.mask_face)  # fmt: skip
         for view in config.views:
             if view not in VIEWS:
                 raise ValueError(f"unknown view {view!r}; allowed: {', '.join(VIEWS)}")
@@ -337,4 +380,5 @@ def run_eval_paths(args: argparse.Namespace) -> int:
     table = write_markdown(report, args.out / "paths.md")
     write_figure(tiles, args.out / "paths.png")
     print(table)
+    print(face_line(report))
     return 0

@@ -11,7 +11,7 @@ angles, SDK convention), never by the planner's own velocity or acceleration arr
 - comb speed (finite differences of the tool origin's positions; with a speed zone, the limit
   where the comb is: speed_zone.py), a workspace box for the tool
   origin, and optionally a keep-out sphere around the head, a keep-out cylinder for the torso and
-  a keep-out for the comb's teeth (skull and neck);
+  a keep-out for the comb's teeth (skull and neck) and one for the comb (the face);
 - maximum duration; first sample close to the arm's current joint angles.
 
 Finite differences are weighted averages of the true derivative over the window, so a
@@ -40,6 +40,7 @@ class ViolationKind(str, Enum):
     HEAD_KEEP_OUT = "head_keep_out"
     BODY_KEEP_OUT = "body_keep_out"
     SKULL_KEEP_OUT = "skull_keep_out"
+    FACE_KEEP_OUT = "face_keep_out"
     DURATION = "duration"
     START_STATE = "start_state"
 
@@ -118,6 +119,15 @@ class BodyKeepOut:
         return np.minimum(self.top[2] - z, (1.0 - radial) * min(self.half_depth_m, self.half_width_m))
 
 
+def comb_points(tool_poses: np.ndarray, half_width_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The x, y and z coordinates, each (3, M), of the tool origin and the two ends of the teeth
+    (`half_width_m` along tool x) of tool poses (M, 4, 4). Per coordinate: numpy's loops over a
+    last axis of 3 are slow."""
+    ends = np.array([-1.0, 0.0, 1.0])[:, None] * half_width_m
+    x, y, z = (tool_poses[None, :, axis, 3] + ends * tool_poses[None, :, axis, 0] for axis in range(3))
+    return x, y, z
+
+
 @dataclass(frozen=True)
 class SkullKeepOut:
     """The skull and the neck under the hair, which the comb's teeth may enter by at most `allowance_m`:
@@ -173,10 +183,58 @@ class SkullKeepOut:
 
     def comb_intrusion(self, tool_poses: np.ndarray) -> np.ndarray:
         """(M,) the deepest of the tool origin and the two ends of the teeth, for tool poses (M, 4, 4)."""
-        ends = np.array([-1.0, 0.0, 1.0])[:, None] * self.comb_half_width_m
-        # (3 points, M) per coordinate: numpy's loops over a last axis of 3 are slow
-        x, y, z = (tool_poses[None, :, axis, 3] + ends * tool_poses[None, :, axis, 0] for axis in range(3))
-        return np.max(self.intrusion_xyz(x, y, z), axis=0)
+        return np.max(self.intrusion_xyz(*comb_points(tool_poses, self.comb_half_width_m)), axis=0)
+
+
+@dataclass(frozen=True)
+class FaceKeepOut:
+    """The face, which no part of the comb may enter, whatever the hair mask says: the front of an
+    adult's head from the chin up to just under the front hairline, in front of the ears, and as
+    far out as a comb touching it reaches (base frame, m; upright around the head centre `centre`,
+    the person facing +x, as the other keep-outs).
+
+    In the head frame: azimuth within `half_angle_deg` of +x, height between `bottom_m` and
+    `top_m`, and horizontal distance from the head's vertical axis at most `reach_m`. The simulated
+    head (sim_world/head.py) has its front hairline 0.052 m above the centre (0.040 m at 62 deg),
+    its chin near -0.135 m, its nose tip 0.112 m out and its ears at 96 deg: a comb on the hair
+    above the forehead or beside the ears stays outside; one on the brow, the cheeks or the nose
+    does not. The comb is checked as the skull keep-out checks it (tool origin and both ends of the
+    teeth).
+    """
+
+    centre: np.ndarray
+    half_angle_deg: float = 60.0
+    top_m: float = 0.04
+    bottom_m: float = -0.16
+    reach_m: float = 0.16
+    comb_half_width_m: float = 0.03
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centre", np.asarray(self.centre, dtype=np.float64).reshape(3))
+        if not (0 < self.half_angle_deg < 180 and self.bottom_m < self.top_m and self.reach_m > 0):
+            raise ValueError("FaceKeepOut: the half angle must be in (0, 180) deg, bottom below top and reach > 0")
+
+    @classmethod
+    def of_head(cls, head_centre: np.ndarray) -> FaceKeepOut:
+        return cls(np.asarray(head_centre, dtype=np.float64))
+
+    def intrusion(self, points: np.ndarray) -> np.ndarray:
+        """How far (m) each point (..., 3) lies inside the face region (its nearest side); <= 0 outside."""
+        points = np.asarray(points, dtype=np.float64)
+        return self.intrusion_xyz(points[..., 0], points[..., 1], points[..., 2])
+
+    def intrusion_xyz(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """`intrusion` of points given as their coordinate arrays (each of one shape)."""
+        u, v, h = x - self.centre[0], y - self.centre[1], z - self.centre[2]
+        r = np.sqrt(u * u + v * v)
+        # the distance to the side planes of the wedge: r sin(half angle - azimuth), signed
+        side = r * np.sin(np.radians(self.half_angle_deg) - np.abs(np.arctan2(v, u)))
+        side = np.where(np.abs(np.arctan2(v, u)) < np.radians(self.half_angle_deg) + np.pi / 2, side, -r)
+        return np.minimum(np.minimum(side, self.reach_m - r), np.minimum(self.top_m - h, h - self.bottom_m))
+
+    def comb_intrusion(self, tool_poses: np.ndarray) -> np.ndarray:
+        """(M,) the deepest of the tool origin and the two ends of the teeth, for tool poses (M, 4, 4)."""
+        return np.max(self.intrusion_xyz(*comb_points(tool_poses, self.comb_half_width_m)), axis=0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -191,6 +249,7 @@ class SafetyLimits:
     head: HeadKeepOut | None = None
     body: BodyKeepOut | None = None
     skull: SkullKeepOut | None = None
+    face: FaceKeepOut | None = None
     speed_zone: SpeedZone | None = None  # None: the comb speed everywhere
     relative_tolerance: float = 1e-6
 
@@ -291,7 +350,7 @@ def validate(
 
 def pose_violations(q: np.ndarray, tool: jm.Tool | None, limits: SafetyLimits) -> list[Violation]:
     """The checks of `validate` that judge each joint configuration alone (joint range, workspace,
-    head, body, skull), on joint angles q (M, 6) in any order: `sample` is a row of q. The planner
+    head, body, skull, face), on joint angles q (M, 6) in any order: `sample` is a row of q. The planner
     screens an untimed joint path with these before it spends time timing it."""
     q = np.asarray(q, dtype=np.float64)
     frames = jm.forward_kinematics_frames(q)
@@ -314,7 +373,7 @@ def _joint_range(q: np.ndarray, limits: SafetyLimits) -> list[Violation]:
 
 def _placement(frames: np.ndarray, tool_poses: np.ndarray, limits: SafetyLimits) -> list[Violation]:
     """Where the arm is, per sample: tool origin in the workspace box; links and comb outside the
-    head, body and skull keep-outs. frames (M, 7, 4, 4) DH frames, tool_poses (M, 4, 4)."""
+    head, body, skull and face keep-outs. frames (M, 7, 4, 4) DH frames, tool_poses (M, 4, 4)."""
     tips = tool_poses[:, :3, 3]
     # Workspace: value = how far (m) the tool origin leaves the box, on its worst axis.
     outside = np.max(np.maximum(limits.workspace_min - tips, tips - limits.workspace_max), axis=1, keepdims=True)
@@ -335,4 +394,7 @@ def _placement(frames: np.ndarray, tool_poses: np.ndarray, limits: SafetyLimits)
         inside = limits.skull.comb_intrusion(tool_poses)[:, None]
         found += _worst(ViolationKind.SKULL_KEEP_OUT, inside - limits.skull.allowance_m, inside,
                         limits.skull.allowance_m, per_joint=False)
+    if limits.face is not None:
+        inside = limits.face.comb_intrusion(tool_poses)[:, None]
+        found += _worst(ViolationKind.FACE_KEEP_OUT, inside, inside, 0.0, per_joint=False)
     return found

@@ -1,10 +1,11 @@
 """[safety]: where the person's head is and how far the arm may go; read by the trajectory service
 (to plan only what the driver will accept) and by the arm driver (which checks again).
 
-The torso keep-out (`limits.BodyKeepOut.below_head`) and the keep-out for the comb's teeth
-(`limits.SkullKeepOut.of_head`: skull and neck) are placed by the head centre, so moving the head
-moves the person's shoulders, chest, skull and neck with it; they are on unless
-`body_keep_out = false` or `skull_keep_out = false`.
+The torso keep-out (`limits.BodyKeepOut.below_head`), the keep-out for the comb's teeth
+(`limits.SkullKeepOut.of_head`: skull and neck) and the one for the whole comb
+(`limits.FaceKeepOut.of_head`: the face) are placed by the head centre, so moving the head moves the
+person's shoulders, chest, skull, neck and face with it; they are on unless `body_keep_out = false`,
+`skull_keep_out = false` or `face_keep_out = false`.
 
 The default head position is where the JACO reaches the most clicked strokes
 (services/trajectory/KINEMATICS.md); the simulated person sits there. On a real robot measure the
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
+from common.jaco.limits import BodyKeepOut, FaceKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, workspace_around
 from common.jaco.speed_zone import SpeedZone
 from common.messages import HeadEstimate
 from common.wire import spec
@@ -27,7 +28,7 @@ DEFAULT_HEAD_CENTRE_M = (0.40, 0.05, 0.55)  # base frame, metres
 
 @dataclass(kw_only=True)
 class SafetySettings:
-    """[safety]: keep-outs for the head (sphere), torso and skull, and the workspace box around the head (base frame)."""
+    """[safety]: keep-outs for the head (sphere), torso, skull and face, and the workspace box around the head (base frame)."""
 
     head_x_m: float = spec(DEFAULT_HEAD_CENTRE_M[0], lo=-1.5, hi=1.5, doc="head centre, robot base frame")
     head_y_m: float = spec(DEFAULT_HEAD_CENTRE_M[1], lo=-1.5, hi=1.5)
@@ -37,6 +38,8 @@ class SafetySettings:
     max_duration_s: float = spec(60.0, lo=1, hi=600, doc="longest trajectory accepted")
     body_keep_out: bool = spec(True, doc="keep the arm's links out of the shoulders and chest below the head")
     skull_keep_out: bool = spec(True, doc="keep the comb's teeth out of the skull and neck (an adult's, around the head centre)")
+    face_keep_out: bool = spec(True, doc="keep the whole comb off the face (an adult's: brow, cheeks, nose, chin), "
+                               "whatever the hair mask says; off only for tests that press elsewhere on purpose")
     comb_depth_m: float = spec(0.01, lo=0.0, hi=0.03, doc="how deep the teeth go below the hair surface")
     transit_speed_m_s: float = spec(0.12, lo=0.01, hi=0.15, doc="the comb's speed limit away from the head (transits); "
                                     "the comb speed applies within slow_within_m of the head sphere")
@@ -69,9 +72,11 @@ class SafetySettings:
         keep_out = HeadKeepOut(centre, self.head_radius_m, min(self.comb_depth_m + 0.005, self.head_radius_m / 2))
         body = BodyKeepOut.below_head(centre) if self.body_keep_out else None
         skull = SkullKeepOut.of_head(centre) if self.skull_keep_out else None
+        face = FaceKeepOut.of_head(centre) if self.face_keep_out else None
         zone = SpeedZone(centre, self.head_radius_m, self.transit_speed_m_s, self.slow_within_m)
         return SafetyLimits(workspace_min=low, workspace_max=high, comb_speed_m_s=comb_speed_m_s,
-                            max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull, speed_zone=zone)
+                            max_duration_s=self.max_duration_s, head=keep_out, body=body, skull=skull, face=face,
+                            speed_zone=zone)
 
     def head_to_plan(self, estimate: HeadEstimate | None, age_s: float) -> tuple[np.ndarray | None, str]:
         """Where to place the head for planning and checking: the configured centre, or with

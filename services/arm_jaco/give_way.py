@@ -17,7 +17,7 @@ It keeps going while the force is above `release_fraction` of the limit and unti
 `distance_m` out, so a head that keeps coming is followed, up to `max_distance_m`; then the arm
 ramps to rest. A force that does not fall over all that way is not the hair's (a sensor fault):
 the driver does not give way again in that run. Each step is checked for the joints' range, the
-workspace box and the body keep-out (not the head and skull keep-outs, which the comb is
+workspace box and the body keep-out (not the head, skull and face keep-outs, which the comb is
 leaving); a step that fails ends giving way where the arm is, with the reason.
 """
 
@@ -66,7 +66,7 @@ class GiveWay:
     def __init__(self, settings: GiveWaySettings, q: np.ndarray, tool: jm.Tool, limits: SafetyLimits,
                  force_limit_n: float, head_centre: np.ndarray, dt: float) -> None:
         self.settings, self.tool, self.dt = settings, tool, dt
-        self.limits = replace(limits, head=None, skull=None)
+        self.limits = replace(limits, head=None, skull=None, face=None)
         self.release_n = settings.release_fraction * force_limit_n
         start = jm.forward_kinematics(np.asarray(q, dtype=np.float64), tool)
         self.origin, self.direction = start[:3, 3].copy(), out_of_hair(start, head_centre)

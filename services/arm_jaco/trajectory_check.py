@@ -4,7 +4,7 @@ The planner validated the trajectory already; the driver checks again with the s
 (`common.jaco.limits.validate`) against the arm's *current* measured joints, because it
 trusts no sender: joint ranges, velocity, acceleration and jerk by finite differences of the
 samples it would play, comb speed, the workspace box, the head keep-out sphere, the torso
-keep-out (shoulders and chest) and the keep-out for the comb's teeth (skull and neck) of [safety], the maximum duration,
+keep-out (shoulders and chest), the keep-out for the comb's teeth (skull and neck) and the face's of [safety], the maximum duration,
 uniform sampling at the driver's control rate, and a first sample close to where the arm is now.
 """
 
@@ -37,6 +37,8 @@ def describe(v: Violation, dt: float) -> str:
         return f"the arm would enter the head's keep-out sphere by {v.value * 100:.1f} cm {at}"
     if kind is ViolationKind.SKULL_KEEP_OUT:
         return f"the comb's teeth would go {v.value * 1000:.0f} mm into the head or neck {at} (at most {v.limit * 1000:.0f} mm)"
+    if kind is ViolationKind.FACE_KEEP_OUT:
+        return f"the comb would go {v.value * 1000:.0f} mm over the person's face {at}"
     if kind is ViolationKind.BODY_KEEP_OUT:
         return f"the arm would pass {v.value * 100:.1f} cm into the person's shoulders or chest {at}"
     if kind is ViolationKind.DURATION:

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
+from common.path_region import points_before
 from services.planner.mesh_baseline import HairMesh, build_hair_mesh, plan_mesh_path
 from services.planner.path_integrator import FlowField, PathParams, trace_path
 from services.planner.path_metrics import cumulative_arc_length_m, hair_surface
@@ -31,6 +32,7 @@ METHODS = ("image", "straight", "mesh")
 # clicks into trajectories per metre of hair combed (click study sweep, trajectory/KINEMATICS.md).
 DEFAULT_MAX_STROKE_M = 0.15
 MAX_LENGTH_M_STOP = "max_length_m"
+FACE_STOP = "face"  # the stroke ends before the face
 
 # "image" is the paper's Algorithm 3; "straight" trades some flow alignment for straighter strokes
 # (the paper's viewers preferred long straight strokes; ALGORITHMS.md has the measured trade-off).
@@ -87,16 +89,22 @@ class FramePlanner:
         mesh_params: MeshParams = MeshParams(),
         scratch: Scratch | None = None,
         max_stroke_m: float | None = DEFAULT_MAX_STROKE_M,
+        face: np.ndarray | None = None,
     ) -> None:
         """max_stroke_m: image-based strokes end at this length on the hair's surface (needs
-        depth; None: no cap). The mesh baseline is the paper's and is not cut."""
+        depth; None: no cap). The mesh baseline is the paper's and is not cut. face: (H, W),
+        nonzero = the person's face (hair/mask's face region): no stroke starts there, and every
+        stroke (the mesh baseline's too) ends before it, whatever the hair mask says."""
         if rgb.ndim != 3 or rgb.shape[2] != 3:
             raise ValueError(f"expected an (H, W, 3) RGB image, got shape {rgb.shape}")
         if mask.shape != rgb.shape[:2]:
             raise ValueError(f"mask shape {mask.shape} differs from the image's {rgb.shape[:2]}")
         if depth is not None and depth.depth_m.shape != mask.shape:
             raise ValueError(f"depth shape {depth.depth_m.shape} differs from the image's {mask.shape}")
+        if face is not None and face.shape != mask.shape:
+            raise ValueError(f"face shape {face.shape} differs from the image's {mask.shape}")
         self.mask = np.asarray(mask) != 0
+        self.face = None if face is None or not np.any(face) else np.asarray(face) != 0
         self.depth = depth
         self.mesh_params = mesh_params
         if max_stroke_m is not None and max_stroke_m <= 0:
@@ -131,6 +139,17 @@ class FramePlanner:
             return None
         return points[: max(int(np.searchsorted(along, self.max_stroke_m, side="right")), 2)]
 
+    def _before_face(self, points: np.ndarray, start: tuple[float, float]) -> int:
+        """How many leading points of the path (N, 2) px come before it first touches the face,
+        each step between them sampled every pixel (a step can be longer than a sliver of face
+        is wide); PlanError when that leaves no step."""
+        if self.face is None:
+            return len(points)
+        kept = points_before(self.face, points)
+        if kept < 2:
+            raise PlanError("no_step_face", f"no stroke from {start}: the hair runs straight onto the face")
+        return kept
+
     def check_start(self, start: tuple[float, float]) -> None:
         """Raise PlanError with the reason a stroke cannot start at pixel `start` (x, y)."""
         h, w = self.mask.shape
@@ -139,6 +158,8 @@ class FramePlanner:
         col, row = int(round(start[0])), int(round(start[1]))
         if not (0 <= col < w and 0 <= row < h):
             raise PlanError("start_outside_image", f"start {start} is outside the {w}x{h} image")
+        if self.face is not None and self.face[row, col]:
+            raise PlanError("start_on_face", "that point is on the person's face: pick one on the hair, away from the face")
         if not self.mask[row, col]:
             raise PlanError("start_outside_hair", f"start {start} is not on the hair mask")
 
@@ -164,13 +185,14 @@ class FramePlanner:
             pixels, points = plan_mesh_path(mesh, start)
             if len(pixels) < 2:
                 raise PlanError("no_step_reached_bottom", f"{start} is already in the bottom of the hair")
+            kept = self._before_face(pixels, start)
             return PlanResult(
-                points=pixels,
+                points=pixels[:kept],
                 method=method,
                 params={**asdict(self.mesh_params), "in_base_frame": mesh.in_base_frame},
-                stop_reason="reached_bottom",
+                stop_reason="reached_bottom" if kept == len(pixels) else FACE_STOP,
                 elapsed_s=time.perf_counter() - began,
-                points_3d=points,
+                points_3d=points[:kept],
             )
         params = path_params or DEFAULT_PATH_PARAMS[method]
         traced = trace_path(self.flow, start, params, flip=flip, crown=crown)
@@ -180,6 +202,9 @@ class FramePlanner:
                 f"no stroke from {start}: the first step already stops ({traced.stop_reason.value})",
             )
         points, stop_reason = traced.points, traced.stop_reason.value
+        kept = self._before_face(points, start)
+        if kept < len(points):
+            points, stop_reason = points[:kept], FACE_STOP
         capped = self._within_max_length(points)
         if capped is not None:
             points, stop_reason = capped, MAX_LENGTH_M_STOP

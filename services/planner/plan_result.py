@@ -16,7 +16,7 @@ class PlanResult:
     points: (N, 2) float64 pixel coordinates (x right, y down), the start first.
     method: "image", "straight" or "mesh".
     params: the parameters the path was planned with (JSON-ready scalars).
-    stop_reason: why the path ends (path_integrator.StopReason values, "max_length_m" where
+    stop_reason: why the path ends (path_integrator.StopReason values, "face" before the face, "max_length_m" where
         the stroke was cut at its length on the head, or "reached_bottom").
     elapsed_s: wall time of the planning call (s), not counting per-frame preparation.
     points_3d: (N, 3) float64 metres, base frame (camera frame if no T_base_cam was given), for

@@ -1,7 +1,8 @@
 """The planner service's logic, free of the bus: recent frames and masks in, path candidates out.
 
 A request names the frame the user clicked on (or -1 for the latest) and is planned on that frame
-with its mask (common.frame_history). The orientation field of the newest frame is kept ready,
+with its mask (common.frame_history). Start points on the mask's face region are refused and paths end
+before it (frame_planner.py). The orientation field of the newest frame is kept ready,
 with the newest mask within the lag: what the page shows, the newest frame tinted with the latest
 mask (refreshed at most `field_hz` times a second, 5). A request for a frame within
 `reuse_field_s` of the one whose field is ready is planned on that one instead (the candidate names
@@ -71,7 +72,8 @@ class PlanningDesk:
         rgb, m = frame.rgb, mask.mask
         if m.shape != rgb.shape[:2]:
             raise PlanError("mask_size", f"mask {m.shape} does not match frame {rgb.shape[:2]}")
-        return frame, mask.frame_seq, FramePlanner(rgb, m, depth, scratch=scratch, max_stroke_m=self.s.max_stroke_m)
+        return frame, mask.frame_seq, FramePlanner(rgb, m, depth, scratch=scratch, max_stroke_m=self.s.max_stroke_m,
+                                                   face=mask.face)
 
     def _is_ready(self, frame: RgbdFrame, mask: HairMask) -> bool:
         return self._planner is not None and (self._planner[0].seq, self._planner[1]) == (frame.seq, mask.frame_seq)

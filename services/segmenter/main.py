@@ -1,5 +1,5 @@
-"""segmenter: finds the hair in each camera frame and publishes hair/mask with the hair plane, and
-head/estimate when it has a head reference."""
+"""segmenter: finds the hair in each camera frame and publishes hair/mask with the hair plane and the
+face region, and head/estimate when it has a head reference."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from common.errors import ConfigError
+from common.jaco.limits import FaceKeepOut
+from common.jaco.safety_settings import SafetySettings
 from common.messages import HairMask, HeadEstimate
 from common.runtime import ServiceContext
 from common.wire import spec
@@ -47,6 +49,7 @@ def open_head_tracker(path: str):
 def run(ctx: ServiceContext) -> None:
     import torch
 
+    from services.segmenter.face_region import face_region
     from services.segmenter.guided_upsampling import upsampling_named
     from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
     from services.segmenter.segment import Segmenter
@@ -63,6 +66,8 @@ def run(ctx: ServiceContext) -> None:
     except WeightsNotFoundError as exc:
         raise ConfigError(str(exc)) from None
     tracker = open_head_tracker(s.head_reference)
+    safety = ctx.config.section("safety", SafetySettings)
+    head_centre = safety.head_centre  # the face is looked for there, or where the head was last seen
     inbox = ctx.bus.inbox("camera/rgbd")
     out = ctx.bus.publisher("hair/mask")
     heads = ctx.bus.publisher("head/estimate") if tracker is not None else None
@@ -76,8 +81,11 @@ def run(ctx: ServiceContext) -> None:
         frame = got.message
         result = segmenter.segment_frame(frame.rgb, frame.stamp_ns, frame.depth, frame.K, frame.depth_scale)
         plane = result.plane
+        depth_mm = frame.depth_mm()
+        face = face_region(depth_mm, frame.K, frame.T_base_cam, FaceKeepOut.of_head(head_centre), result.mask)
         out.put(HairMask(
             frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, mask=result.mask.astype(np.uint8),
+            face=face.astype(np.uint8), face_ok=bool(np.any(depth_mm)),
             probability=np.clip(result.probability * 255 + 0.5, 0, 255).astype(np.uint8),
             plane_ok=plane is not None,
             plane_point=plane.point if plane is not None else np.zeros(3),
@@ -86,7 +94,9 @@ def run(ctx: ServiceContext) -> None:
         ))
         if tracker is not None:  # after the mask: its latency is what the planner waits on
             started = time.thread_time()  # CPU time: what it costs a core, not the waits of a busy machine
-            head = tracker.update(frame.depth_mm(), result.mask, frame.K, frame.T_base_cam)
+            head = tracker.update(depth_mm, result.mask, frame.K, frame.T_base_cam)
+            if head.ok and safety.follow_head:
+                head_centre = head.centre_m
             heads.put(HeadEstimate(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, ok=head.ok, centre_m=head.centre_m,
                                    motion=head.motion, matched=head.matched, rms_m=min(head.rms_m, 1.0), reason=head.reason,
                                    track_ms=(time.thread_time() - started) * 1e3))

@@ -30,6 +30,7 @@ from common.messages import (
     UserSettings,
     trajectory_hash,
 )
+from common.path_region import points_before
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
@@ -125,12 +126,15 @@ class PreviewDesk:
             raise ValueError("the arm is still moving: wait for the current stroke to end")
         frame = self.history.frame(c.frame_seq)
         mask = self.history.mask_for(frame)
+        points = np.asarray(c.points, np.float64)
+        if points_before(mask.face != 0, points) < len(points):  # a path from anywhere: the planner ends its own before it
+            raise ValueError("the path goes over the person's face: start higher on the hair, away from the face")
         if not mask.plane_ok:
             raise ValueError("too few hair pixels had depth to fit the hair plane: move the camera or the head")
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
         settings, limits = self._settings(head_centre)
-        return plan_stroke(np.asarray(c.points, np.float64), frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
+        return plan_stroke(points, frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
 
 
@@ -141,6 +145,7 @@ _LIMIT_WORDS = {"workspace": "the arm would leave its safe box around the head",
                 "head_keep_out": "the arm would pass too close to the head",
                 "body_keep_out": "the arm would pass through the person's shoulders or chest",
                 "skull_keep_out": "the comb would press into the head",
+                "face_keep_out": "the comb would go over the face: start higher on the hair, away from the face",
                 "duration": "the stroke would take too long", "start_state": "the arm is not where the stroke starts",
                 "comb_speed": "the comb would move too fast", "joint_range": "a joint would pass its limit"}
 

@@ -111,6 +111,7 @@ def _about_the_head(safety: SafetyLimits) -> tuple[SafetyLimits, np.ndarray]:
     about = replace(safety, head=replace(safety.head, centre=rel(c)),
                     body=None if safety.body is None else replace(safety.body, top=rel(safety.body.top)),
                     skull=None if safety.skull is None else replace(safety.skull, centre=rel(safety.skull.centre)),
+                    face=None if safety.face is None else replace(safety.face, centre=rel(safety.face.centre)),
                     speed_zone=None if safety.speed_zone is None else replace(safety.speed_zone, centre=rel(safety.speed_zone.centre)))
     return about, c.copy()
 

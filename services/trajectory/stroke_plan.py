@@ -31,7 +31,7 @@ workspace box or crosses the head does so after timing too. The branches of each
 (current, remembered, ready, fallback seeds), both frames of each, are solved as one IK problem
 (`solve_paths`): numpy's per-call overhead makes a batch of a few cost about what one does. When
 a candidate fails one of the validator's per-sample checks (joint range, comb speed, workspace,
-head, body, skull: they judge each sample or pair of neighbouring samples alone) at a sample of
+head, body, skull, face: they judge each sample or pair of neighbouring samples alone) at a sample of
 the approach, stroke or retreat, every trajectory through that branch fails it too, so its other
 transit is not tried.
 `PlanProfile` records where the time went.
@@ -59,7 +59,8 @@ from services.trajectory.ready import ReadyCache
 # piece that fails one alone fails it inside any trajectory. (Derivatives are not among them: at a
 # piece's ends they depend on its neighbours; the duration depends on the whole.)
 _PER_SAMPLE = frozenset({ViolationKind.JOINT_RANGE, ViolationKind.COMB_SPEED, ViolationKind.WORKSPACE,
-                         ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT, ViolationKind.SKULL_KEEP_OUT})
+                         ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT, ViolationKind.SKULL_KEEP_OUT,
+                         ViolationKind.FACE_KEEP_OUT})
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -26,7 +26,7 @@ def samples() -> dict[str, m.Message]:
                                    T_base_cam=_pose(0.9), depth_scale=0.001,
                                    rgb=rng.integers(0, 255, (h, w, 3), dtype=np.uint8),
                                    depth=rng.integers(0, 4000, (h, w), dtype=np.uint16)),
-        "hair/mask": m.HairMask(**frame, mask=mask, probability=(mask * 230).astype(np.uint8), plane_ok=True,
+        "hair/mask": m.HairMask(**frame, mask=mask, probability=(mask * 230).astype(np.uint8), face=1 - mask, face_ok=True, plane_ok=True,
                                 plane_point=np.array([0.0, -0.05, 0.8]), plane_normal=np.array([0.0, 0.0, -1.0]),
                                 infer_ms=12.5, refine_ms=2.0),
         "head/estimate": m.HeadEstimate(**frame, ok=True, centre_m=np.array([0.42, 0.05, 0.55]), motion=_pose(0.02),

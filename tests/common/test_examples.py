@@ -31,7 +31,7 @@ def test_hair_mask_subscriber_prints_each_mask(bus_settings, tmp_path):
             time.sleep(0.1)
     out, err = proc.communicate("\n", timeout=20)
     assert proc.returncode == 0, err
-    assert f"frame {mask.frame_seq}: {mask.mask.mean():.1%} hair, plane normal [ 0.  0. -1.]" in out
+    assert f"frame {mask.frame_seq}: {mask.mask.mean():.1%} hair, {mask.face.mean():.1%} face, plane normal [ 0.  0. -1.]" in out
 
 
 def test_arm_state_watcher_prints_status(bus_settings, tmp_path):

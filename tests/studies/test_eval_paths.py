@@ -60,7 +60,7 @@ def test_json_totals_agree_with_its_frames(study) -> None:
         assert sum(s["stop_reasons"].values()) + sum(s["failure_reasons"].values()) == s["starts"]
         per_length = [report["by_length"][length][m] for length in ("short", "medium", "long")]
         assert sum(p["starts"] for p in per_length) == s["starts"]
-    assert set(report["summary"]["mesh"]["stop_reasons"]) <= {"reached_bottom"}
+    assert set(report["summary"]["mesh"]["stop_reasons"]) <= {"reached_bottom", "face"}
     assert all(f["mesh_pieces"] >= 1 for f in frames) and report["mesh_pieces_median"] >= 1
     assert 0.0 <= report["flow_error_deg_median"] <= 90.0
     for v in report["paper_comparison"]:
@@ -97,3 +97,23 @@ def test_figure_is_a_small_png_of_the_example_frames(study) -> None:
     b, g, r = (image[..., i].astype(int) for i in range(3))
     assert np.sum((r > 200) & (g < 60) & (b < 60)) > 50
     assert np.sum((r > 230) & (g > 110) & (g < 170) & (b < 40)) > 50
+
+
+def _face_run(tmp_path: Path, *extra: str) -> dict:
+    done = subprocess.run(
+        [sys.executable, "-m", "tools.cli", "eval-paths", "--styles-per-length", "1", "--views", "front",
+         "--starts", "6", "--seed", "3", "--mask-face", *extra, "--out", str(tmp_path)],
+        check=False, cwd=ROOT, capture_output=True, text=True, timeout=240,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "on the true face (" in done.stdout
+    return json.loads((tmp_path / "paths.json").read_text())["summary"]
+
+
+def test_with_the_face_region_no_stroke_reaches_the_true_face_even_if_the_mask_takes_it_for_hair(tmp_path) -> None:
+    guarded, unguarded = _face_run(tmp_path / "face"), _face_run(tmp_path / "no_face", "--no-face")
+    for m in METHODS:
+        assert guarded[m]["strokes_on_face"] == 0 and guarded[m]["points_on_face"] == 0, m
+        assert guarded[m]["strokes"] > 0, f"{m}: strokes are still planned on the hair"
+    assert sum(unguarded[m]["strokes_on_face"] for m in METHODS) > 10, "the premise: without it, strokes cross the face"
+    assert "start_on_face" in guarded["image"]["failure_reasons"], "starts drawn on the face are refused"

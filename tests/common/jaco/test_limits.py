@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 
 from common.jaco import model as jm
-from common.jaco.limits import BodyKeepOut, HeadKeepOut, SafetyLimits, SkullKeepOut, ViolationKind, pose_violations, validate
+from common.jaco.limits import (
+    BodyKeepOut,
+    FaceKeepOut,
+    HeadKeepOut,
+    SafetyLimits,
+    SkullKeepOut,
+    ViolationKind,
+    pose_violations,
+    validate,
+)
 from common.jaco.safety_settings import SafetySettings
 
 DT = 0.01
@@ -165,6 +174,47 @@ def test_the_skull_keep_out_is_the_sim_heads_cranium_and_neck():
     neck = centre + [-0.02, 0.0, -0.17]
     assert head.intrusion(neck + [0.0, 0.05, 0.0]) == pytest.approx(0.006, abs=1e-3)  # 6 mm inside its 5.6 cm radius
     assert head.intrusion(neck + [0.0, 0.07, 0.0]) < 0 and head.intrusion(centre + [0.0, 0.0, 0.2]) < 0
+
+
+def test_the_face_keep_out_holds_the_brow_cheeks_nose_and_chin_and_leaves_the_hair_out():
+    centre = np.array([0.4, 0.05, 0.55])
+    face = FaceKeepOut.of_head(centre)
+    inside = {"brow": [0.095, 0.0, 0.02], "nose tip": [0.112, 0.0, -0.032], "cheek": [0.07, 0.05, -0.04],
+              "chin": [0.07, 0.0, -0.13], "a comb 3 cm off the nose": [0.14, 0.0, -0.03]}
+    outside = {"front hairline": [0.08, 0.0, 0.06], "crown": [-0.02, 0.0, 0.12], "above the ear": [-0.01, 0.08, 0.04],
+               "behind the ear": [-0.04, 0.07, -0.02], "the back of the head": [-0.1, 0.0, 0.0],
+               "the arm at rest, 20 cm in front": [0.2, 0.0, -0.03], "under the chin": [0.05, 0.0, -0.2]}
+    for name, p in inside.items():
+        assert face.intrusion(centre + p) > 0.004, name
+    for name, p in outside.items():
+        assert face.intrusion(centre + p) < 0, name
+    # its sides: the wedge's planes, distances in metres; 10 deg inside one at 0.1 m from the axis
+    azimuth = np.radians(face.half_angle_deg - 10.0)
+    side = centre + 0.1 * np.array([np.cos(azimuth), np.sin(azimuth), 0.0])
+    assert face.intrusion(side) == pytest.approx(0.1 * np.sin(np.radians(10.0)), abs=1e-9)
+
+
+def test_a_comb_over_the_face_is_refused_at_either_end_of_its_teeth():
+    times, q = _cycloid(0, 0.2, 2.0)
+    poses = jm.forward_kinematics(q, TOOL)
+    end = poses[:, :3, 3] + 0.03 * poses[:, :3, 0]  # one end of the row of teeth, as the skull check takes it
+    last = end[-1]
+    # a face whose top lies 1 cm above where that end stops, its nose pointing at it
+    top = FaceKeepOut(np.zeros(3)).top_m
+    face = FaceKeepOut(last - [0.10, 0.0, top - 0.01])
+    assert face.intrusion(last) == pytest.approx(0.01, abs=1e-6)
+    found = validate(times, q, TOOL, _loose(face=face))
+    assert _kinds(found) == {ViolationKind.FACE_KEEP_OUT} and found[0].value == pytest.approx(face.comb_intrusion(poses).max())
+    assert validate(times, q, TOOL, _loose(face=FaceKeepOut(last - [0.10, 0.0, top + 0.02]))) == [], "2 cm under the end: clear"
+    assert ViolationKind.FACE_KEEP_OUT in _kinds(pose_violations(q, TOOL, _loose(face=face)))
+
+
+def test_the_face_keep_out_is_on_by_default_and_follows_the_head_it_is_given():
+    settings = SafetySettings()
+    moved = settings.head_centre + [0.0, 0.06, 0.0]
+    assert np.allclose(settings.limits(0.05).face.centre, settings.head_centre)
+    assert np.allclose(settings.limits(0.05, moved).face.centre, moved)
+    assert SafetySettings(face_keep_out=False).limits(0.05).face is None
 
 
 def test_the_safety_settings_keep_the_torso_out_by_default_under_the_configured_head():

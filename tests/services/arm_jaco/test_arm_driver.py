@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -11,6 +11,7 @@ import pytest
 from benchmarks import arm_strokes as bench_strokes
 from common.errors import HardwareUnavailable
 from common.jaco import model as jm
+from common.jaco.limits import FaceKeepOut
 from common.jaco.safety_settings import SafetySettings
 from common.messages import Decision, HeadEstimate, Heartbeat, Stop, UserSettings
 from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
@@ -90,6 +91,30 @@ def test_the_torso_keep_out_is_the_drivers_own_check_and_follows_the_safety_sett
         h.accept(preview)
         h.run(5, beat_for=preview.trajectory_id)
     assert refused.kinds() == ["rejected"] and allowed.kinds() == ["started"], (refused.events, allowed.events)
+
+
+@dataclass(kw_only=True)
+class _FaceOnSlowMove(SafetySettings):
+    """A person whose face is where `slow_move()` takes the comb (a planner without the face check
+    would send that move)."""
+
+    def limits(self, comb_speed_m_s, head_centre=None):
+        limits = super().limits(comb_speed_m_s, head_centre)
+        if limits.face is None:
+            return limits
+        preview = slow_move()
+        middle = jm.forward_kinematics(preview.q[len(preview.q) // 2], TOOL)[:3, 3]
+        return replace(limits, face=FaceKeepOut(middle - [0.12, 0.0, 0.0]))
+
+
+def test_the_face_keep_out_is_the_drivers_own_check_too():
+    refused, allowed = Harness(safety=_FaceOnSlowMove()), Harness(safety=_FaceOnSlowMove(face_keep_out=False))
+    for h in (refused, allowed):
+        preview = slow_move()
+        h.accept(preview)
+        h.run(5, beat_for=preview.trajectory_id)
+    assert allowed.kinds() == ["started"], allowed.events
+    assert refused.kinds() == ["rejected"] and "over the person's face" in refused.events[0].reason, refused.events
 
 
 def test_an_accepted_run_plays_every_sample_then_reports_done_and_the_stroke():

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from common.bus import open_bus
+from common.jaco import model as jm
 from common.messages import ArmEvent, ArmState, Decision, Heartbeat, PathCandidate
 from tests.conftest import REPO, hairbot
 
@@ -191,7 +192,9 @@ class FakePlannerAndTrajectory:
                 candidates.put(c)
                 if got.query is not None:
                     b.reply(got.query, c)
-                preview = slow_move(q)
+                # back and forth about HOME: turning one way each time swings the comb round to the face
+                q_from = jm.HOME_Q if q is None else q
+                preview = slow_move(q_from, -0.2 if q_from[0] >= jm.HOME_Q[0] - 1e-6 else 0.2)
                 preview.path_id, preview.request_id = c.path_id, c.request_id
                 self.previews.append(preview)
                 previews.put(preview)

@@ -38,7 +38,7 @@ def frame(scene, seq: int, stamp_ns: int) -> RgbdFrame:
 
 def mask_of(scene, frame_seq: int, frame_stamp_ns: int) -> HairMask:
     m = scene[1]
-    return HairMask(frame_stamp_ns=frame_stamp_ns, frame_seq=frame_seq, mask=m, probability=m * 255, plane_ok=False,
+    return HairMask(frame_stamp_ns=frame_stamp_ns, frame_seq=frame_seq, mask=m, probability=m * 255, face=m * 0, face_ok=True, plane_ok=False,
                     plane_point=np.zeros(3), plane_normal=np.array([0, 0, -1.0]), infer_ms=0, refine_ms=0)
 
 

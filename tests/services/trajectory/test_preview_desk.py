@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
 import pytest
 
 from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco import model as jm
-from common.jaco.limits import validate
+from common.jaco.limits import FaceKeepOut, validate
 from common.jaco.safety_settings import SafetySettings
 from common.messages import ArmState, HairMask, PathCandidate, RgbdFrame, trajectory_hash
 from services.planner.frame_planner import FramePlanner
@@ -23,7 +25,8 @@ def scene():
                       rgb=f.rgb, depth=f.depth_mm)
     plane = fit_hair_plane(hair_points(f.hair_mask, f.depth_mm, f.K, 0.001))
     mask = HairMask(frame_stamp_ns=10, frame_seq=3, mask=f.hair_mask.astype(np.uint8),
-                    probability=f.hair_mask.astype(np.uint8) * 255, plane_ok=True, plane_point=plane.point,
+                    probability=f.hair_mask.astype(np.uint8) * 255, face=np.zeros_like(f.depth_mm, np.uint8), face_ok=True,
+                    plane_ok=True, plane_point=plane.point,
                     plane_normal=plane.normal, infer_ms=0, refine_ms=0)
     return f, frame, mask, FramePlanner(f.rgb, f.hair_mask)
 
@@ -80,6 +83,32 @@ def test_refusals_say_why(scene):
     flat = desk_for(scene)
     flat.history.add_mask(HairMask(**{**scene[2].__dict__, "plane_ok": False}))
     assert "hair plane" in flat.preview(c).reason
+
+
+def test_a_path_over_the_face_region_is_refused_whoever_sent_it(scene):
+    c = next(iter(candidates(scene)))
+    desk = desk_for(scene)
+    face = np.zeros_like(scene[2].face)
+    middle = c.points[len(c.points) // 2].astype(int)
+    face[middle[1] - 2:middle[1] + 3, middle[0] - 2:middle[0] + 3] = 1
+    desk.history.add_mask(HairMask(**{**scene[2].__dict__, "face": face}))
+    assert desk.preview(c).reason == "the path goes over the person's face: start higher on the hair, away from the face"
+
+
+def test_comb_poses_in_the_face_keep_out_are_refused_in_plain_words(scene):
+    good = next(p for p in (desk_for(scene).preview(c) for c in candidates(scene)) if p.ok)
+    c = next(c for c in candidates(scene) if c.path_id == good.path_id)
+    stroke_point = good.comb_poses[len(good.comb_poses) // 2, :3, 3]
+
+    @dataclass(kw_only=True)
+    class FaceOnTheStroke(SafetySettings):  # a person whose face is where that stroke goes
+        def limits(self, comb_speed_m_s, head_centre=None):
+            return replace(super().limits(comb_speed_m_s, head_centre), face=FaceKeepOut(stroke_point - [0.12, 0.0, 0.0]))
+
+    desk = desk_for(scene)
+    desk.safety = FaceOnTheStroke()
+    refused = desk.preview(c)
+    assert not refused.ok and "the comb would go over the face" in refused.reason
 
 
 def test_the_ready_configuration_is_found_when_the_mask_arrives_not_at_the_click(scene):

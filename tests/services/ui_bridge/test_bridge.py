@@ -44,7 +44,7 @@ def frame(seq, stamp_ns=None):
 
 def mask_of(f, stamp_ns=None):
     m = hair_mask()
-    return HairMask(frame_stamp_ns=f.stamp_ns if stamp_ns is None else stamp_ns, frame_seq=f.seq, mask=m, probability=m * 255,
+    return HairMask(frame_stamp_ns=f.stamp_ns if stamp_ns is None else stamp_ns, frame_seq=f.seq, mask=m, probability=m * 255, face=m * 0, face_ok=False,
                     plane_ok=True, plane_point=np.zeros(3), plane_normal=np.array([0, 0, -1.0]), infer_ms=1, refine_ms=1)
 
 
