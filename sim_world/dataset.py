@@ -4,7 +4,7 @@ Layout under the output folder:
   dataset.json            what made it: count, seed, splits, views, randomisation, layout version
   index.jsonl             one JSON object per sample: id, split, dir, style, color, parting, flow,
                           teased, view, world_seed, t
-  {split}/{id}/           one frame folder per sample (frame_io.py: rgb.png, depth.png, mask.png, ...)
+  {split}/{id}/           one frame folder per sample (frame_io.py: rgb.png, depth.png, mask.png, face.png, clothes.png, ...)
 Sample i is drawn from a generator seeded with (seed, i), so any sample can be regenerated alone
 and a bigger set made with the same seed starts with the same samples.
 """
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .camera import VIEWS
+from .face_truth import clothes_truth, face_truth
 from .frame_io import write_frame
 from .head import HeadParams
 from .style import HairStyle
@@ -63,7 +64,8 @@ def _sample(args: tuple[Path, int, int, dict[str, float], tuple[str, ...], str, 
         "world_seed": world_seed,
         "t": t,
     }
-    write_frame(frame, out / split / f"{i:06d}", meta={k: record[k] for k in ("style", "color", "world_seed")})
+    write_frame(frame, out / split / f"{i:06d}", meta={k: record[k] for k in ("style", "color", "world_seed")},
+                face=face_truth(world.head, frame), clothes=clothes_truth(world.head, frame))
     return record
 
 

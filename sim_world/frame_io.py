@@ -5,7 +5,8 @@ Kinect gives it), depth_clean.png (16-bit mm, exact), mask.png (8-bit, 255 = hai
 orientation.npy (float32 radians in [0, pi), image axes, NaN off hair), orientation_confidence.npy
 (float32 0..1), camera.json (K, width, height, T_base_cam, T_base_head, depth_scale = metres per
 depth unit, view, t, and the style and seed that made it) and, optionally, strands.npy (float32
-(S, P, 3) strand vertices in the base frame, metres).
+(S, P, 3) strand vertices in the base frame, metres), face.png and clothes.png (8-bit, 255 = the face, the clothes:
+face_truth.py).
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ DEPTH_SCALE_M = 0.001
 
 
 def write_frame(
-    frame: SimFrame, out_dir: Path, meta: dict[str, object] | None = None, strands_base: np.ndarray | None = None
+    frame: SimFrame, out_dir: Path, meta: dict[str, object] | None = None, strands_base: np.ndarray | None = None,
+    face: np.ndarray | None = None, clothes: np.ndarray | None = None,
 ) -> None:
-    """Write `frame` into out_dir (created if needed); `meta` is merged into camera.json."""
+    """Write `frame` into out_dir (created if needed); `meta` is merged into camera.json; `face`
+    and `clothes` (H, W) bool, the true face and clothes, as face.png and clothes.png."""
     out_dir.mkdir(parents=True, exist_ok=True)
 
     def save(name: str, img: np.ndarray) -> None:
@@ -51,6 +54,9 @@ def write_frame(
     (out_dir / "camera.json").write_text(json.dumps(camera, indent=1))
     if strands_base is not None:
         np.save(out_dir / "strands.npy", strands_base.astype(np.float32))
+    for name, region in (("face.png", face), ("clothes.png", clothes)):
+        if region is not None:
+            save(name, region.astype(np.uint8) * 255)
 
 
 def read_frame(folder: Path) -> SimFrame:

@@ -89,6 +89,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="the decoder's widths at 1/16, 1/8, 1/4, 1/2 (default %(default)s); with --init-weights of "
                             "narrower widths, theirs grows into it unchanged; otherwise only their encoder is taken")
     train.add_argument("--no-augment", action="store_true")
+    train.add_argument("--realism", action="store_true",
+                       help="vary the simulated samples' rooms, clothes and skin with real people-free photographs "
+                            "and textures, add hard negatives, greyscale and JPEG (training/realism.py; needs scikit-image)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
     train.add_argument("--device", help="cpu or cuda (default: cuda when present)")
@@ -213,7 +216,7 @@ def run_train(args: argparse.Namespace) -> int:
             batch_size=args.batch_size, learning_rate=args.lr, weight_decay=args.weight_decay,
             dice_weight=args.dice_weight, lovasz_weight=args.lovasz_weight,
             guided_weight=args.guided_weight, seed=args.seed, augment=not args.no_augment, roi_margin=args.roi_margin,
-            full_res_channels=args.full_res_channels, decoder_channels=args.decoder_channels,
+            full_res_channels=args.full_res_channels, decoder_channels=args.decoder_channels, realism=args.realism,
         )
     device = torch.device(args.device) if args.device else None
     history = train(train_set, val_set, config, args.out, resume=args.resume,

@@ -47,6 +47,9 @@ class Sample:
     rgb: np.ndarray  # uint8 (H, W, 3)
     mask: np.ndarray  # bool (H, W), True = hair
     meta: Mapping[str, str]
+    # bool (H, W) masks of other parts where the source knows them and they were asked for
+    # (`FileDataset.with_parts`): "person" (everything nearer than the room), "face", "clothes"
+    parts: Mapping[str, np.ndarray] = field(default_factory=dict)
 
 
 class SampleSource(Protocol):
@@ -66,6 +69,7 @@ class SampleFiles:
     rgb: Path
     mask: Path | None
     meta: Mapping[str, str] = field(default_factory=dict)
+    parts: Mapping[str, Path] = field(default_factory=dict)  # "face", "clothes" masks; "depth_clean" (uint16 mm)
 
 
 def read_rgb(path: Path) -> np.ndarray:
@@ -85,11 +89,24 @@ def read_mask(path: Path, shape: tuple[int, int]) -> np.ndarray:
     return gray > 0
 
 
+# The room lies this much farther than the hair (the simulated torso is within ~0.3 m of the head).
+PERSON_DEPTH_MARGIN_MM = 400
+
+
+def person_mask(depth_clean_mm: np.ndarray, hair: np.ndarray) -> np.ndarray:
+    """Everything nearer than the hair's median depth plus PERSON_DEPTH_MARGIN_MM: the person."""
+    seen = depth_clean_mm[hair & (depth_clean_mm > 0)]
+    if seen.size == 0:
+        return np.zeros(hair.shape, bool)
+    return (depth_clean_mm > 0) & (depth_clean_mm < np.median(seen) + PERSON_DEPTH_MARGIN_MM)
+
+
 class FileDataset(Sequence[Sample]):
     """Samples stored as image files; metadata is available without reading any image."""
 
-    def __init__(self, files: Sequence[SampleFiles]) -> None:
+    def __init__(self, files: Sequence[SampleFiles], read_parts: bool = False) -> None:
         self.files = list(files)
+        self.read_parts = read_parts
 
     def __len__(self) -> int:
         return len(self.files)
@@ -98,16 +115,29 @@ class FileDataset(Sequence[Sample]):
         entry = self.files[index]
         rgb = read_rgb(entry.rgb)
         mask = read_mask(entry.mask, rgb.shape[:2]) if entry.mask else np.zeros(rgb.shape[:2], bool)
-        return Sample(rgb=rgb, mask=mask, meta=entry.meta)
+        parts: dict[str, np.ndarray] = {}
+        if self.read_parts:
+            for name, path in entry.parts.items():
+                if name == "depth_clean":
+                    depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+                    if depth is not None and depth.shape == mask.shape:
+                        parts["person"] = person_mask(depth, mask)
+                elif path.is_file():
+                    parts[name] = read_mask(path, mask.shape)
+        return Sample(rgb=rgb, mask=mask, meta=entry.meta, parts=parts)
+
+    def with_parts(self) -> FileDataset:
+        """The same samples, read with their part masks (for the realism augmentation)."""
+        return FileDataset(self.files, read_parts=True)
 
     def meta(self, index: int) -> Mapping[str, str]:
         return self.files[index].meta
 
     def split(self, name: str) -> FileDataset:
-        return FileDataset([f for f in self.files if f.meta.get("split") == name])
+        return FileDataset([f for f in self.files if f.meta.get("split") == name], self.read_parts)
 
     def __add__(self, other: FileDataset) -> FileDataset:
-        return FileDataset(self.files + other.files)
+        return FileDataset(self.files + other.files, self.read_parts or other.read_parts)
 
 
 def sim_folder(root: Path) -> FileDataset:
@@ -124,7 +154,9 @@ def sim_folder(root: Path) -> FileDataset:
             raise ValueError(f"{index_path}: line {number + 1} needs 'dir' and 'split'")
         folder = root / sample["dir"]
         meta = {k: str(v) for k, v in sample.items() if k != "dir"}
-        files.append(SampleFiles(rgb=folder / "rgb.png", mask=folder / "mask.png", meta={"source": "sim", **meta}))
+        parts = {"face": folder / "face.png", "clothes": folder / "clothes.png", "depth_clean": folder / "depth_clean.png"}
+        files.append(SampleFiles(rgb=folder / "rgb.png", mask=folder / "mask.png", meta={"source": "sim", **meta},
+                                 parts=parts))
     return FileDataset(files)
 
 

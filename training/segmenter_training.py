@@ -55,6 +55,7 @@ from training.evaluation import pipeline_iou
 from training.lovasz_hinge import lovasz_hinge
 from training.metrics import grouped_scores, mask_score, mean_score
 from training.progress import ProgressBar
+from training.realism import RealismConfig, finish, realistic
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -82,6 +83,7 @@ class TrainConfig:
     augment: bool = True
     roi_margin: float = 0.25
     full_res_channels: int = 0
+    realism: bool = False  # vary simulated samples' rooms, clothes and skin, and add hard negatives (realism.py)
     decoder_channels: tuple[int, int, int, int] = ModelConfig.decoder_channels  # at 1/16, 1/8, 1/4, 1/2
 
     def __post_init__(self) -> None:
@@ -114,9 +116,9 @@ class NetworkSamples(torch.utils.data.Dataset):
     area-average (as the segmenter shrinks a box)."""
 
     def __init__(self, samples: SampleSource, size: tuple[int, int], augmentation: AugmentationConfig | None,
-                 seed: int, roi_margin: float = 0.0, detail: int = 1) -> None:
+                 seed: int, roi_margin: float = 0.0, detail: int = 1, realism: RealismConfig | None = None) -> None:
         self.samples, self.size, self.augmentation, self.seed = samples, size, augmentation, seed
-        self.roi_margin, self.detail = roi_margin, detail
+        self.roi_margin, self.detail, self.realism = roi_margin, detail, realism
         self.epoch = 0
 
     def __len__(self) -> int:
@@ -130,10 +132,15 @@ class NetworkSamples(torch.utils.data.Dataset):
             rgb, mask = fit_to_input(sample.rgb, sample.mask, fine, box)
         else:
             rng = np.random.default_rng((self.seed, self.epoch, index))
+            rgb, mask = sample.rgb, sample.mask
+            if self.realism is not None:
+                rgb, mask = realistic(rgb, mask, sample.parts, rng, self.realism)
             box = None
             if self.roi_margin > 0.0 and rng.random() >= WHOLE_IMAGE_SHARE:
-                box = box_around(sample.mask, self.size, self.roi_margin * rng.uniform(*MARGIN_JITTER))
-            rgb, mask = augment(sample.rgb, sample.mask, self.size, rng, self.augmentation, box, self.detail)
+                box = box_around(mask, self.size, self.roi_margin * rng.uniform(*MARGIN_JITTER))
+            rgb, mask = augment(rgb, mask, self.size, rng, self.augmentation, box, self.detail)
+            if self.realism is not None:
+                rgb = finish(rgb, rng, self.realism)
         if self.detail == 1:
             return _tensor(rgb), _tensor(mask)
         small_rgb = cv2.resize(rgb, self.size, interpolation=cv2.INTER_AREA)
@@ -247,7 +254,10 @@ def train(
         log(f"resumed from {resume} after epoch {len(history)}")
     augmentation = AugmentationConfig() if config.augment else None
     detail = GUIDED_DETAIL if config.guided_weight > 0.0 else 1
-    train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin, detail)
+    realism = RealismConfig() if config.realism and augmentation is not None else None
+    if realism is not None and hasattr(train_set, "with_parts"):
+        train_set = train_set.with_parts()
+    train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin, detail, realism)
     val_samples = NetworkSamples(val_set, size, None, config.seed, config.roi_margin)
     val_metas = [val_set.meta(i) for i in range(len(val_set))]
     out_dir.mkdir(parents=True, exist_ok=True)

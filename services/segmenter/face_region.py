@@ -5,9 +5,12 @@ mask says (a network that marks a face as hair included).
 The face is `common.jaco.limits.FaceKeepOut` around the head centre the segmenter knows (the
 configured [safety] head, or with `follow_head` its own latest head estimate): the same region
 the trajectory service and the driver keep every comb pose out of. Here it is seen through the
-depth: a pixel is face when its 3D point lies in that region grown by `margin_m`, or, where the
-hair mask says it is not hair, in the same region widened to `skin_half_angle_deg` (the cheeks
-back to the ears, which a comb on the hair beside them may pass but no path should reach). Depth has
+depth: a pixel is face when its 3D point lies in that region grown by `margin_m`, or in the same
+region widened to `skin_half_angle_deg` and raised by `skin_above_m` (the cheeks back to the ears,
+the forehead up to the hairline, which a comb on the hair beside them may pass but no path should
+reach) where the hair mask says it is not hair. (A colour model of this frame's skin against its
+hair, to find cheeks that the mask takes for hair, was tried: on simulated brown hair it took a
+third more of the hair beside the face as skin, so it is not used.) Depth has
 holes (dark skin or hair returns little infrared, grazing cheeks none), so the region is closed
 over `close_px` and its holes filled. Only the pixels of the region's box in the image are back
 projected (a box around a face 0.8 m away is about 150 x 200 pixels), every second one.
@@ -40,14 +43,15 @@ def face_box(face: FaceKeepOut, K: np.ndarray, T_base_cam: np.ndarray, shape: tu
     return (x0, y0, x1, y1) if x0 < x1 and y0 < y1 else None
 
 
-def face_region(depth_mm: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray, face: FaceKeepOut,
+def face_region(depth_mm: np.ndarray, rgb: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray, face: FaceKeepOut,
                 hair: np.ndarray | None = None, margin_m: float = 0.01, skin_half_angle_deg: float = 85.0,
-                close_px: int = 9, stride: int = 2) -> np.ndarray:
-    """(H, W) bool: the pixels on the face. depth_mm uint16 (0 = none), K 3x3, T_base_cam 4x4,
-    hair (H, W) bool the hair mask (None: the face region alone). Depth is read at every
-    `stride`-th pixel of each axis (2: 1-2 ms a frame instead of 4-8)."""
+                skin_above_m: float = 0.012, close_px: int = 9, stride: int = 2) -> np.ndarray:
+    """(H, W) bool: the pixels on the face. depth_mm uint16 (0 = none), rgb uint8 (H, W, 3), K 3x3,
+    T_base_cam 4x4, hair (H, W) bool the hair mask (None: the keep-out's part alone). Depth is
+    read at every `stride`-th pixel of each axis (2: 1-2 ms a frame instead of 4-8)."""
     out = np.zeros(depth_mm.shape, dtype=bool)
-    wide = replace(face, half_angle_deg=max(face.half_angle_deg, skin_half_angle_deg))
+    # the skin around the keep-out: back to the ears and up to the hairline (front: 1.2 cm above its top)
+    wide = replace(face, half_angle_deg=max(face.half_angle_deg, skin_half_angle_deg), top_m=face.top_m + skin_above_m)
     box = face_box(wide, K, T_base_cam, depth_mm.shape, margin_m)
     if box is None:
         return out
@@ -70,18 +74,6 @@ def face_region(depth_mm: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray, fac
     if stride > 1:  # a pixel between two read ones may be face: grow by one read pixel
         found = cv2.dilate(found, np.ones((3, 3), np.uint8))
     out[y0:y1, x0:x1] = cv2.resize(found, None, fx=stride, fy=stride, interpolation=cv2.INTER_NEAREST)[:y1 - y0, :x1 - x0] > 0
-    return out
-    pixels = np.stack([xs + x0, ys + y0], axis=1).astype(np.float64)
-    points = to_base(back_project(pixels, depth[ys, xs] * 0.001, K), T_base_cam)
-    inside = face.intrusion(points) > -margin_m
-    if hair is not None:
-        inside |= (wide.intrusion(points) > -margin_m) & ~hair[ys + y0, xs + x0]
-    found = np.zeros(depth.shape, dtype=np.uint8)
-    found[ys[inside], xs[inside]] = 1
-    if close_px > 1:
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (close_px, close_px))
-        found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, kernel)
-    out[y0:y1, x0:x1] = _holes_filled(found)
     return out
 
 
