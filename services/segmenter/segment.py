@@ -7,7 +7,9 @@ whole frame (hair_roi.py), resized to the network's input; hair probability, gui
 into the frame (guided_upsampling.py; bilinear with `upsampling=None`) and, when asked and the
 weights carry one, the learned outline refinement (outline_refiner.py), temporal smoothing
 (stream mode only), spatial refinement at full resolution (refinement.py) and, with depth and
-intrinsics, the hair plane (hair_plane.py).
+intrinsics, the hair plane (hair_plane.py). One image without depth (a photograph) with a frontal
+face in it has the middle of its faces taken out of the hair (face_detection.py) and its hair
+grown around the face along the image's colours (photo_refinement.py).
 
 Images: colour uint8 RGB (H, W, 3); depth uint16 (H, W) registered to the colour image, 0 = no
 depth, `depth_scale` metres per unit (Kinect: 0.001); K 3x3 intrinsics in pixels.
@@ -25,11 +27,13 @@ import torch
 from torch import nn
 
 from common.hair_plane import HairPlane, fit_hair_plane, hair_points
+from services.segmenter.face_detection import detect_faces
 from services.segmenter.guided_upsampling import GuidedUpsampling, guided_upsample
 from services.segmenter.hair_roi import BOX_MARGIN, RoiBox, box_around, crop_to_input, paste_probability
 from services.segmenter.model import DEFAULT_WEIGHTS_PATH, default_device, network_from, prepare_for_inference, read_weights
 from services.segmenter.outline_band import BandSettings, Windows
 from services.segmenter.outline_refiner import OutlineRefiner, outline_from, refine_outline
+from services.segmenter.photo_refinement import refine_photo
 from services.segmenter.refinement import RefinementConfig, refine_mask
 from services.segmenter.temporal_smoothing import ExponentialMaskSmoother, SmoothingConfig
 
@@ -190,13 +194,18 @@ class Segmenter:
         return self._segment(rgb, depth, K, depth_scale, stamp_ns)
 
     def segment_image(
-        self, rgb: np.ndarray, depth: np.ndarray | None = None, K: np.ndarray | None = None, depth_scale: float = 0.001
+        self, rgb: np.ndarray, depth: np.ndarray | None = None, K: np.ndarray | None = None, depth_scale: float = 0.001,
+        faces: bool = True,
     ) -> SegmentationResult:
-        """One image on its own: no temporal smoothing, the stream's state is left untouched."""
-        return self._segment(rgb, depth, K, depth_scale, None)
+        """One image on its own: no temporal smoothing, the stream's state is left untouched. With
+        no depth and `faces`, a photograph: the middle of every frontal face found
+        (face_detection.py) is not hair, and the hair is grown around the largest face from the
+        network's surest pixels (photo_refinement.py) instead of the usual refinement."""
+        return self._segment(rgb, depth, K, depth_scale, None, faces and depth is None)
 
     def _segment(
-        self, rgb: np.ndarray, depth: np.ndarray | None, K: np.ndarray | None, depth_scale: float, stamp_ns: int | None
+        self, rgb: np.ndarray, depth: np.ndarray | None, K: np.ndarray | None, depth_scale: float, stamp_ns: int | None,
+        faces: bool = False,
     ) -> SegmentationResult:
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"colour must be uint8 (H, W, 3), got {rgb.dtype} {rgb.shape}")
@@ -205,12 +214,16 @@ class Segmenter:
         started = time.perf_counter()
         stream = stamp_ns is not None
         probability, box = self.frame_probability(rgb, self._last_mask if stream else None)
+        found = detect_faces(rgb) if faces else []
+        for face in found:
+            probability[face.middle(probability.shape)] = 0.0
         network_done = time.perf_counter()
         reset = True
         if stream:
             probability = self._smoother.update(probability, stamp_ns)
             reset = self._smoother.last_update_reset
-        mask = refine_mask(probability, rgb, depth, depth_scale, self.refinement)
+        photo = refine_photo(rgb, probability, found) if found else None
+        mask = refine_mask(probability, rgb, depth, depth_scale, self.refinement) if photo is None else photo
         if stream:
             self._last_mask = mask
         refine_done = time.perf_counter()

@@ -47,8 +47,9 @@ def frame_packet(header: dict, jpeg: bytes) -> bytes:
 
 
 def compose(frame: RgbdFrame, mask: HairMask | None) -> tuple[bytes, ShownView]:
-    """The page's view of `frame` (with `mask` tinted on it) and the record of what it showed."""
-    m = mask.mask if mask is not None else None
+    """The page's view of `frame` (with `mask` tinted on it) and the record of what it showed. The
+    face region is never shown as hair: a click there is answered at once as off the hair."""
+    m = mask.mask & (mask.face == 0) if mask is not None else None
     jpeg = encode_jpeg(compose_view_bgr(frame.rgb, m))
     h, w = frame.rgb.shape[:2]
     mask_seq = mask.frame_seq if mask is not None else -1

@@ -128,6 +128,28 @@ def test_a_pick_names_the_frame_shown_and_a_pick_off_the_hair_sends_nothing(tmp_
     run(body)
 
 
+def test_the_face_is_never_shown_as_hair_and_a_pick_on_it_sends_nothing(tmp_path):
+    from services.ui_bridge.bridge import compose
+
+    f = frame(7)
+    m = mask_of(f)
+    face = np.zeros_like(m.mask)
+    x, y = int(ON_HAIR[0]), int(ON_HAIR[1])
+    face[y - 3:y + 4, x - 3:x + 4] = 1  # the mask takes that face for hair
+    _, view = compose(f, HairMask(**{**m.__dict__, "face": face, "face_ok": True}))
+    assert view.mask[y, x] == 0 and view.mask.sum() == m.mask.sum() - face.sum()
+
+    async def body():
+        b, sent, _ = make(tmp_path)
+        b.on_bus("camera/rgbd", f)
+        b.on_bus("hair/mask", HairMask(**{**m.__dict__, "face": face, "face_ok": True}))
+        await shown(b, 7)
+        page = b.connect(FakeSocket())
+        b.on_page(page, json.dumps({"type": "pick", "x": ON_HAIR[0], "y": ON_HAIR[1], "frame_seq": 7}))
+        assert sent == [] and "not on the hair" in b.session.notice
+    run(body)
+
+
 def test_the_live_view_pauses_while_a_pick_waits_for_its_answer_and_not_longer(tmp_path):
     """While the planner and the trajectory service work on a pick (at most hold_view_s), no new
     view goes to the pages; the answer, or the end of the hold, lets the next one through."""
