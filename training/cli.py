@@ -89,9 +89,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="the decoder's widths at 1/16, 1/8, 1/4, 1/2 (default %(default)s); with --init-weights of "
                             "narrower widths, theirs grows into it unchanged; otherwise only their encoder is taken")
     train.add_argument("--no-augment", action="store_true")
-    train.add_argument("--realism", action="store_true",
+    train.add_argument("--realism", type=float, nargs="?", const=1.0, default=0.0, metavar="SHARE",
                        help="vary the simulated samples' rooms, clothes and skin with real people-free photographs "
-                            "and textures, add hard negatives, greyscale and JPEG (training/realism.py; needs scikit-image)")
+                            "and textures, add hard negatives, greyscale and JPEG (training/realism.py; needs "
+                            "scikit-image); SHARE scales every chance (default 1 when given)")
     train.add_argument("--seed", type=int, default=0)
     train.add_argument("--workers", type=int, default=0, help="data loading processes")
     train.add_argument("--device", help="cpu or cuda (default: cuda when present)")

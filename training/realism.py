@@ -43,6 +43,10 @@ class RealismConfig:
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"RealismConfig.{name} must be in [0, 1], got {value}")
 
+    def scaled(self, factor: float) -> RealismConfig:
+        """Every chance times `factor` (at most 1)."""
+        return RealismConfig(**{name: min(1.0, value * factor) for name, value in vars(self).items()})
+
 
 def _feather(mask: np.ndarray, sigma: float = 1.0) -> np.ndarray:
     """mask as float32 (H, W, 1) weights with a soft edge."""

@@ -83,7 +83,7 @@ class TrainConfig:
     augment: bool = True
     roi_margin: float = 0.25
     full_res_channels: int = 0
-    realism: bool = False  # vary simulated samples' rooms, clothes and skin, and add hard negatives (realism.py)
+    realism: float = 0.0  # vary simulated samples' rooms, clothes and skin, add hard negatives (realism.py): x its chances
     decoder_channels: tuple[int, int, int, int] = ModelConfig.decoder_channels  # at 1/16, 1/8, 1/4, 1/2
 
     def __post_init__(self) -> None:
@@ -254,7 +254,7 @@ def train(
         log(f"resumed from {resume} after epoch {len(history)}")
     augmentation = AugmentationConfig() if config.augment else None
     detail = GUIDED_DETAIL if config.guided_weight > 0.0 else 1
-    realism = RealismConfig() if config.realism and augmentation is not None else None
+    realism = RealismConfig().scaled(config.realism) if config.realism > 0 and augmentation is not None else None
     if realism is not None and hasattr(train_set, "with_parts"):
         train_set = train_set.with_parts()
     train_samples = NetworkSamples(train_set, size, augmentation, config.seed, config.roi_margin, detail, realism)

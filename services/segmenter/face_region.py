@@ -12,7 +12,7 @@ reach) where the hair mask says it is not hair. (A colour model of this frame's 
 hair, to find cheeks that the mask takes for hair, was tried: on simulated brown hair it took a
 third more of the hair beside the face as skin, so it is not used.) Depth has
 holes (dark skin or hair returns little infrared, grazing cheeks none), so the region is closed
-over `close_px` and its holes filled. Only the pixels of the region's box in the image are back
+over `close_px`, its holes filled and grown into the pixels without depth beside it. Only the pixels of the region's box in the image are back
 projected (a box around a face 0.8 m away is about 150 x 200 pixels), every second one.
 """
 
@@ -71,6 +71,9 @@ def face_region(depth_mm: np.ndarray, rgb: np.ndarray, K: np.ndarray, T_base_cam
         size = max(3, close_px // stride | 1)
         found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
     found = _holes_filled(found).astype(np.uint8)
+    # Pixels with no depth next to the region may be face too (a dark or grazing cheek): grow into them.
+    unseen = (depth == 0).astype(np.uint8)
+    found |= cv2.dilate(found, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) & unseen
     if stride > 1:  # a pixel between two read ones may be face: grow by one read pixel
         found = cv2.dilate(found, np.ones((3, 3), np.uint8))
     out[y0:y1, x0:x1] = cv2.resize(found, None, fx=stride, fy=stride, interpolation=cv2.INTER_NEAREST)[:y1 - y0, :x1 - x0] > 0

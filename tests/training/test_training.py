@@ -191,6 +191,22 @@ def test_the_guided_loss_scores_the_probability_after_the_guided_upsampling(blob
     assert math.isfinite(history[0].train_loss) and checkpoint_config(tmp_path / "guided" / "last.pt").guided_weight == 2.0
 
 
+def test_realism_varies_the_training_samples_and_trains(blobs: FileDataset, tmp_path: Path) -> None:
+    from training.augmentation import AugmentationConfig
+    from training.realism import RealismConfig
+
+    every_time = RealismConfig(negative=0.5, greyscale=1.0, jpeg=1.0)
+    plain = NetworkSamples(blobs.split(TRAIN), (64, 48), AugmentationConfig(), seed=0, roi_margin=0.25)
+    varied = NetworkSamples(blobs.split(TRAIN), (64, 48), AugmentationConfig(), seed=0, roi_margin=0.25, realism=every_time)
+    pairs = [(plain[i], varied[i]) for i in range(len(plain))]
+    assert all(torch.allclose(v[0][0], v[0][1]) and torch.allclose(v[0][1], v[0][2]) for _, v in pairs), "greyscale"
+    assert any(not v[1].any() and p[1].any() for p, v in pairs), "some samples became negatives, without hair"
+    config = TrainConfig(**{**CONFIG.__dict__, "epochs": 1, "realism": 0.5})
+    history = train(blobs.split(TRAIN), blobs.split(TEST), config, tmp_path / "real", device=CPU, progress_stream=None)
+    assert math.isfinite(history[0].train_loss) and checkpoint_config(tmp_path / "real" / "last.pt").realism == 0.5
+    assert RealismConfig().scaled(0.5).background == RealismConfig().background / 2
+
+
 def test_empty_held_out_split_is_refused(blobs: FileDataset, tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="held-out"):
         train(blobs.split(TRAIN), blobs.split("nothing"), CONFIG, tmp_path, device=CPU)
