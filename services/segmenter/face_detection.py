@@ -25,13 +25,13 @@ class Face:
     y: int
     side: int
 
-    def middle(self, shape: tuple[int, int]) -> np.ndarray:
+    def middle(self, shape: tuple[int, int], grow: float = 1.0) -> np.ndarray:
         """(H, W) bool: the skin of the face, from the brows to the chin and cheek to cheek, as an
-        ellipse in the box's frame. On the two package portraits the cascade's box runs from about
+        ellipse in the box's frame (its axes x `grow`). On the two package portraits the cascade's box runs from about
         the brows (0.1 side below its top) to the mouth; the chin lies 1.1 sides below its top."""
         out = np.zeros(shape, np.uint8)
         centre = (round(self.x + self.side / 2), round(self.y + 0.62 * self.side))
-        axes = (round(0.42 * self.side), round(0.5 * self.side))
+        axes = (round(0.42 * grow * self.side), round(0.5 * grow * self.side))
         cv2.ellipse(out, centre, axes, 0.0, 0.0, 360.0, 1, -1)
         return out > 0
 

@@ -9,7 +9,10 @@ hair had a median of 0.15). A face found (face_detection.py) says where the head
 - hair may lie only in a box around the face, from `above` face sides above the face box to
   `below` sides under it and `beside` sides either side;
 - the middle of every face, and the neck under the chin (the box's middle `neck_width` wide, from
-  the chin down), are not hair;
+  the chin down), are not hair; nor is the face's edge (its middle grown by `edge`) where the
+  network does not call a pixel likely hair: there pale skin and light hair look alike, and the
+  growth spilt over Grace Hopper's temple (5.1 % of her face, 1.2 % with this rule; chosen, 1.1
+  over 1.2, with the two package portraits in view);
 - the network's pixels over `sure` are hair, over `likely` probably hair, the rest of the box
   probably not; GrabCut decides the probable ones from the colours of the sure ones.
 
@@ -35,6 +38,7 @@ class PhotoSettings:
     beside: float = 0.6  # face sides either side of it
     neck_width: float = 0.7  # face sides: the neck's width under the chin
     chin: float = 1.05  # face sides below the box's top: where the neck begins
+    edge: float = 1.1  # the face's middle grown by this: its edge, not hair unless likely
     sure: float = 0.6
     likely: float = 0.25
     iterations: int = 4
@@ -58,6 +62,7 @@ def refine_photo(rgb: np.ndarray, probability: np.ndarray, faces: Sequence[Face]
     labels[region] = cv2.GC_PR_BGD
     labels[region & (probability > s.likely)] = cv2.GC_PR_FGD
     labels[region & (probability > s.sure)] = cv2.GC_FGD
+    labels[face.middle((h, w), s.edge) & (probability <= s.likely)] = cv2.GC_BGD
     for other in faces:
         labels[other.middle((h, w))] = cv2.GC_BGD
     centre = face.x + side / 2
