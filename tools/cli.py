@@ -30,6 +30,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("train-outline", "training.cli", "train the outline refiner of a trained segmenter"),
     ("eval-segmenter", "training.evaluation", "score the segmenter per style, colour and view"),
     ("eval-photos", "training.photo_evaluation", "score the segmenter on labelled real photographs"),
+    ("teach", "training.teach", "teach the segmenter a person from a few corrected frames"),
 ]
 
 

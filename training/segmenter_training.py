@@ -220,12 +220,14 @@ def train(
     workers: int = 0,
     log: Callable[[str], None] = print,
     progress_stream: TextIO | None = sys.stderr,
+    max_seconds: float | None = None,
 ) -> list[EpochReport]:
     """Train (or resume from a last.pt) and return the history of every epoch so far.
     init_weights: a trained segmenter (weights file or checkpoint) to fine-tune, e.g. the shipped
     model on Figaro1k, at any input size; a wider decoder grows from its decoder, a narrower one
     takes only its encoder (`_load_trained_weights`).
-    workers: data-loading processes (the result does not depend on them)."""
+    workers: data-loading processes (the result does not depend on them).
+    max_seconds: stop after the first epoch that ends this long after the start (None: all epochs)."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
     device = device or default_device()
@@ -261,7 +263,11 @@ def train(
     val_samples = NetworkSamples(val_set, size, None, config.seed, config.roi_margin)
     val_metas = [val_set.meta(i) for i in range(len(val_set))]
     out_dir.mkdir(parents=True, exist_ok=True)
+    began = time.perf_counter()
     for epoch in range(len(history) + 1, config.epochs + 1):
+        if max_seconds is not None and time.perf_counter() - began > max_seconds:
+            log(f"stopped after epoch {epoch - 1}: past the {max_seconds / 60:.1f} min allowed")
+            break
         started = time.perf_counter()
         train_samples.epoch = epoch
         shuffle = torch.Generator().manual_seed(config.seed * 100_003 + epoch)
