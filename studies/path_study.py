@@ -171,7 +171,7 @@ def study_frame(
     mask = planning_mask(frame, true_face, config)
     face = None
     if config.face:  # as the segmenter makes it: Kinect depth, the head where the system knows it, its mask
-        face = face_region(frame.depth_mm, frame.rgb, frame.K, frame.T_base_cam, FaceKeepOut.of_head(frame.T_base_head[:3, 3]), mask)
+        face = face_region(frame.depth_mm, frame.K, frame.T_base_cam, FaceKeepOut.of_head(frame.T_base_head[:3, 3]), mask)
     began = time.perf_counter()
     planner = FramePlanner(frame.rgb, mask, depth, max_stroke_m=config.max_stroke_m or None, face=face)
     field_ms = (time.perf_counter() - began) * 1e3

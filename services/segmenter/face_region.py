@@ -43,11 +43,11 @@ def face_box(face: FaceKeepOut, K: np.ndarray, T_base_cam: np.ndarray, shape: tu
     return (x0, y0, x1, y1) if x0 < x1 and y0 < y1 else None
 
 
-def face_region(depth_mm: np.ndarray, rgb: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray, face: FaceKeepOut,
+def face_region(depth_mm: np.ndarray, K: np.ndarray, T_base_cam: np.ndarray, face: FaceKeepOut,
                 hair: np.ndarray | None = None, margin_m: float = 0.01, skin_half_angle_deg: float = 85.0,
                 skin_above_m: float = 0.012, close_px: int = 9, stride: int = 2) -> np.ndarray:
-    """(H, W) bool: the pixels on the face. depth_mm uint16 (0 = none), rgb uint8 (H, W, 3), K 3x3,
-    T_base_cam 4x4, hair (H, W) bool the hair mask (None: the keep-out's part alone). Depth is
+    """(H, W) bool: the pixels on the face. depth_mm uint16 (0 = none), K 3x3, T_base_cam 4x4,
+    hair (H, W) bool the hair mask (None: the keep-out's part alone). Depth is
     read at every `stride`-th pixel of each axis (2: 1-2 ms a frame instead of 4-8)."""
     out = np.zeros(depth_mm.shape, dtype=bool)
     # the skin around the keep-out: back to the ears and up to the hairline (front: 1.2 cm above its top)

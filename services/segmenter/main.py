@@ -82,7 +82,7 @@ def run(ctx: ServiceContext) -> None:
         result = segmenter.segment_frame(frame.rgb, frame.stamp_ns, frame.depth, frame.K, frame.depth_scale)
         plane = result.plane
         depth_mm = frame.depth_mm()
-        face = face_region(depth_mm, frame.rgb, frame.K, frame.T_base_cam, FaceKeepOut.of_head(head_centre), result.mask)
+        face = face_region(depth_mm, frame.K, frame.T_base_cam, FaceKeepOut.of_head(head_centre), result.mask)
         out.put(HairMask(
             frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, mask=result.mask.astype(np.uint8),
             face=face.astype(np.uint8), face_ok=bool(np.any(depth_mm)),

@@ -35,7 +35,7 @@ def _covered(region: np.ndarray, truth: np.ndarray, frame) -> float:
 
 def test_the_region_holds_the_true_face_in_every_view(frames):
     for name, frame, truth in frames:
-        region = face_region(frame.depth_mm, frame.rgb, frame.K, frame.T_base_cam, CONFIGURED, frame.hair_mask)
+        region = face_region(frame.depth_mm, frame.K, frame.T_base_cam, CONFIGURED, frame.hair_mask)
         assert _covered(region, truth, frame) > 0.97, name
         assert region.sum() < 3 * max(truth.sum(), 3000), f"{name}: the face and the hair beside it, not the whole head"
 
@@ -47,7 +47,7 @@ def test_a_hair_mask_that_takes_the_face_for_hair_does_not_hide_it(frames):
         if "front" not in name:
             continue
         everything = np.ones_like(frame.hair_mask)
-        region = face_region(frame.depth_mm, frame.rgb, frame.K, frame.T_base_cam, CONFIGURED, everything)
+        region = face_region(frame.depth_mm, frame.K, frame.T_base_cam, CONFIGURED, everything)
         assert _covered(region, truth, frame) > 0.9, name
 
 
@@ -57,9 +57,9 @@ def test_the_region_is_where_the_head_is_and_needs_depth():
                   head=HeadParams(centre_m=tuple(moved)))
     frame = world.render("front")
     truth = face_truth(world.head, frame)
-    where_it_is = face_region(frame.depth_mm, frame.rgb, frame.K, frame.T_base_cam, FaceKeepOut.of_head(moved), frame.hair_mask)
-    where_configured = face_region(frame.depth_mm, frame.rgb, frame.K, frame.T_base_cam, CONFIGURED, frame.hair_mask)
+    where_it_is = face_region(frame.depth_mm, frame.K, frame.T_base_cam, FaceKeepOut.of_head(moved), frame.hair_mask)
+    where_configured = face_region(frame.depth_mm, frame.K, frame.T_base_cam, CONFIGURED, frame.hair_mask)
     assert _covered(where_it_is, truth, frame) > 0.97
     assert _covered(where_configured, truth, frame) < 0.6, "8 cm off, the configured head misses much of the face"
     no_depth = np.zeros_like(frame.depth_mm)
-    assert not face_region(no_depth, frame.rgb, frame.K, frame.T_base_cam, FaceKeepOut.of_head(moved), frame.hair_mask).any()
+    assert not face_region(no_depth, frame.K, frame.T_base_cam, FaceKeepOut.of_head(moved), frame.hair_mask).any()
