@@ -21,6 +21,20 @@ MAX_W, MAX_H = 1920, 1080
 METHODS = ("image", "straight", "mesh")
 
 
+PROFILE_MAX_LEN = 32
+TEACH_OPS = ("capture", "correct", "suggest", "forget", "train", "cancel", "keep", "restore")
+
+
+def check_profile_name(name: str) -> None:
+    """A profile names a folder on the segmenter's machine: no path, no surprises."""
+    if not name or not all(c.isascii() and (c.isalnum() or c in "-_") for c in name):
+        raise MessageError(f"profile {name!r}: use 1-{PROFILE_MAX_LEN} letters, digits, - or _")
+
+
+def _no_mask() -> np.ndarray:
+    return np.zeros((0, 0), np.uint8)
+
+
 def _id(**kw):  # short identifiers: request, path and trajectory ids
     return spec(max_len=64, **kw)
 
@@ -204,12 +218,19 @@ class Heartbeat(Message):
 
 @dataclass(kw_only=True)
 class UserSettings(Message):
-    """What the user chose for their strokes; takes effect on the next stroke."""
+    """What the user chose for their strokes (from the next stroke on) and whose hair it is."""
+
+    VERSION = 2  # 2: profile
 
     force_limit_n: float = spec(5.0, lo=0.5, hi=FORCE_HARD_CAP_N, doc=f"above this force the comb gives way out of the hair and the arm stops (hard cap {FORCE_HARD_CAP_N:g} N)")
     comb_speed_m_s: float = spec(0.05, lo=0.01, hi=0.15, doc="comb speed along the hair")
     method: str = spec("image", choices=METHODS, doc="path method for new start points")
     straightness: float = spec(0.8, lo=0.0, hi=1.0, doc="method straight: 0 follows the flow, 1 is straightest")
+    profile: str = spec("default", max_len=PROFILE_MAX_LEN, doc="whose hair: the segmenter uses this person's taught weights "
+                        "(the shipped ones until they are taught); letters, digits, - and _")
+
+    def check(self) -> None:
+        check_profile_name(self.profile)
 
 
 @dataclass(kw_only=True)
@@ -235,3 +256,61 @@ class ServiceStats(Message):
     received: dict[str, float] = spec(dict, doc="messages received per topic since start")
     dropped: dict[str, float] = spec(dict, doc="malformed messages dropped per topic")
     published: dict[str, float] = spec(dict, doc="messages published per topic")
+
+
+@dataclass(kw_only=True)
+class TeachRequest(Message):
+    """The caregiver teaching the segmenter this person (issue 24): what the page asked for."""
+
+    request_id: str = _id()
+    op: str = spec(choices=TEACH_OPS, doc="capture: keep the frame `frame_seq` (one the page showed) to correct; "
+                   "correct: `mask` is that frame's corrected hair; suggest: snap `mask` to the image's edges and depth; "
+                   "forget: drop a taught frame; train: learn the corrected frames, in the background; cancel: stop it; "
+                   "keep: use the new weights; restore: go back to the weights used before")
+    profile: str = spec("default", max_len=PROFILE_MAX_LEN, doc="the person being taught")
+    frame_seq: int = spec(0, lo=0, hi=_I64, doc="capture: the camera frame's seq")
+    frame_id: str = spec("", max_len=64, doc="correct, suggest, forget: the taught frame")
+    mask: np.ndarray = spec(_no_mask, dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1,
+                            compress="png", doc="correct, suggest: 1 = hair, the frame's size")
+
+    def check(self) -> None:
+        check_profile_name(self.profile)
+        if self.op in ("correct", "suggest") and (self.mask.size == 0 or not self.frame_id):
+            raise MessageError(f"TeachRequest: {self.op} needs frame_id and the frame's mask")
+
+
+@dataclass(kw_only=True)
+class TeachFrame(Message):
+    """A taught frame for the page: the captured frame with the segmenter's mask, a suggestion, or
+    the held-out frame's hair before and after training."""
+
+    request_id: str = spec("", max_len=64, doc="the TeachRequest answered; empty for the before/after picture")
+    frame_id: str = spec(max_len=64)
+    kind: str = spec(choices=("captured", "suggestion", "before_after"))
+    rgb: np.ndarray = spec(dtype="uint8", shape=(None, None, 3), max_elems=MAX_W * MAX_H * 3, compress="jpeg")
+    mask: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1, compress="png",
+                            doc="captured: the segmenter's hair; suggestion: the suggested hair; before_after: the hair before")
+    after: np.ndarray = spec(_no_mask, dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1,
+                             compress="png", doc="before_after: the hair with the new weights")
+
+    def check(self) -> None:
+        if self.mask.shape != self.rgb.shape[:2] or (self.kind == "before_after" and self.after.shape != self.mask.shape):
+            raise MessageError("TeachFrame: the masks must have the frame's size")
+
+
+@dataclass(kw_only=True)
+class TeachState(Message):
+    """Where teaching stands, from the segmenter: on every change and once a second."""
+
+    profile: str = spec(max_len=PROFILE_MAX_LEN)
+    weights: str = spec(max_len=16, choices=("shipped", "taught"), doc="what the segmenter uses for this profile")
+    frames: list[str] = spec(list, max_len=64, doc="the profile's captured frames, oldest first")
+    corrected: list[str] = spec(list, max_len=64, doc="those with a corrected mask (what training learns)")
+    status: str = spec(choices=("idle", "training", "trained", "failed"),
+                       doc="trained: new weights wait to be kept or thrown away")
+    progress: float = spec(0.0, lo=0.0, hi=1.0)
+    iou_before: float = spec(-1.0, lo=-1.0, hi=1.0, doc="the held-out frame's IoU with the weights in use; -1 not known")
+    iou_after: float = spec(-1.0, lo=-1.0, hi=1.0, doc="and with the new weights")
+    can_restore: bool = spec(False, doc="weights used before are kept and can be restored")
+    comb_ok: bool = spec(True, doc="false: the machine cannot train and find the hair at the live rate, so combing waits")
+    message: str = spec("", max_len=400, doc="what happened last, in words for the page")

@@ -174,6 +174,7 @@ HAIR_RGB = {
     "auburn": (0.24, 0.075, 0.030),
     "blond": (0.58, 0.42, 0.22),
     "grey": (0.42, 0.41, 0.40),
+    "blue-black": (0.012, 0.014, 0.030),  # untrained: no dataset samples it
 }
 
 

@@ -12,6 +12,9 @@ import numpy as np
 LENGTHS = ("short", "medium", "long")
 CURLS = ("straight", "wavy", "curly")
 COLORS = ("black", "brown", "auburn", "blond", "grey")
+# Colours a style may have that datasets never sample: the people the shipped network was not
+# trained on, for teaching it one (benchmarks/teach_person.py).
+UNTRAINED_COLORS = ("blue-black",)
 PARTINGS = ("centre", "left", "right", "none")
 # Flow: where the groomed hair is swept. "down" falls naturally; "back" is swept towards the
 # back of the head; "left"/"right" are side-swept towards the person's left (+y) or right (-y).
@@ -50,7 +53,7 @@ class HairStyle:
     def __post_init__(self) -> None:
         object.__setattr__(self, "length", _check("length", self.length, LENGTHS))
         object.__setattr__(self, "curl", _check("curl", self.curl, CURLS))
-        object.__setattr__(self, "color", _check("colour", self.color, COLORS))
+        object.__setattr__(self, "color", _check("colour", self.color, COLORS + UNTRAINED_COLORS))
         object.__setattr__(self, "parting", _check("parting", self.parting, PARTINGS))
         object.__setattr__(self, "flow", _check("flow", self.flow, FLOWS))
         if not 0.0 <= self.teased <= 1.0:

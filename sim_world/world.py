@@ -24,7 +24,7 @@ from .style import HairStyle
 from .view_render import HeadLayer, ViewLayers, render_head, render_view
 
 # Chance that a hair pixel gives no Kinect depth in a frame: dark hair returns little infrared.
-HAIR_DROPOUT = {"black": 0.35, "brown": 0.15, "auburn": 0.1, "blond": 0.03, "grey": 0.05}
+HAIR_DROPOUT = {"black": 0.35, "brown": 0.15, "auburn": 0.1, "blond": 0.03, "grey": 0.05, "blue-black": 0.35}
 _STREAM = {"hair": 1, "appearance": 2, "motion": 3, "camera": 4, "noise": 5, "anchors": 6}
 
 

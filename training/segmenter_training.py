@@ -221,13 +221,16 @@ def train(
     log: Callable[[str], None] = print,
     progress_stream: TextIO | None = sys.stderr,
     max_seconds: float | None = None,
+    on_epoch: Callable[[EpochReport], None] | None = None,
 ) -> list[EpochReport]:
     """Train (or resume from a last.pt) and return the history of every epoch so far.
     init_weights: a trained segmenter (weights file or checkpoint) to fine-tune, e.g. the shipped
     model on Figaro1k, at any input size; a wider decoder grows from its decoder, a narrower one
     takes only its encoder (`_load_trained_weights`).
     workers: data-loading processes (the result does not depend on them).
-    max_seconds: stop after the first epoch that ends this long after the start (None: all epochs)."""
+    max_seconds: stop before an epoch that would end past this many seconds from the start, judged
+    by the last epoch's length (None: all epochs).
+    on_epoch: called with each epoch's report once its checkpoint is saved."""
     if len(train_set) == 0 or len(val_set) == 0:
         raise ValueError(f"need training and held-out samples, got {len(train_set)} and {len(val_set)}")
     device = device or default_device()
@@ -265,8 +268,9 @@ def train(
     out_dir.mkdir(parents=True, exist_ok=True)
     began = time.perf_counter()
     for epoch in range(len(history) + 1, config.epochs + 1):
-        if max_seconds is not None and time.perf_counter() - began > max_seconds:
-            log(f"stopped after epoch {epoch - 1}: past the {max_seconds / 60:.1f} min allowed")
+        last_took = history[-1].seconds if history else 0.0
+        if max_seconds is not None and time.perf_counter() - began + last_took > max_seconds:
+            log(f"stopped after epoch {epoch - 1}: another would end past the {max_seconds / 60:.2g} min allowed")
             break
         started = time.perf_counter()
         train_samples.epoch = epoch
@@ -284,6 +288,8 @@ def train(
         log(f"epoch {epoch}/{config.epochs}: loss {report.train_loss:.4f}, held-out IoU {score:.4f} through the "
             f"segmenter{' (best)' if is_best else ''}, {iou:.4f} (F1 {f1:.4f}) at the network's resolution, "
             f"{report.seconds:.1f} s")
+        if on_epoch is not None:
+            on_epoch(report)
     return history
 
 

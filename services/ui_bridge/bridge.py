@@ -34,10 +34,12 @@ from services.ui_bridge.settings_store import (
 )
 from services.ui_bridge.shown_views import ShownView, ShownViews, hair_guide
 from services.ui_bridge.stroke_session import SessionTiming, StrokeSession
+from services.ui_bridge.teach_relay import COMB_WAITS, frame_message, state_message, teach_request
 
 ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the page
 ARM_STALE_S = 1.0
 HEAD_STALE_S = 1.0  # head/estimate comes with each hair mask (~25 Hz)
+TEACH_STALE_S = 3.0  # teach/state comes once a second
 
 
 def frame_packet(header: dict, jpeg: bytes) -> bytes:
@@ -84,6 +86,10 @@ class Bridge:
         self._last_event: dict | None = None
         self._session_version = -1
         self._next_client = 0
+        self._teach = None
+        self._teach_at = -math.inf
+        self._teach_shapes: dict[str, tuple[int, int]] = {}  # taught frames sent to pages: their masks' size
+        self._teach_count = 0
 
     # --- bus side (from the bus thread, via call_soon_threadsafe) ------------------------------
 
@@ -106,6 +112,12 @@ class Bridge:
                 self._offer_all("arm", self._arm_message())
         elif topic == "head/estimate":
             self._head, self._head_at = msg, now
+        elif topic == "teach/state":
+            self._teach, self._teach_at = msg, now
+            self._offer_all("teach", state_message(msg))
+        elif topic == "teach/frame":
+            self._teach_shapes[msg.frame_id] = msg.rgb.shape[:2]
+            self._offer_all("teach_frame", frame_message(msg))
         elif topic == "arm/event":
             self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}
             self.session.on_arm_event(msg)
@@ -126,6 +138,7 @@ class Bridge:
         client.offer("services", self._services_message())
         client.offer("settings", self._settings_message())
         client.offer("arm", self._arm_message())
+        client.offer("teach", state_message(self._teach_state()))
         return client
 
     def disconnect(self, client: PageClient) -> None:
@@ -166,9 +179,9 @@ class Bridge:
             if not (math.isfinite(x) and math.isfinite(y)):
                 raise ValueError("x and y must be finite")
             self._send(self.session.pick(self.views.get(seq), x, y, self.settings, now, str(msg.get("click_id", ""))[:64],
-                                         blocked=health(self.alive).blocked["pick"]))
+                                         blocked=health(self.alive).blocked["pick"] or self._teach_blocks()))
         elif kind == "accept":
-            blocked = health(self.alive).blocked["accept"]
+            blocked = health(self.alive).blocked["accept"] or self._teach_blocks()
             if blocked:
                 self.session.refuse(blocked)
             else:
@@ -177,6 +190,8 @@ class Bridge:
             self._send(self.session.try_another())
         elif kind == "settings":
             self._change_settings(client, msg["values"])
+        elif kind == "teach":
+            self._teach_request(client, msg)
         else:
             raise ValueError(f"unknown type {kind!r}")
 
@@ -197,6 +212,26 @@ class Bridge:
         self._send([("ui/settings", UserSettings(**as_dict(self.settings)))])
         self._offer_all("settings", self._settings_message(error=error))
 
+    def _teach_request(self, client: PageClient, msg: dict) -> None:
+        if msg.get("op") == "capture" and self.views.get(msg.get("frame_seq")) is None:
+            client.offer("teach_note", {"type": "teach_note", "text": "That frame is no longer held: capture again."})
+            return
+        self._teach_count += 1
+        try:
+            request = teach_request(msg, self.settings.profile, self._teach_shapes, f"t{client.id}-{self._teach_count}")
+        except (ValueError, MessageError) as exc:
+            client.offer("teach_note", {"type": "teach_note", "text": f"Not sent: {exc}"})
+            return
+        self._send([("teach/request", request)])
+
+    def _teach_state(self):
+        return self._teach if self._clock() - self._teach_at <= TEACH_STALE_S else None
+
+    def _teach_blocks(self) -> str:
+        """Why combing must wait for the Teach mode's training, or "" when it need not."""
+        state = self._teach_state()
+        return COMB_WAITS if state is not None and not state.comb_ok else ""
+
     # --- periodic (from the loop) -------------------------------------------------------------
 
     def tick(self) -> None:
@@ -209,6 +244,8 @@ class Bridge:
         self._send([("ui/settings", UserSettings(**as_dict(self.settings)))])
         if self._clock() - self._arm_at > ARM_STALE_S:
             self._offer_all("arm", self._arm_message())
+        if self._teach is not None and self._teach_state() is None:
+            self._offer_all("teach", state_message(None))
 
     async def next_frame(self, have_seq: int) -> tuple[int, bytes] | None:
         """The newest view as a packet, if its frame differs from `have_seq`; composed at most once

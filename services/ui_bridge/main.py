@@ -23,8 +23,9 @@ from services.ui_bridge.settings_store import SettingsStore, default_settings_pa
 from services.ui_bridge.stroke_session import SessionTiming
 from services.ui_bridge.web_server import WebServer
 
-INPUTS = ("camera/rgbd", "hair/mask", "head/estimate", "path/candidate", "arm/trajectory", "arm/state", "arm/event")
-OUTPUTS = ("path/request", "arm/decision", "arm/stop", "ui/heartbeat", "ui/settings")
+INPUTS = ("camera/rgbd", "hair/mask", "head/estimate", "path/candidate", "arm/trajectory", "arm/state", "arm/event",
+          "teach/state", "teach/frame")
+OUTPUTS = ("path/request", "arm/decision", "arm/stop", "ui/heartbeat", "ui/settings", "teach/request")
 
 
 @dataclass(kw_only=True)

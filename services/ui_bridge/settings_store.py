@@ -1,4 +1,4 @@
-"""The user's stroke settings (force limit, comb speed, path method, straightness), kept in a JSON file.
+"""The user's settings (force limit, comb speed, path method, straightness, profile), kept in a JSON file.
 
 They belong to the person being combed, so they survive restarts: every accepted change is written
 at once (atomically: a crash never leaves half a file). Values are validated with the ranges of
@@ -18,7 +18,7 @@ from common.errors import MessageError
 from common.messages import UserSettings
 from common.wire import spec_of, validate_value
 
-USER_FIELDS = ("force_limit_n", "comb_speed_m_s", "method", "straightness")
+USER_FIELDS = ("force_limit_n", "comb_speed_m_s", "method", "straightness", "profile")
 
 
 def default_settings_path(env: typing.Mapping[str, str] | None = None) -> Path:
@@ -48,7 +48,9 @@ def with_changes(current: UserSettings, changes: dict[str, Any]) -> UserSettings
     hints = typing.get_type_hints(UserSettings)
     specs = {f.name: spec_of(f) for f in dataclasses.fields(UserSettings)}
     checked = {name: validate_value(UserSettings, name, value, hints[name], specs[name]) for name, value in changes.items()}
-    return dataclasses.replace(current, **checked)
+    changed = dataclasses.replace(current, **checked)
+    changed.check()
+    return changed
 
 
 def as_dict(settings: UserSettings) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 // going only while these pings arrive), the camera view, the stroke's controls, status and settings.
 import {CameraView} from "./camera_view.js";
 import {Scanner} from "./scanning.js";
+import {TeachPanel} from "./teach_panel.js";
 
 const PING_MS = 100;
 const LOST_AFTER_MS = 1000;   // no pong for this long: the bridge is not answering
@@ -92,6 +93,9 @@ function onText(msg) {
   else if (msg.type === "services") services = msg;
   else if (msg.type === "arm") arm = msg;
   else if (msg.type === "settings") showSettings(msg);
+  else if (msg.type === "teach") { teach.onState(msg); return; }
+  else if (msg.type === "teach_note") { teach.onNote(msg); return; }
+  else if (msg.type === "teach_frame") { teach.onFrame(msg); return; }
   if (msg.type === "session") {
     const req = msg.request, m = req && metrics.picks[req.click_id];
     if (m) {
@@ -184,6 +188,10 @@ const UNITS = {force_limit_n: (v) => `${v.toFixed(1)} N`, comb_speed_m_s: (v) =>
 function showSettings(msg) {
   for (const [name, lim] of Object.entries(msg.limits)) {
     const value = msg.values[name];
+    if (name === "profile") {
+      if (document.activeElement !== $("profile")) $("profile").value = value;
+      continue;
+    }
     if (name === "method") {
       document.querySelectorAll('input[name="method"]').forEach((r) => { r.checked = r.value === value; });
       continue;
@@ -205,6 +213,12 @@ for (const name of Object.keys(UNITS)) {
 document.querySelectorAll('input[name="method"]').forEach((r) => {
   r.addEventListener("change", () => send({type: "settings", values: {method: r.value}}));
 });
+$("profile").addEventListener("change", () => {
+  if ($("profile").checkValidity()) send({type: "settings", values: {profile: $("profile").value}});
+  else $("settings-error").textContent = "A person's name here: letters, digits, - and _ only.";
+});
+
+const teach = new TeachPanel(send, () => (frameMeta ? frameMeta.seq : null));
 
 // --- page preferences (this device's input, so kept in this browser) -------------------------
 
