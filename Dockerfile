@@ -14,6 +14,7 @@ COPY common ./common
 COPY services ./services
 COPY sim_world ./sim_world
 COPY tools ./tools
+COPY training ./training
 COPY config ./config
 RUN pip install --no-cache-dir ".[$GROUP]" && rerun analytics disable
 ENV PYTHONUNBUFFERED=1 \

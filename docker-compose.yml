@@ -34,6 +34,9 @@ services:
     image: hairbot-segmenter:latest
     command: ["run", "segmenter"]  # on an NVIDIA host add -f docker-compose.gpu.yml
     cpu_shares: 110
+    volumes:
+      - ./config:/app/config:ro
+      - profiles:/root/.local/share/hairbot/profiles  # each person's taught weights (Teach mode) outlive the container
 
   planner:
     <<: *service
@@ -62,3 +65,6 @@ services:
     command: ["run", "ui_bridge"]
     ports:
       - "127.0.0.1:8080:8080"
+
+volumes:
+  profiles: {}

@@ -1,6 +1,6 @@
 """Teaching the segmenter a person it was not trained on (issue 24), measured in the simulator.
 
-    python -m benchmarks.teach_person --out DIR [--teach 5] [--eval 20] [--minutes 10] [--seconds 5]
+    python -m benchmarks.teach_person --out DIR [--teach 5] [--eval 20] [--strokes 10] [--minutes 10] [--seconds 5]
 
 The person: a thinning (density 0.6) blue-black medium cut, skin darker than the darkest tone datasets
 draw, against a dark wall (none of the three is in the shipped training set: full heads of black
@@ -63,6 +63,31 @@ def render_person(out: Path, count: int, teaching: bool, seed: int) -> list[Path
     return folders
 
 
+def correct_as_on_the_page(folders: list[Path], weights: Path, max_strokes: int) -> list[dict]:
+    """Replace each taught frame's mask.png (the truth, kept as truth.png) by the caregiver's
+    correction; per frame: strokes, IoU before and after."""
+    from benchmarks.caregiver import correct, iou
+    from services.segmenter.mask_suggestion import suggest_mask
+    from services.segmenter.segment import Segmenter
+    from training.datasets import read_mask, read_rgb
+
+    segmenter = Segmenter.from_weights(weights)
+    rows = []
+    for f in folders:
+        rgb = read_rgb(f / "rgb.png")
+        truth = read_mask(f / "mask.png", rgb.shape[:2])
+        depth = cv2.imread(str(f / "depth.png"), cv2.IMREAD_UNCHANGED)
+        K = np.array(json.loads((f / "camera.json").read_text())["K"])
+        result = segmenter.segment_image(rgb, depth, K, faces=False)
+        suggested = suggest_mask(rgb, depth, result.mask, result.probability, result.mask)
+        corrected, strokes = correct(suggested, truth, max_strokes)
+        (f / "mask.png").rename(f / "truth.png")
+        cv2.imwrite(str(f / "mask.png"), corrected.astype(np.uint8) * 255)
+        rows.append({"frame": f.name, "network_iou": round(iou(result.mask, truth), 3), "suggested_iou": round(iou(suggested, truth), 3),
+                     "strokes": len(strokes), "corrected_iou": round(iou(corrected, truth), 3)})
+    return rows
+
+
 def score(weights: Path, folders: list[Path], seconds: float) -> tuple[float, float, float]:
     """With `weights`: the mean IoU over the frames of the network's hair (probability > 0.5) and
     of the published mask (refined with depth, each frame alone), and the frames/s of the whole
@@ -101,11 +126,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--minutes", type=float, default=10.0)
     p.add_argument("--epochs", type=int, default=200)
     p.add_argument("--per-epoch", type=int, default=64)
+    p.add_argument("--strokes", type=int, default=10, help="the caregiver's brush strokes per frame, at most")
     p.add_argument("--seconds", type=float, default=5.0, help="length of each timed run")
     p.add_argument("--weights", type=Path, default=DEFAULT_WEIGHTS_PATH)
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
-    render_person(args.out / "taught", args.teach, True, seed=1)
+    taught = render_person(args.out / "taught", args.teach, True, seed=1)
+    corrections = correct_as_on_the_page(taught, args.weights, args.strokes)
     others = render_person(args.out / "others", args.eval, False, seed=2)
     before, before_mask, before_hz = score(args.weights, others, args.seconds)
     new = args.out / "taught.pt"
@@ -116,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     minutes = (time.monotonic() - started) / 60
     after, after_mask, after_hz = score(new, others, args.seconds)
     result = {"person": dataclasses.asdict(STYLE) | {"skin_rgb": SKIN.tolist(), "wall_rgb": WALL.tolist()},
-              "taught_frames": args.teach, "other_frames": args.eval, "teach_minutes": round(minutes, 2), "cpus": os.cpu_count(),
+              "taught_frames": args.teach, "corrections": corrections, "other_frames": args.eval, "teach_minutes": round(minutes, 2), "cpus": os.cpu_count(),
               "iou_before": round(before, 4), "iou_after": round(after, 4),
               "share_of_distance_to_1": round((after - before) / max(1e-9, 1 - before), 3),
               "mask_iou_before": round(before_mask, 4), "mask_iou_after": round(after_mask, 4),

@@ -27,7 +27,7 @@ TEACH_OPS = ("capture", "correct", "suggest", "forget", "train", "cancel", "keep
 
 def check_profile_name(name: str) -> None:
     """A profile names a folder on the segmenter's machine: no path, no surprises."""
-    if not name or not all(c.isascii() and (c.isalnum() or c in "-_") for c in name):
+    if not 0 < len(name) <= PROFILE_MAX_LEN or not all(c.isascii() and (c.isalnum() or c in "-_") for c in name):
         raise MessageError(f"profile {name!r}: use 1-{PROFILE_MAX_LEN} letters, digits, - or _")
 
 

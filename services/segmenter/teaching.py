@@ -217,7 +217,9 @@ class TeachDesk:
 
 
 class RecentFrames:
-    """The last second of frames with their masks, so the page can capture the one it showed."""
+    """The last second of segmented frames with their masks and probabilities, so the page can
+    capture the one it showed: the frame asked for, or the newest segmented before it (a busy
+    segmenter skips frames; the page shows each frame with the newest mask)."""
 
     def __init__(self, keep: int = 30):
         self._frames: collections.OrderedDict[int, tuple[RgbdFrame, np.ndarray, np.ndarray]] = collections.OrderedDict()
@@ -229,7 +231,8 @@ class RecentFrames:
             self._frames.popitem(last=False)
 
     def get(self, seq: int) -> tuple[RgbdFrame, np.ndarray, np.ndarray] | None:
-        return self._frames.get(seq)
+        before = [s for s in self._frames if s <= seq]
+        return self._frames[max(before)] if before else None
 
 
 class MaskRate:

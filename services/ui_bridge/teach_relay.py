@@ -44,8 +44,9 @@ def mask_from_data_url(url: str, shape: tuple[int, int]) -> np.ndarray:
     image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise ValueError("the mask is not a readable PNG")
-    if image.ndim == 3:
-        image = image[..., 3] if image.shape[2] == 4 else image[..., 0]  # RGBA canvases: the alpha is the paint
+    if image.ndim == 3:  # a canvas's export is RGBA: white and opaque is hair
+        opaque = image[..., 3] > 127 if image.shape[2] == 4 else True
+        image = np.where(opaque, image[..., :3].max(axis=2), 0)
     if image.shape != shape:
         raise ValueError(f"the mask is {image.shape[1]}x{image.shape[0]}, the frame {shape[1]}x{shape[0]}")
     return image > 127

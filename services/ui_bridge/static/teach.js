@@ -21,6 +21,7 @@ export class MaskEditor {
     this.penDown = false;      // a stroke in progress (pointer held, or Space pressed)
     this.strokes = 0;          // brush strokes since the frame was loaded (the browser test counts them)
     this.dirty = false;        // painted since loaded or saved
+    this.version = 0;          // counts loads and suggestions (the browser tests wait on it)
     this._last = null;
     this._bindPointer();
     this._bindKeys();
@@ -37,6 +38,7 @@ export class MaskEditor {
     this.strokes = 0;
     this.dirty = false;
     this.cursor = {x: this.w / 2, y: this.h / 2};
+    this.version++;
     this.draw();
     this.onChange();
   }
@@ -47,6 +49,7 @@ export class MaskEditor {
     this._pushUndo();
     this.bits = bitsOf(mask, this.w, this.h);
     this.dirty = true;
+    this.version++;
     this.draw();
     this.onChange();
   }
