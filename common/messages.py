@@ -22,7 +22,7 @@ METHODS = ("image", "straight", "mesh")
 
 
 PROFILE_MAX_LEN = 32
-TEACH_OPS = ("capture", "correct", "suggest", "forget", "train", "cancel", "keep", "restore")
+TEACH_OPS = ("capture", "open", "correct", "suggest", "forget", "train", "cancel", "keep", "restore")
 
 
 def check_profile_name(name: str) -> None:
@@ -263,13 +263,13 @@ class TeachRequest(Message):
     """The caregiver teaching the segmenter this person (issue 24): what the page asked for."""
 
     request_id: str = _id()
-    op: str = spec(choices=TEACH_OPS, doc="capture: keep the frame `frame_seq` (one the page showed) to correct; "
+    op: str = spec(choices=TEACH_OPS, doc="capture: keep the frame `frame_seq` (one the page showed) to correct; open: show a taught frame again; "
                    "correct: `mask` is that frame's corrected hair; suggest: snap `mask` to the image's edges and depth; "
                    "forget: drop a taught frame; train: learn the corrected frames, in the background; cancel: stop it; "
                    "keep: use the new weights; restore: go back to the weights used before")
     profile: str = spec("default", max_len=PROFILE_MAX_LEN, doc="the person being taught")
     frame_seq: int = spec(0, lo=0, hi=_I64, doc="capture: the camera frame's seq")
-    frame_id: str = spec("", max_len=64, doc="correct, suggest, forget: the taught frame")
+    frame_id: str = spec("", max_len=64, doc="open, correct, suggest, forget: the taught frame")
     mask: np.ndarray = spec(_no_mask, dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1,
                             compress="png", doc="correct, suggest: 1 = hair, the frame's size")
 
@@ -281,15 +281,16 @@ class TeachRequest(Message):
 
 @dataclass(kw_only=True)
 class TeachFrame(Message):
-    """A taught frame for the page: the captured frame with the segmenter's mask, a suggestion, or
-    the held-out frame's hair before and after training."""
+    """A taught frame for the page: a captured (or reopened) frame with its mask to edit, a
+    suggestion, or the held-out frame's hair before and after training."""
 
     request_id: str = spec("", max_len=64, doc="the TeachRequest answered; empty for the before/after picture")
     frame_id: str = spec(max_len=64)
     kind: str = spec(choices=("captured", "suggestion", "before_after"))
     rgb: np.ndarray = spec(dtype="uint8", shape=(None, None, 3), max_elems=MAX_W * MAX_H * 3, compress="jpeg")
     mask: np.ndarray = spec(dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1, compress="png",
-                            doc="captured: the segmenter's hair; suggestion: the suggested hair; before_after: the hair before")
+                            doc="captured: the hair to edit (the correction, else the segmenter's); suggestion: the suggested hair; "
+                            "before_after: the hair before")
     after: np.ndarray = spec(_no_mask, dtype="uint8", shape=(None, None), max_elems=MAX_W * MAX_H, lo=0, hi=1,
                              compress="png", doc="before_after: the hair with the new weights")
 

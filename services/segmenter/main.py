@@ -58,7 +58,7 @@ def run(ctx: ServiceContext) -> None:
     from services.segmenter.model import DEFAULT_WEIGHTS_PATH, WeightsNotFoundError
     from services.segmenter.profiles import default_profiles_dir
     from services.segmenter.segment import Segmenter
-    from services.segmenter.teaching import MaskRate, RecentFrames, TeachDesk, TeachSettings, before_after
+    from services.segmenter.teaching import MaskRate, RecentFrames, TeachDesk, TeachSettings
 
     s: Settings = ctx.settings
     torch.set_num_threads(s.threads)
@@ -80,17 +80,19 @@ def run(ctx: ServiceContext) -> None:
     head_centre = safety.head_centre  # the face is looked for there, or where the head was last seen
     recent = RecentFrames()
     desk = TeachDesk(Path(s.profiles_dir) if s.profiles_dir else default_profiles_dir(), shipped,
-                     TeachSettings(minutes=s.teach_minutes, threads=s.teach_threads), ctx.log, recent.get)
+                     TeachSettings(minutes=s.teach_minutes, threads=s.teach_threads), ctx.log, recent.get, load)
     profile = None  # the person of ui/settings; the shipped weights until it is heard
 
+    in_use = shipped
+
     def use_profile(name: str) -> None:
-        nonlocal segmenter, profile
+        nonlocal segmenter, profile, in_use
         weights = desk.profile(name).weights()
         try:
-            segmenter = load(weights)
+            segmenter, in_use = load(weights), weights
             ctx.log.info("profile %s: segmenting with %s", name, weights)
         except (OSError, RuntimeError, ValueError, KeyError, WeightsNotFoundError) as exc:
-            segmenter = load(shipped)
+            segmenter, in_use = load(shipped), shipped
             desk.message = f"The weights of {name} could not be loaded ({exc}); using the shipped ones."
             ctx.log.error("%s", desk.message)
         profile = name
@@ -118,14 +120,12 @@ def run(ctx: ServiceContext) -> None:
                 if reload is not None and reload == profile:
                     use_profile(reload)
                 changed = True
-            trained = desk.poll()
-            if trained is not None:
-                picture = before_after(trained, load)
-                if picture is not None:
-                    teach_frames.put(picture)
-                changed = True
+            ended, picture = desk.poll()
+            if picture is not None:
+                teach_frames.put(picture)
+            changed = changed or ended
             if profile is not None and (changed or now - state_at >= 1.0):
-                teach_state.put(desk.state(profile, rate.hz(now)))
+                teach_state.put(desk.state(profile, rate.hz(now), in_use))
                 state_at = now
             if got is None or got.topic != "camera/rgbd" or now - last < min_gap:
                 continue

@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,9 +84,11 @@ class Training:
 
 class TeachDesk:
     def __init__(self, profiles_dir: Path, shipped: Path, settings: TeachSettings, log: logging.Logger,
-                 frame_of: Callable[[int], tuple[RgbdFrame, np.ndarray, np.ndarray] | None]):
-        """frame_of(seq): a recent camera frame, the segmenter's mask and probability of it, or None."""
+                 frame_of: Callable[[int], tuple[RgbdFrame, np.ndarray, np.ndarray] | None], load: Callable[[Path], Any]):
+        """frame_of(seq): a recent camera frame, the segmenter's mask and probability of it, or None;
+        load(weights): a Segmenter of those weights (for the before/after picture)."""
         self.root, self.shipped, self.settings, self.log, self._frame_of = profiles_dir, shipped, settings, log, frame_of
+        self._load = load
         self.training: Training | None = None
         self.training_profile = ""
         self.status, self.message = "idle", ""
@@ -103,6 +106,10 @@ class TeachDesk:
         try:
             if req.op == "capture":
                 return [self._capture(p, req)], None
+            if req.op == "open":
+                rgb, _, _, mask = p.frame(req.frame_id)
+                return [TeachFrame(request_id=req.request_id, frame_id=req.frame_id, kind="captured", rgb=rgb,
+                                   mask=mask.astype(np.uint8))], None
             if req.op == "correct":
                 p.correct(req.frame_id, req.mask.astype(bool))
                 self._say(f"Saved the correction of {req.frame_id}. {self._count(p)}")
@@ -159,7 +166,7 @@ class TeachDesk:
             raise ValueError("correct at least 2 frames first (one is kept out of training to check the result)")
         p.candidate.unlink(missing_ok=True)
         argv = [sys.executable, "-m", "tools.cli", "teach", str(p.frames_dir), "--out", str(p.candidate),
-                "--weights", str(p.weights()), "--minutes", f"{self.settings.minutes:g}",
+                "--weights", str(self.shipped), "--minutes", f"{self.settings.minutes:g}",
                 "--epochs", str(self.settings.epochs), "--progress"]
         env = dict(os.environ)
         if self.settings.threads:
@@ -175,29 +182,45 @@ class TeachDesk:
         self.training, self.status = None, "idle"
         self._say("Cancelled: the weights in use are unchanged.")
 
-    def poll(self) -> Profile | None:
-        """Follow the training; the profile whose training just succeeded (for the before/after
-        picture), else None."""
+    def poll(self) -> tuple[bool, TeachFrame | None]:
+        """Follow the training: (whether it just ended, the before/after picture when it succeeded)."""
         t = self.training
         if t is None or (code := t.finished()) is None:
-            return None
+            return False, None
         self.training = None
         p = self.profile(self.training_profile)
-        if code == 0 and t.result is not None and p.candidate.is_file():
-            self.status, self.iou_before, self.iou_after = "trained", float(t.result["iou_before"]), float(t.result["iou_after"])
-            self._say(f"Trained. On the frame kept out: IoU {self.iou_before:.2f} with the weights in use, "
-                      f"{self.iou_after:.2f} with the new ones. Keep them, or carry on with the ones in use.")
-            return p
-        self.status = "failed"
-        self._say(f"Training failed (exit {code}): {_last_line(p.folder / 'training.log')}. The weights in use are unchanged.")
-        return None
+        picture = self._before_after(p) if code == 0 and t.result is not None and p.candidate.is_file() else None
+        if picture is None:
+            self.status = "failed"
+            self._say(f"Training failed (exit {code}): {_last_line(p.folder / 'training.log')}. The weights in use are unchanged.")
+            return True, None
+        self.status = "trained"
+        self._say(f"Trained. On the frame kept out: IoU {self.iou_before:.2f} with the weights in use, "
+                  f"{self.iou_after:.2f} with the new ones. Keep them, or carry on with the ones in use.")
+        return True, picture
 
-    def state(self, name: str, mask_rate_hz: float) -> TeachState:
+    def _before_after(self, p: Profile) -> TeachFrame | None:
+        """The frame kept out of training, its hair with the weights in use and with the new ones
+        (each frame alone, as the segmenter publishes it), scored against its correction."""
+        frame_id = p.corrected()[-1]  # the one `hairbot teach` holds out: the last by name
+        try:
+            rgb, depth, K, corrected = p.frame(frame_id)
+            after = self._load(p.candidate).segment_image(rgb, depth, K, faces=False).mask
+            before = self._load(p.weights()).segment_image(rgb, depth, K, faces=False).mask
+        except (OSError, ValueError, RuntimeError, KeyError) as error:
+            self.log.error("teach: the new weights of %s cannot be used: %s", p.name, error)
+            p.candidate.unlink(missing_ok=True)
+            return None
+        self.iou_before, self.iou_after = _iou(before, corrected), _iou(after, corrected)
+        return TeachFrame(frame_id=frame_id, kind="before_after", rgb=rgb, mask=before.astype(np.uint8), after=after.astype(np.uint8))
+
+    def state(self, name: str, mask_rate_hz: float, in_use: Path) -> TeachState:
+        """in_use: the weights the segmenter has loaded."""
         p = self.profile(name)
         training = self.training is not None
         status = self.status if self.training_profile == name or training else "idle"
         progress = 1.0 if status == "trained" else self.training.progress if training else 0.0
-        return TeachState(profile=name, weights="taught" if p.uses_taught() else "shipped", frames=p.frames()[-64:],
+        return TeachState(profile=name, weights="taught" if in_use == p.taught_weights else "shipped", frames=p.frames()[-64:],
                           corrected=p.corrected()[-64:], status=status, progress=min(1.0, progress),
                           iou_before=max(-1.0, self.iou_before), iou_after=max(-1.0, self.iou_after),
                           can_restore=p.can_restore(), comb_ok=self.comb_ok(mask_rate_hz), message=self.message[:400])
@@ -251,22 +274,9 @@ class MaskRate:
         return len(self._times) / self._window
 
 
-def before_after(profile: Profile, load: Callable[[Path], object]) -> TeachFrame | None:
-    """The picture of the frame kept out of training: the hair with the weights in use and with the
-    new ones (each frame alone, no smoothing), or None when the frame cannot be read."""
-    frame_id = held_out_frame(profile)
-    try:
-        rgb, depth, K, _ = profile.frame(frame_id)
-        after = load(profile.candidate).segment_image(rgb, depth, K, faces=False).mask
-        before = load(profile.weights()).segment_image(rgb, depth, K, faces=False).mask
-    except (OSError, ValueError, RuntimeError, KeyError):
-        return None
-    return TeachFrame(frame_id=frame_id, kind="before_after", rgb=rgb, mask=before.astype(np.uint8), after=after.astype(np.uint8))
-
-
-def held_out_frame(p: Profile) -> str:
-    """The corrected frame `hairbot teach` keeps out of training: the last by name."""
-    return p.corrected()[-1]
+def _iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return float(np.count_nonzero(a & b) / union) if union else 1.0
 
 
 def _last_line(path: Path) -> str:

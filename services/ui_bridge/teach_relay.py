@@ -64,7 +64,7 @@ def teach_request(msg: dict, profile: str, frame_shapes: dict[str, tuple[int, in
         if not isinstance(seq, int) or seq < 0:
             raise ValueError("capture needs the frame_seq of the frame on show")
         fields["frame_seq"] = seq
-    if op in (*NEEDS_MASK, "forget"):
+    if op in (*NEEDS_MASK, "forget", "open"):
         frame_id = str(msg.get("frame_id", ""))[:64]
         if op in NEEDS_MASK and frame_id not in frame_shapes:
             raise ValueError(f"no taught frame {frame_id!r} was shown on this page")

@@ -45,7 +45,12 @@ def samples() -> dict[str, m.Message]:
                                 trajectory_id="t1", progress=0.5),
         "arm/event": m.ArmEvent(trajectory_id="t1", event="stopped", reason="force 6.1 N over the 5 N limit"),
         "ui/heartbeat": m.Heartbeat(source="ui", trajectory_id="t1"),
-        "ui/settings": m.UserSettings(force_limit_n=4.0, comb_speed_m_s=0.08, method="straight", straightness=0.5),
+        "ui/settings": m.UserSettings(force_limit_n=4.0, comb_speed_m_s=0.08, method="straight", straightness=0.5, profile="ada-2"),
+        "teach/request": m.TeachRequest(request_id="t3", op="correct", profile="ada-2", frame_id="f1", mask=mask),
+        "teach/frame": m.TeachFrame(request_id="t3", frame_id="f1", kind="before_after", rgb=rng.integers(0, 255, (h, w, 3), dtype=np.uint8),
+                                    mask=mask, after=1 - mask),
+        "teach/state": m.TeachState(profile="ada-2", weights="taught", frames=["f1", "f2"], corrected=["f1"], status="trained",
+                                    progress=1.0, iou_before=0.8, iou_after=0.9, can_restore=True, comb_ok=False, message="Trained."),
         "sim/stroke": m.SimStroke(trajectory_id="t1", poses=poses, times_s=np.linspace(0, 1, 5), width_m=0.06, depth_m=0.01),
         "service/stats": m.ServiceStats(service="planner", received={"camera/rgbd": 10.0}, dropped={}, published={"path/candidate": 2.0}),
     }

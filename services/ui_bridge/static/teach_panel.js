@@ -91,12 +91,32 @@ export class TeachPanel {
     this.render();
   }
 
+  renderFrames() {
+    const s = this.state, list = $("teach-frames");
+    const key = s ? JSON.stringify([s.frames, s.corrected, this.editor.frameId]) : "";
+    if (list.dataset.key === key) return;   // rebuilt only when the frames change
+    list.dataset.key = key;
+    list.replaceChildren(...(s ? s.frames : []).map((id, i) => {
+      const li = document.createElement("li"), b = document.createElement("button");
+      b.type = "button";
+      b.className = "action";
+      b.textContent = `Frame ${i + 1}${s.corrected.includes(id) ? " (corrected)" : ""}${id === this.editor.frameId ? ", on show" : ""}`;
+      b.addEventListener("click", () => {
+        if (this.editor.dirty && !confirm("The correction on show is not saved. Open another frame anyway?")) return;
+        this.send({type: "teach", op: "open", frame_id: id});
+      });
+      li.append(b);
+      return li;
+    }));
+  }
+
   render() {
     const s = this.state, e = this.editor, training = !!s && s.status === "training";
     $("teach-profile").textContent = s ? `(${s.profile})` : "";
     $("teach-message").textContent = this.note || (s ? s.message : "The segmenter has not answered yet: is it running?");
     $("teach-weights").textContent = !s ? "-" : s.weights === "taught" ? `taught for ${s.profile}` : "the shipped ones";
     $("teach-count").textContent = !s ? "-" : `${s.frames.length} captured, ${s.corrected.length} corrected`;
+    this.renderFrames();
     const editing = !!e.frameId && !!e.bits;
     $("teach-undo").disabled = !editing || !e.canUndo();
     $("teach-suggest").disabled = !editing;

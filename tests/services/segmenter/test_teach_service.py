@@ -39,7 +39,7 @@ class Teacher:
             got = self.inbox.get(timeout=0.05)
             if got is None:
                 continue
-            if got.topic == "teach/state" and got.message.profile == self.profile:
+            if got.topic == "teach/state":
                 self.state = got.message
             elif got.topic == "teach/frame":
                 self.frames.append(got.message)
@@ -117,6 +117,10 @@ def test_capture_correct_train_keep_restore_cancel_and_kill(router_env, bus_sett
             t.until(lambda: t.state.weights == "taught", why="the taught weights in use")
             assert _digest(profiles / "ada" / "weights.pt") == trained and not candidate.exists()
             assert t.state.can_restore
+            t.profile = "bea"  # another person, then back: the segmenter loads each one's weights, no restart
+            t.until(lambda: t.state.profile == "bea" and t.state.weights == "shipped", why="bea on the shipped weights")
+            t.profile = "ada"
+            t.until(lambda: t.state.profile == "ada" and t.state.weights == "taught", why="ada's taught weights again")
 
             t.send("restore")
             t.until(lambda: t.state.weights == "shipped", why="the shipped weights back")

@@ -22,11 +22,12 @@ def test_missing_file_gives_the_defaults(tmp_path):
 
 def test_saved_settings_come_back(tmp_path):
     store = SettingsStore(tmp_path / "deep" / "ui.json")
-    changed = with_changes(UserSettings(), {"force_limit_n": 3.5, "comb_speed_m_s": 0.1, "method": "mesh", "straightness": 0.2})
+    changed = with_changes(UserSettings(), {"force_limit_n": 3.5, "comb_speed_m_s": 0.1, "method": "mesh", "straightness": 0.2,
+                                            "profile": "ada"})
     store.save(changed)
     loaded, warning = SettingsStore(store.path).load()
     assert warning == ""
-    assert as_dict(loaded) == {"force_limit_n": 3.5, "comb_speed_m_s": 0.1, "method": "mesh", "straightness": 0.2}
+    assert as_dict(loaded) == {"force_limit_n": 3.5, "comb_speed_m_s": 0.1, "method": "mesh", "straightness": 0.2, "profile": "ada"}
     assert json.loads(store.path.read_text())["method"] == "mesh"
     assert not list(store.path.parent.glob("*.tmp"))
 
@@ -36,6 +37,7 @@ def test_saved_settings_come_back(tmp_path):
     ({"comb_speed_m_s": 0.0}, "comb_speed_m_s: 0.0 is below the minimum 0.01"),
     ({"method": "spiral"}, "'spiral' is not one of image, straight, mesh"),
     ({"straightness": "high"}, "straightness: expected float"),
+    ({"profile": "../../etc"}, "profile '../../etc': use 1-32 letters, digits, - or _"),
     ({"colour": "red"}, "unknown setting(s) colour"),
 ])
 def test_bad_changes_are_refused_with_the_reason(changes, words):
@@ -60,6 +62,6 @@ def test_default_path_follows_xdg(tmp_path):
 
 def test_field_limits_for_the_page():
     limits = field_limits()
-    assert set(limits) == {"force_limit_n", "comb_speed_m_s", "method", "straightness"}
+    assert set(limits) == {"force_limit_n", "comb_speed_m_s", "method", "straightness", "profile"}
     assert (limits["force_limit_n"]["lo"], limits["force_limit_n"]["hi"]) == (0.5, 15.0)
     assert limits["method"]["choices"] == ("image", "straight", "mesh")

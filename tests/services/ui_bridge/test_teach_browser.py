@@ -134,6 +134,29 @@ def test_a_caregiver_corrects_a_frame_in_few_strokes_after_the_suggestion(page, 
 
 
 @pytest.mark.timeout(300)
+def test_a_finger_paints(chromium, system):  # noqa: F811
+    sut, _ = system
+    context = chromium.new_context(has_touch=True, viewport={"width": 1024, "height": 768})
+    page = context.new_page()
+    try:
+        page.goto(sut.url)
+        page.wait_for_function("window.hairbot && window.hairbot.metrics.frames > 2", timeout=30_000)
+        open_teach(page, "dee")
+        capture(page)
+        start = page_mask(page)
+        page.get_by_label("Add hair").check()
+        page.evaluate("document.getElementById('teach-canvas').scrollIntoView({block: 'center'})")
+        box = page.locator("#teach-canvas").bounding_box()
+        page.touchscreen.tap(box["x"] + 0.08 * box["width"], box["y"] + 0.6 * box["height"])  # a dab left of the head
+        page.wait_for_function("window.hairbot.teach.editor.strokes === 1", timeout=5_000)
+        w, h = page.evaluate("[window.hairbot.teach.editor.w, window.hairbot.teach.editor.h]")
+        x, y = round(0.08 * w), round(0.6 * h)
+        assert page_mask(page)[y - 3:y + 4, x - 3:x + 4].all() and not start[y - 3:y + 4, x - 3:x + 4].any()
+    finally:
+        context.close()
+
+
+@pytest.mark.timeout(300)
 def test_undo_and_the_keyboard_brush(page):
     open_teach(page, "bea")
     capture(page)
@@ -168,13 +191,19 @@ def test_undo_and_the_keyboard_brush(page):
 def test_train_keep_restore_and_cancel_from_the_page(page, system):
     _, profiles = system
     open_teach(page, "cy")
+    ids = []
     for _ in range(2):
-        capture(page)
+        ids.append(capture(page))
         page.get_by_role("button", name="Save correction").click()
         wait_message(page, "Saved the correction")
+    version = page.evaluate("window.hairbot.teach.editor.version")
+    page.get_by_role("button", name="Frame 1 (corrected)").click()  # an earlier frame, opened again
+    page.wait_for_function(f"window.hairbot.teach.editor.version > {version}", timeout=20_000)
+    assert page.evaluate("window.hairbot.teach.editor.frameId") == ids[0]
     page.get_by_role("button", name="Train", exact=True).click()
     page.wait_for_function("window.hairbot.teach.state.status === 'training'", timeout=30_000)
     assert page.locator("#teach-progress").is_visible() and page.get_by_role("button", name="Cancel training").is_enabled()
+    page.wait_for_function("document.getElementById('teach-comb').textContent.includes('ombing')", timeout=10_000)
     page.wait_for_function("window.hairbot.teach.state.status === 'trained'", timeout=240_000)
     page.wait_for_function("!document.getElementById('teach-compare').hidden", timeout=30_000)
     assert "IoU" in page.locator("#teach-iou").inner_text()
