@@ -33,7 +33,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--clicks", type=int, default=None, help="ui: clicks on the hair (default 24; more give a steadier p95)")
     p.add_argument("--head-tracking", action="store_true",
                    help="system, strokes: the camera mounted, a head reference taken, follow_head on")
-    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="strokes: a setting for `hairbot up` (repeatable)")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE", help="system, strokes: a setting for `hairbot up` (repeatable), e.g. segmenter.weights=TAUGHT.pt")
     p.set_defaults(func=cmd_bench)
 
 

@@ -77,9 +77,9 @@ def bench_command(args: argparse.Namespace) -> dict:
     tracking = bool(getattr(args, "head_tracking", False))
     speed_ms = machine_speed_ms()  # before anything of hairbot runs
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-system-") as tmp:
-        sets: tuple[str, ...] = ()
+        sets: tuple[str, ...] = tuple(getattr(args, "set", None) or ())
         if tracking:
-            sets = head_tracking_sets(Path(tmp))
+            sets += head_tracking_sets(Path(tmp))
         with SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
             time.sleep(WARMUP_S)
             got = listen(sut.endpoint, seconds)
@@ -94,6 +94,7 @@ def bench_command(args: argparse.Namespace) -> dict:
              f"{got['seconds']:.1f} s measured; no page open and no stroke running",
              "targets: hair/mask >= 20 Hz beside the 30 Hz camera; frame to mask p95 <= 100 ms",
              *(["head tracking on: the camera mounted, a head reference taken first, safety.follow_head on"] if tracking else []),
+             *([f"settings: {', '.join(getattr(args, 'set', None) or ())}"] if getattr(args, "set", None) else []),
              f"load average at the end: {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f} on {os.cpu_count()} CPUs",
              f"this machine's speed just before: a 3-million-step Python loop took {speed_ms:.0f} ms (compare runs alike in this)"]
     return {"rows": rows, "notes": notes}

@@ -104,6 +104,8 @@ class TeachDesk:
         Errors are said in the state's message, never raised: a bad request changes nothing."""
         p = self.profile(req.profile)
         try:
+            if req.op in ("correct", "forget") and self.training is not None and self.training_profile == p.name:
+                raise ValueError("training is reading these frames: wait for it to end, or cancel it")
             if req.op == "capture":
                 return [self._capture(p, req)], None
             if req.op == "open":

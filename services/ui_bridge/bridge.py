@@ -40,6 +40,7 @@ ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the 
 ARM_STALE_S = 1.0
 HEAD_STALE_S = 1.0  # head/estimate comes with each hair mask (~25 Hz)
 TEACH_STALE_S = 3.0  # teach/state comes once a second
+TEACH_FRAMES_KEPT = 64  # taught frames a page may send corrections of (as many as teach/state lists)
 
 
 def frame_packet(header: dict, jpeg: bytes) -> bytes:
@@ -117,6 +118,8 @@ class Bridge:
             self._offer_all("teach", state_message(msg))
         elif topic == "teach/frame":
             self._teach_shapes[msg.frame_id] = msg.rgb.shape[:2]
+            while len(self._teach_shapes) > TEACH_FRAMES_KEPT:
+                self._teach_shapes.pop(next(iter(self._teach_shapes)))
             self._offer_all("teach_frame", frame_message(msg))
         elif topic == "arm/event":
             self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}

@@ -132,6 +132,8 @@ def test_capture_correct_train_keep_restore_cancel_and_kill(router_env, bus_sett
             # Cancel: the weights in use unchanged, no candidate.
             t.send("train")
             t.until(lambda: t.state.status == "training", why="training to start again")
+            t.send("forget", frame_id=taught[0].frame_id)
+            t.until(lambda: "training is reading these frames" in t.state.message, why="a refusal to forget a frame in training")
             t.send("cancel")
             t.until(lambda: t.state.status == "idle" and "Cancelled" in t.state.message, why="the cancel")
             assert _digest(profiles / "ada" / "weights.pt") == in_use and not candidate.exists()
