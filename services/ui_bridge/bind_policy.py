@@ -39,6 +39,27 @@ def token_matches(given: str | None, expected: str) -> bool:
     return bool(given) and hmac.compare_digest(given.encode(), expected.encode())
 
 
+LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
+
+
+def host_name(host_header: str | None) -> str:
+    """The name in a Host header (or an Origin's host part), without the port; lower case."""
+    text = (host_header or "").strip().lower()
+    if text.startswith("["):  # [::1]:8080
+        return text[1:text.find("]")] if "]" in text else ""
+    return text.rsplit(":", 1)[0] if text.count(":") == 1 else text
+
+
+def host_allowed(host_header: str | None, allowed: tuple[str, ...] | list[str]) -> bool:
+    """Whether a request's Host names this machine's page by a name it answers to without a token.
+
+    A web site can rebind its own name to 127.0.0.1 (DNS rebinding): its pages then reach the
+    bridge with Host and Origin both its name, and they match each other; only a list of the
+    names the page is known by tells them apart."""
+    name = host_name(host_header)
+    return bool(name) and name in {h.lower().strip("[]") for h in (*LOOPBACK_HOSTS, *allowed)}
+
+
 def same_origin(origin: str | None, host_header: str | None) -> bool:
     """Whether a WebSocket's Origin is the page's own (`http://HOST[:PORT]`).
 

@@ -154,7 +154,7 @@ class Bridge:
         try:
             msg = json.loads(text)
             kind = msg["type"]
-        except (ValueError, TypeError, KeyError):
+        except (ValueError, TypeError, KeyError, RecursionError):  # RecursionError: JSON nested too deep
             self.log.warning("page %d sent a message that is not JSON with a type: %.80r", client.id, text)
             return
         if kind == "stop":
@@ -162,8 +162,8 @@ class Bridge:
             return
         try:
             self._on_page(client, kind, msg)
-        except (KeyError, TypeError, ValueError) as exc:
-            self.log.warning("page %d: malformed %r message (%s)", client.id, kind, exc)
+        except (KeyError, TypeError, ValueError, RecursionError) as exc:
+            self.log.warning("page %d: malformed %r message (%.200s)", client.id, kind, exc)
         self._sync_session()
 
     def stop(self) -> None:

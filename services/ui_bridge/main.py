@@ -35,6 +35,8 @@ class Settings:
     host: str = spec("127.0.0.1", max_len=255, doc="address to serve on; anything but loopback needs a token")
     port: int = spec(8080, lo=1, hi=65535)
     token: str = spec("", max_len=256, doc="access token (>= 16 characters); required off loopback, then asked of every page")
+    allowed_hosts: list[str] = spec(list, doc="names the page answers to without a token, besides localhost, 127.0.0.1 and ::1 "
+                                    "(the Host header is checked: a site rebinding its name to this machine is refused)")
     settings_file: str = spec("", doc="the user's force, speed and path method (JSON); default ~/.config/hairbot/ui_settings.json")
     mask_max_age_s: float = spec(0.5, lo=0.0, hi=5.0, doc="a hair mask older than its frame by more than this is not shown")
     hold_view_s: float = spec(0.3, lo=0.0, hi=2.0, doc="after a pick the live view pauses until its answer, at most this long (0: never), so planning gets the cores")
@@ -55,7 +57,8 @@ def run(ctx: ServiceContext) -> None:
     timing = SessionTiming(s.plan_timeout_s, s.preview_timeout_s, s.start_timeout_s)
     head = tuple(ctx.config.section("safety", SafetySettings).head_centre)
     server = WebServer(lambda: Bridge(lambda topic, msg: publishers[topic].put(msg), store, ctx.log, timing,
-                                      s.mask_max_age_s, s.hold_view_s, head_centre_m=head), s.host, s.port, s.token)
+                                      s.mask_max_age_s, s.hold_view_s, head_centre_m=head), s.host, s.port, s.token,
+                       tuple(s.allowed_hosts))
     server.start()
     bridge = server.bridge
     assert bridge is not None

@@ -2,7 +2,9 @@
 
 The server's event loop runs the Bridge; the bus thread hands it messages with `submit`. With a
 token configured, every request must carry it, as `?token=...` (the page is opened that way once)
-or as the cookie set in return; WebSockets from another site's page are refused by their Origin.
+or as the cookie set in return; WebSockets from another site's page are refused by their Origin. Without
+a token, a request must name the page by a loopback name or one of `[ui_bridge] allowed_hosts` in
+its Host header: a site that rebinds its own name to 127.0.0.1 is refused.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 from aiohttp import WSMsgType, web
 
 from common.errors import ConfigError
-from services.ui_bridge.bind_policy import same_origin, token_matches
+from services.ui_bridge.bind_policy import host_allowed, same_origin, token_matches
 from services.ui_bridge.bridge import Bridge
 
 STATIC = Path(__file__).resolve().parent / "static"
@@ -26,7 +28,17 @@ TICK_S = 0.1  # heartbeat period: 10 Hz
 START_TIMEOUT_S = 10.0
 
 
-def make_app(bridge: Bridge, token: str = "") -> web.Application:
+MAX_PAGE_MESSAGE_BYTES = 4 * 1024 * 1024  # a corrected mask as a PNG data URL is the largest
+
+
+def make_app(bridge: Bridge, token: str = "", allowed_hosts: tuple[str, ...] = ()) -> web.Application:
+    @web.middleware
+    async def check_host(request: web.Request, handler: Callable) -> web.StreamResponse:
+        if token or host_allowed(request.headers.get("Host"), allowed_hosts):
+            return await handler(request)  # with a token, every request must present it (below)
+        return web.Response(status=403, text="This page answers to http://127.0.0.1 or http://localhost on this machine. To open "
+                                             "it by another name, add the name to [ui_bridge] allowed_hosts or set [ui_bridge] token.")
+
     @web.middleware
     async def require_token(request: web.Request, handler: Callable) -> web.StreamResponse:
         if not token:
@@ -52,7 +64,7 @@ def make_app(bridge: Bridge, token: str = "") -> web.Application:
     async def websocket(request: web.Request) -> web.StreamResponse:
         if not same_origin(request.headers.get("Origin"), request.headers.get("Host")):
             return web.Response(status=403, text="WebSocket from another site refused")
-        ws = web.WebSocketResponse(heartbeat=None, max_msg_size=64 * 1024)
+        ws = web.WebSocketResponse(heartbeat=None, max_msg_size=MAX_PAGE_MESSAGE_BYTES)
         await ws.prepare(request)
         client = bridge.connect(ws)
         pump = asyncio.create_task(client.pump(bridge.next_frame))
@@ -69,7 +81,7 @@ def make_app(bridge: Bridge, token: str = "") -> web.Application:
                 await pump
         return ws
 
-    app = web.Application(middlewares=[require_token])
+    app = web.Application(middlewares=[check_host, require_token])
     app.router.add_get("/", index)
     app.router.add_post("/stop", stop)
     app.router.add_get("/ws", websocket)
@@ -80,8 +92,9 @@ def make_app(bridge: Bridge, token: str = "") -> web.Application:
 class WebServer:
     """Runs `make_app` on host:port in a daemon thread with its own event loop."""
 
-    def __init__(self, make_bridge: Callable[[], Bridge], host: str, port: int, token: str):
+    def __init__(self, make_bridge: Callable[[], Bridge], host: str, port: int, token: str, allowed_hosts: tuple[str, ...] = ()):
         self._make_bridge, self.host, self.port, self.token = make_bridge, host, port, token
+        self.allowed_hosts = allowed_hosts
         self.loop = asyncio.new_event_loop()
         self.bridge: Bridge | None = None
         self._started = threading.Event()
@@ -125,7 +138,7 @@ class WebServer:
     async def _serve(self) -> None:
         self._stopping = asyncio.Event()
         self.bridge = self._make_bridge()  # created in the loop: its lock and tasks belong to it
-        runner = web.AppRunner(make_app(self.bridge, self.token), access_log=None, handle_signals=False)
+        runner = web.AppRunner(make_app(self.bridge, self.token, self.allowed_hosts), access_log=None, handle_signals=False)
         await runner.setup()
         try:
             await web.TCPSite(runner, self.host, self.port).start()

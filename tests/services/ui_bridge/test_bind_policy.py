@@ -55,3 +55,12 @@ def test_the_service_config_refuses_a_public_host_without_a_token_and_says_why()
         Config.load(None, ["ui_bridge.host=0.0.0.0"], env={}).section("ui_bridge", Settings)
     s = Config.load(None, ["ui_bridge.host=0.0.0.0", f"ui_bridge.token={TOKEN}"], env={}).section("ui_bridge", Settings)
     assert s.host == "0.0.0.0" and s.token == TOKEN
+
+
+def test_host_names_and_the_allow_list():
+    from services.ui_bridge.bind_policy import host_allowed, host_name
+
+    assert [host_name(h) for h in ("LocalHost:8080", "[::1]:8080", "::1", "127.0.0.1", None)] == ["localhost", "::1", "::1", "127.0.0.1", ""]
+    assert host_allowed("localhost:8080", ()) and host_allowed("[::1]:80", ()) and host_allowed("127.0.0.1", ())
+    assert not host_allowed("evil.example:8080", ()) and not host_allowed("", ()) and not host_allowed(None, ())
+    assert host_allowed("Tablet.Home:8080", ["tablet.home"]) and not host_allowed("tablet.home.evil.example", ["tablet.home"])

@@ -103,3 +103,56 @@ def test_a_busy_port_is_a_clear_error(tmp_path):
                         "127.0.0.1", port, "")
         with pytest.raises(ConfigError, match=f"cannot serve on 127.0.0.1:{port}.*set \\[ui_bridge\\] port"):
             srv.start()
+
+
+@pytest.fixture
+def open_server(tmp_path):
+    """No token, as on the simulated default: loopback names only, or those allowed."""
+    sent = []
+    srv = WebServer(lambda: Bridge(lambda t, m: sent.append((t, m)), SettingsStore(tmp_path / "ui.json"), logging.getLogger("t")),
+                    "127.0.0.1", free_port(), "", allowed_hosts=("hairbot.local",))
+    srv.start()
+    yield srv, sent
+    srv.stop()
+
+
+def test_a_site_rebinding_its_name_to_this_machine_is_refused(open_server):
+    """The attack of issue 25: a WebSocket with Host and Origin both http://evil.example:8080 was
+    accepted, and / was served for any Host."""
+    srv, sent = open_server
+    base = f"http://127.0.0.1:{srv.port}"
+    evil = f"evil.example:{srv.port}"
+
+    async def body():
+        async with aiohttp.ClientSession() as http:
+            async with http.get(base + "/", headers={"Host": evil}) as r:
+                assert r.status == 403 and "allowed_hosts" in await r.text()
+            with pytest.raises(aiohttp.WSServerHandshakeError) as err:
+                await http.ws_connect(base + "/ws", headers={"Host": evil, "Origin": f"http://{evil}"})
+            assert err.value.status == 403
+            async with http.post(base + "/stop", headers={"Host": evil}) as r:
+                assert r.status == 403
+            for name in (f"localhost:{srv.port}", f"127.0.0.1:{srv.port}", f"[::1]:{srv.port}", f"hairbot.local:{srv.port}"):
+                async with http.get(base + "/", headers={"Host": name}) as r:
+                    assert r.status == 200, name
+            async with http.ws_connect(base + "/ws", headers={"Origin": base}) as ws:
+                await ws.receive_json(timeout=5)
+    run(body)
+
+
+def test_json_nested_too_deep_is_dropped_and_stop_still_works(open_server):
+    srv, sent = open_server
+    base = f"http://127.0.0.1:{srv.port}"
+
+    async def body():
+        async with aiohttp.ClientSession() as http:
+            async with http.ws_connect(base + "/ws", headers={"Origin": base}) as ws:
+                await ws.send_str("[" * 60_000 + "]" * 60_000)
+                await ws.send_str(json.dumps({"type": "settings", "values": {"force_limit_n": [[[[[[1]]]]]]}}))
+                await ws.send_str(json.dumps({"type": "stop"}))
+                for _ in range(50):
+                    if any(t == "arm/stop" for t, _ in sent):
+                        break
+                    await asyncio.sleep(0.05)
+        assert [t for t, _ in sent if t == "arm/stop"] == ["arm/stop"]
+    run(body)
