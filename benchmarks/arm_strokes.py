@@ -26,9 +26,10 @@ def preview_of(trajectory: TimedTrajectory, comb_poses: np.ndarray, trajectory_i
     """A well-formed, correctly hashed preview of `trajectory` (sampled at 100 Hz)."""
     dt = float(trajectory.times[1] - trajectory.times[0]) if len(trajectory.times) > 1 else 0.01
     q, poses = np.ascontiguousarray(trajectory.q, np.float64), np.ascontiguousarray(comb_poses, np.float64)
+    trajectory_id = trajectory_id or uuid.uuid4().hex[:12]
     return TrajectoryPreview(
-        frame_stamp_ns=0, frame_seq=0, trajectory_id=trajectory_id or uuid.uuid4().hex[:12], path_id="bench",
-        request_id="bench", ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q, comb_poses=poses,
+        frame_stamp_ns=0, frame_seq=0, trajectory_id=trajectory_id, path_id="bench",
+        request_id="bench", ok=True, content_hash=trajectory_hash(trajectory_id, dt, q, poses), dt=dt, q=q, comb_poses=poses,
         duration_s=float(trajectory.duration), peak_joint_speed=np.asarray(trajectory.peak_joint_speed, np.float64),
         peak_comb_speed=float(trajectory.peak_comb_speed))
 

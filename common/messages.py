@@ -140,12 +140,14 @@ class PathCandidate(FromFrame):
 class TrajectoryPreview(FromFrame):
     """What the arm would do for a path: shown to the user, executed only after an exact accept."""
 
+    VERSION = 2  # 2: content_hash covers trajectory_id
+
     trajectory_id: str = _id()
     path_id: str = _id()
     request_id: str = _id()
     ok: bool = spec()
     reason: str = spec("")
-    content_hash: str = spec(max_len=64, doc="sha256 hex of dt, q and comb_poses (see common.trajectory_hash)")
+    content_hash: str = spec(max_len=64, doc="sha256 hex of trajectory_id, dt, q and comb_poses (see common.messages.trajectory_hash)")
     dt: float = spec(lo=1e-4, hi=1.0, doc="sample period, s")
     q: np.ndarray = spec(dtype="float64", shape=(None, 6), max_elems=6 * 60_000, doc="joint samples, rad")
     comb_poses: np.ndarray = spec(dtype="float64", shape=(None, 4, 4), max_elems=16 * 4096, doc="comb pose per path point, base frame")
@@ -158,9 +160,11 @@ class TrajectoryPreview(FromFrame):
     unreachable: list[str] = spec(list, doc="one line per path point that failed IK: 'index: reason'")
 
 
-def trajectory_hash(dt: float, q: np.ndarray, comb_poses: np.ndarray) -> str:
-    """The content hash a Decision must name: sha256 over dt, the joint samples and the comb poses."""
-    h = hashlib.sha256(struct.pack("<d", float(dt)))
+def trajectory_hash(trajectory_id: str, dt: float, q: np.ndarray, comb_poses: np.ndarray) -> str:
+    """The content hash a Decision must name: sha256 over the id, dt, the joint samples and the comb
+    poses (the id too, so a preview re-sent under a new id needs a new accept)."""
+    h = hashlib.sha256(trajectory_id.encode() + b"\0")
+    h.update(struct.pack("<d", float(dt)))
     h.update(np.ascontiguousarray(q, dtype="<f8").tobytes())
     h.update(np.ascontiguousarray(comb_poses, dtype="<f8").tobytes())
     return h.hexdigest()

@@ -111,7 +111,7 @@ class PreviewDesk:
         q = np.ascontiguousarray(t.q, dtype=np.float64)
         frame = self.history.frame(c.frame_seq)  # the frame the plan used
         force = expected_force(plan.comb.poses[plan.comb.stroke], frame.depth_mm(), frame.K, np.asarray(frame.T_base_cam))
-        return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(dt, q, poses), dt=dt, q=q,
+        return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(base["trajectory_id"], dt, q, poses), dt=dt, q=q,
                                  comb_poses=poses, duration_s=float(t.duration),
                                  peak_joint_speed=np.asarray(t.peak_joint_speed, float),
                                  peak_comb_speed=float(t.peak_comb_speed), expected_force_n=min(force.peak_n, 1000.0),

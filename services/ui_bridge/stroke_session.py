@@ -138,7 +138,7 @@ class StrokeSession:
         if not p.ok:  # the path stays on show, so the person sees which one the arm cannot do
             self._to_pick(f"The arm cannot comb along that path ({p.reason}). Pick another start point.", "error", keep_path=True)
             return
-        if trajectory_hash(p.dt, p.q, p.comb_poses) != p.content_hash:
+        if trajectory_hash(p.trajectory_id, p.dt, p.q, p.comb_poses) != p.content_hash:
             self._to_pick("The motion preview arrived damaged (its content hash does not match). Pick the point again.", "error")
             return
         self.preview, self.phase, self._since = p, "review", now

@@ -36,7 +36,7 @@ def samples() -> dict[str, m.Message]:
                                           params={"step_px": 6.0}, points=rng.uniform(0, 400, (17, 2)).astype(np.float32),
                                           stop_reason="left the hair", compute_ms=1.2),
         "arm/trajectory": m.TrajectoryPreview(**frame, trajectory_id="t1", path_id="p1", request_id="r1", ok=True,
-                                              content_hash=m.trajectory_hash(0.01, q, poses), dt=0.01, q=q,
+                                              content_hash=m.trajectory_hash("t1", 0.01, q, poses), dt=0.01, q=q,
                                               comb_poses=poses, duration_s=0.3, peak_joint_speed=np.full(6, 0.2),
                                               peak_comb_speed=0.05, expected_force_n=2.0, unreachable=["3: out of reach"]),
         "arm/decision": m.Decision(trajectory_id="t1", content_hash="ab" * 32, accept=True, source="ui"),

@@ -103,8 +103,8 @@ def test_trajectory_hash_changes_with_content():
     pre = SAMPLES["arm/trajectory"]
     q2 = pre.q.copy()
     q2[3, 2] += 1e-9
-    assert m.trajectory_hash(pre.dt, q2, pre.comb_poses) != pre.content_hash
-    assert m.trajectory_hash(pre.dt, pre.q, pre.comb_poses) == pre.content_hash
+    assert m.trajectory_hash(pre.trajectory_id, pre.dt, q2, pre.comb_poses) != pre.content_hash
+    assert m.trajectory_hash(pre.trajectory_id, pre.dt, pre.q, pre.comb_poses) == pre.content_hash
 
 
 wire_values = st.recursive(

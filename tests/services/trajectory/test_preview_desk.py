@@ -60,7 +60,7 @@ def test_an_ok_preview_is_valid_hashed_and_starts_at_the_arm(scene):
     good = [p for p in previews if p.ok]
     assert good, "no click on the left view gave a plannable stroke: " + "; ".join(p.reason for p in previews[:3])
     p = good[0]
-    assert p.content_hash == trajectory_hash(p.dt, p.q, p.comb_poses)
+    assert p.content_hash == trajectory_hash(p.trajectory_id, p.dt, p.q, p.comb_poses)
     times = np.arange(len(p.q)) * p.dt
     assert validate(times, p.q, desk.planner.tool, SafetySettings().limits(0.05), jm.HOME_Q) == []
     assert np.allclose(p.q[0], jm.HOME_Q, atol=1e-6) and np.allclose(p.q[-1], p.q[-2], atol=1e-6)

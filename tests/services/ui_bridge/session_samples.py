@@ -39,7 +39,7 @@ def preview(req: PathRequest, ok: bool = True, reason: str = "", tamper: bool = 
     q = np.linspace(0, 1, 60).reshape(10, 6)
     poses = np.tile(np.eye(4), (3, 1, 1))
     poses[:, :3, 3] = [[0.0, 0.0, 1.0], [0.02, 0.04, 1.0], [0.03, 0.08, 1.0]]  # in front of the camera (identity pose)
-    digest = trajectory_hash(0.01, q, poses)
+    digest = trajectory_hash("traj1", 0.01, q, poses)
     if tamper:
         q = q + 1e-3
     return TrajectoryPreview(frame_stamp_ns=0, frame_seq=req.frame_seq, trajectory_id="traj1", path_id="path1",

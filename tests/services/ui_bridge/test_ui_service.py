@@ -100,7 +100,7 @@ def _answers(req):
     q, poses = np.zeros((50, 6)), np.tile(np.eye(4), (2, 1, 1))
     poses[:, 2, 3] = 1.0
     prev = TrajectoryPreview(frame_stamp_ns=0, frame_seq=req.frame_seq, trajectory_id="t1", path_id="p1", request_id=req.request_id,
-                             ok=True, content_hash=trajectory_hash(0.02, q, poses), dt=0.02, q=q, comb_poses=poses, duration_s=1.0,
+                             ok=True, content_hash=trajectory_hash("t1", 0.02, q, poses), dt=0.02, q=q, comb_poses=poses, duration_s=1.0,
                              peak_joint_speed=np.zeros(6), peak_comb_speed=0.05, expected_force_n=2.0)
     return cand, prev
 
