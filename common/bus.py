@@ -15,6 +15,7 @@ import logging
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable, Iterator
 
 import zenoh
@@ -42,6 +43,10 @@ class BusSettings:
     compress_images: bool = spec(False, doc="JPEG/PNG frames and masks, for links between machines")
     connect_timeout_s: float = spec(10.0, lo=0, hi=600, doc="how long to wait for the router at start")
     zenoh_config: str = spec("", doc="optional Zenoh JSON5 file applied before these settings")
+    certs_dir: str = spec("", doc="a folder from `hairbot certs`: join over TLS (tls/ endpoints) with mutual authentication, "
+                          "as `identity`, under the router's access control; empty: plain TCP, no authentication")
+    identity: str = spec("", max_len=64, doc="the certificate this process presents (certs_dir/NAME.pem); default: its role "
+                         "(the service's name, `replay`, or `client` for hairbot's terminal commands)")
 
     def __post_init__(self) -> None:
         keys.validate_prefix(self.prefix)
@@ -54,8 +59,32 @@ class RouterSettings:
     listen: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="where the router listens; other apps connect here")
 
 
+def identity_of(process: str) -> str:
+    """The certificate a process presents by default: a service's or replay's own, else the
+    terminal client's (hairbot stroke, status, record, head-reference, the launcher)."""
+    from common.access_control import CLIENT, ROLES
+
+    return process if process in ROLES else CLIENT
+
+
+def tls_config(settings: BusSettings, identity: str, serving: bool) -> dict:
+    """The Zenoh TLS link section for this process: the project's CA, its own certificate and key
+    (as the router's listening side when `serving`), mutual authentication."""
+    folder = Path(settings.certs_dir).expanduser()
+    cert, key_file, ca = folder / f"{identity}.pem", folder / f"{identity}-key.pem", folder / "ca.pem"
+    for path in (ca, cert, key_file):
+        if not path.is_file():
+            raise ConfigError(f"[bus] certs_dir {settings.certs_dir!r} has no {path.name}: make the certificates with "
+                              f"`hairbot certs {settings.certs_dir}` (identity {identity!r})")
+    side = "listen" if serving else "connect"
+    return {"root_ca_certificate": str(ca), f"{side}_certificate": str(cert), f"{side}_private_key": str(key_file),
+            "enable_mtls": True}
+
+
 def zenoh_config(settings: BusSettings, *, mode: str | None = None, listen: list[str] | None = None,
-                 connect: list[str] | None = None) -> zenoh.Config:
+                 connect: list[str] | None = None, identity: str = "", access_control: dict | None = None) -> zenoh.Config:
+    """identity: the role this process presents with certs_dir set (a router serves as "router");
+    access_control: the router's rules (common.access_control)."""
     if settings.zenoh_config:
         try:
             conf = zenoh.Config.from_file(settings.zenoh_config)
@@ -73,6 +102,14 @@ def zenoh_config(settings: BusSettings, *, mode: str | None = None, listen: list
     }
     if settings.shm_pool_mb > 0:
         values["transport/shared_memory/transport_optimization/pool_size"] = settings.shm_pool_mb * 1024 * 1024
+    if settings.certs_dir:
+        plain = [e for e in [*values["connect/endpoints"], *values["listen/endpoints"]] if not e.startswith("tls/")]
+        if plain:
+            raise ConfigError(f"[bus] certs_dir is set, so every endpoint must be tls/HOST:PORT; not {', '.join(plain)}")
+        serving = values["mode"] == "router"
+        values["transport/link/tls"] = tls_config(settings, settings.identity or ("router" if serving else identity), serving)
+    if access_control is not None:
+        values["access_control"] = access_control
     for path, value in values.items():
         conf.insert_json5(path, json.dumps(value))
     return conf
@@ -290,12 +327,14 @@ class Bus:
 def open_bus(settings: BusSettings, service: str, *, alive: bool = True) -> Iterator[Bus]:
     """Open this process's Zenoh session; closed on exit from the block (never left to finalizers)."""
     try:
-        session = zenoh.open(zenoh_config(settings))
+        session = zenoh.open(zenoh_config(settings, identity=settings.identity or identity_of(service)))
     except zenoh.ZError as exc:
         where = ", ".join(settings.connect) or "(no endpoints)"
+        tls = (" With [bus] certs_dir: is the router listening on TLS, and are this process's certificate and the "
+               "router's from the same `hairbot certs` folder?") if settings.certs_dir else ""
         raise ConfigError(
             f"cannot join the bus at {where}: {exc}. Start the router first (`hairbot up` starts it; "
-            "`hairbot run router` alone), or point [bus] connect at a running one."
+            f"`hairbot run router` alone), or point [bus] connect at a running one.{tls}"
         ) from None
     bus = Bus(session, settings, service)
     try:

@@ -12,6 +12,7 @@ import threading
 
 import zenoh
 
+from common.access_control import acl_config
 from common.bus import BusSettings, RouterSettings, zenoh_config
 from common.config import Config
 from common.errors import ConfigError
@@ -30,12 +31,14 @@ def serve_router(config: Config) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
-        session = zenoh.open(zenoh_config(bus, mode="router", listen=router.listen, connect=[]))
+        rules = acl_config(bus.prefix) if bus.certs_dir else None  # who may publish what: only with identities to tell
+        session = zenoh.open(zenoh_config(bus, mode="router", listen=router.listen, connect=[], access_control=rules))
     except zenoh.ZError as exc:
         log.error("cannot listen on %s: %s (is another router already running there?)", ", ".join(router.listen), exc)
         return 1
     with session:
-        log.info("zenoh router listening on %s", ", ".join(router.listen))
+        log.info("zenoh router listening on %s%s", ", ".join(router.listen),
+                 " (TLS, mutual authentication, access control)" if bus.certs_dir else "")
         stop.wait()
     logging.getLogger("hairbot.router").info("stopped")
     return 0

@@ -93,10 +93,11 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 def _tcp_endpoint(endpoint: str) -> tuple[str, int]:
+    """(host, port) of a tcp/ or tls/ endpoint (TLS runs over TCP: the port is what to wait for)."""
     proto, _, rest = endpoint.partition("/")
     host, _, port = rest.rpartition(":")
-    if proto != "tcp" or not port.isdigit():
-        raise ConfigError(f"[router] listen {endpoint!r}: `hairbot up` needs a tcp/HOST:PORT endpoint")
+    if proto not in ("tcp", "tls") or not port.isdigit():
+        raise ConfigError(f"[router] listen {endpoint!r}: `hairbot up` needs a tcp/HOST:PORT or tls/HOST:PORT endpoint")
     return host.strip("[]"), int(port)
 
 
