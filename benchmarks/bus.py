@@ -34,9 +34,11 @@ def synthetic_frame(i: int) -> RgbdFrame:
                      T_base_cam=np.eye(4), depth_scale=0.001, rgb=rgb, depth=depth)
 
 
-def publish(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int) -> None:
-    """The publisher process: `python -m benchmarks.bus ENDPOINT HZ SECONDS COMPRESS SHM_MB` (hz 0 = flat out)."""
-    settings = BusSettings(connect=[connect], compress_images=compress, shm_pool_mb=shm_pool_mb)
+def publish(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int, certs_dir: str = "") -> None:
+    """The publisher process: `python -m benchmarks.bus ENDPOINT HZ SECONDS COMPRESS SHM_MB [CERTS_DIR]` (hz 0 =
+    flat out; with CERTS_DIR, over TLS as the camera)."""
+    settings = BusSettings(connect=[connect], compress_images=compress, shm_pool_mb=shm_pool_mb, certs_dir=certs_dir,
+                           identity="camera_kinect" if certs_dir else "")
     frames = [synthetic_frame(i) for i in range(4)]
     with open_bus(settings, "bench-publisher", alive=False) as bus:
         pub = bus.publisher("camera/rgbd")
@@ -60,14 +62,15 @@ def _cpu_s(usage: resource.struct_rusage) -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int = 64) -> dict:
-    settings = BusSettings(connect=[connect], shm_pool_mb=shm_pool_mb)
+def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_mb: int = 64, certs_dir: str = "") -> dict:
+    settings = BusSettings(connect=[connect], shm_pool_mb=shm_pool_mb, certs_dir=certs_dir, identity="app" if certs_dir else "")
     latencies, seqs = [], []
     with open_bus(settings, "bench-subscriber", alive=False) as bus:
         inbox = bus.inbox("camera/rgbd")
         me0 = _cpu_s(resource.getrusage(resource.RUSAGE_SELF))
         kids0 = _cpu_s(resource.getrusage(resource.RUSAGE_CHILDREN))
-        proc = subprocess.Popen([sys.executable, "-m", "benchmarks.bus", connect, str(hz), str(seconds), str(int(compress)), str(shm_pool_mb)])
+        proc = subprocess.Popen([sys.executable, "-m", "benchmarks.bus", connect, str(hz), str(seconds), str(int(compress)), str(shm_pool_mb),
+                                 certs_dir])
         t0, first = time.monotonic(), None
         while True:
             got = inbox.get(timeout=0.5)
@@ -85,7 +88,8 @@ def run_case(connect: str, hz: float, seconds: float, compress: bool, shm_pool_m
     sent = (max(seqs) - min(seqs) + 1) if seqs else 0
     lat = np.array(latencies) if latencies else np.array([np.nan])
     return {
-        "mode": ("compressed" if compress else "raw") + ("" if shm_pool_mb else ", no SHM"), "target_hz": hz or "max",
+        "mode": ("compressed" if compress else "raw") + ("" if shm_pool_mb else ", no SHM") + (", TLS" if certs_dir else ""),
+        "target_hz": hz or "max",
         "received": len(seqs), "sent": sent, "lost": sent - len(seqs),
         "rate_hz": len(seqs) / max(1e-9, seconds - WARMUP_S),
         "latency_p50_ms": float(np.percentile(lat, 50)), "latency_p95_ms": float(np.percentile(lat, 95)),
@@ -105,4 +109,4 @@ def memcpy_baseline(nbytes: int, repeats: int = 200) -> dict:
 
 
 if __name__ == "__main__":
-    publish(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), bool(int(sys.argv[4])), int(sys.argv[5]))
+    publish(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), bool(int(sys.argv[4])), int(sys.argv[5]), *sys.argv[6:7])

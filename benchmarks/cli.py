@@ -8,7 +8,9 @@ import json
 import socket
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 from typing import Callable
 
 # name -> (module, function returning {"rows": [dict, ...], "notes": [str, ...]}); modules load lazily.
@@ -88,19 +90,29 @@ def free_port() -> int:
 
 def bench_bus(args: argparse.Namespace) -> dict:
     from benchmarks.bus import memcpy_baseline, run_case, synthetic_frame
+    from tools.certs import make_certificates
 
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    router = subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "router", "--set", f'router.listen=["{endpoint}"]'],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        time.sleep(1.0)
-        rows = [run_case(endpoint, 30.0, args.seconds, False), run_case(endpoint, 30.0, args.seconds, True),
-                run_case(endpoint, 0.0, min(args.seconds, 3.0), False)]
-    finally:
-        router.terminate()
-        router.wait(5)
+    with tempfile.TemporaryDirectory(prefix="hairbot-bench-bus-") as certs:
+        make_certificates(Path(certs), [])
+        plain, tls = f"tcp/127.0.0.1:{free_port()}", f"tls/127.0.0.1:{free_port()}"
+        routers = [subprocess.Popen([sys.executable, "-m", "tools.cli", "run", "router", "--set", f'router.listen=["{where}"]',
+                                     *(["--set", f"bus.certs_dir={certs}"] if where == tls else [])],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for where in (plain, tls)]
+        try:
+            time.sleep(1.5)
+            rows = []
+            for where, tls_certs in ((plain, ""), (tls, certs)):  # the frames cross the link itself without SHM, as between machines
+                rows += [run_case(where, 30.0, args.seconds, False, certs_dir=tls_certs),
+                         run_case(where, 30.0, args.seconds, False, shm_pool_mb=0, certs_dir=tls_certs),
+                         run_case(where, 30.0, args.seconds, True, certs_dir=tls_certs),
+                         run_case(where, 0.0, min(args.seconds, 3.0), False, certs_dir=tls_certs)]
+        finally:
+            for router in routers:
+                router.terminate()
+                router.wait(5)
     raw = len(synthetic_frame(0).encode())
     base = memcpy_baseline(raw)
     notes = [f"payload {raw} bytes raw; memcpy of it: {base['memcpy_ms']:.3f} ms ({base['memcpy_frames_per_s']:.0f} frames/s), the physical limit",
-             "latency: publisher stamp to decoded message in the subscriber, through the local Zenoh router (client-router-client)"]
+             "latency: publisher stamp to decoded message in the subscriber, through the local Zenoh router (client-router-client)",
+             "TLS: the same through a router with TLS, mutual authentication and access control (`[bus] certs_dir`, hairbot certs)"]
     return {"rows": rows, "notes": notes, "memcpy": base}
