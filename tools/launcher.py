@@ -13,6 +13,7 @@ import sys
 import threading
 import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -101,6 +102,12 @@ def _tcp_endpoint(endpoint: str) -> tuple[str, int]:
     return host.strip("[]"), int(port)
 
 
+def _listening(host: str, port: int) -> bool:
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+        s.settimeout(0.2)
+        return s.connect_ex((host, port)) == 0
+
+
 def _wait_port(host: str, port: int, timeout: float, proc: subprocess.Popen) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
@@ -119,6 +126,9 @@ class Child:
     log_path: Path
     alive: bool = False
     stats: ServiceStats | None = None
+    restarts: int = 0
+    started_at: float = field(default_factory=time.monotonic)
+    restart_at: float | None = None  # exited: started again at this time (monotonic s)
 
     def tail(self, lines: int = 12) -> str:
         try:
@@ -174,16 +184,25 @@ def _rerun_command(mode: list[str], port: int) -> list[str] | None:
     raise ConfigError(f"--rerun {' '.join(mode)}: expected off, serve, save FILE.rrd or view")
 
 
+RESTART_BACKOFF_S = (1.0, 2.0, 4.0, 8.0, 15.0, 30.0)  # after the n-th crash in a row
+STEADY_S = 60.0  # a service up this long has its back-off forgotten
+
+
+def restart_delay(restarts: int) -> float:
+    """How long to wait before starting a crashed service again, after `restarts` crashes in a row."""
+    return RESTART_BACKOFF_S[min(restarts, len(RESTART_BACKOFF_S) - 1)]
+
+
 def _table(children: list[Child], monitor: Monitor) -> str:
-    lines = [f"{'service':<14}{'state':<10}{'pid':>8}  publishes (msg/s)                dropped"]
+    lines = [f"{'service':<14}{'state':<10}{'pid':>8}  {'restarts':>8}  publishes (msg/s)                dropped"]
     for c in children:
         code = c.proc.poll()
-        state = f"exit {code}" if code is not None else ("up" if c.name in monitor.alive else "starting")
+        state = f"exit {code}" if code is not None else ("up" if c.name in monitor.alive or c.name == "router" else "starting")
         outs = [t.name for t in TOPICS.values() if c.name in t.publishers and t.name != "service/stats"]
         rates = " ".join(f"{t}={monitor.rate(t):.0f}" for t in outs) or "-"
         st = monitor.stats.get(c.name)
         dropped = int(sum(st.dropped.values())) if st else 0
-        lines.append(f"{c.name:<14}{state:<10}{c.proc.pid:>8}  {rates:<32} {dropped}")
+        lines.append(f"{c.name:<14}{state:<10}{c.proc.pid:>8}  {c.restarts:>8}  {rates:<32} {dropped}")
     return "\n".join(lines)
 
 
@@ -235,15 +254,16 @@ def _up(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
 
-    def spawn(name: str, argv: list[str]) -> Child:
+    def spawn(name: str, argv: list[str], again: bool = False) -> Child:
         path = log_dir / f"{name}.log"
-        out = path.open("w")
+        out = path.open("a" if again else "w")  # a restart keeps the log of the crash before it
         proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
         out.close()
         return Child(name, proc, path)
 
-    support: list[Child] = []  # router (and rerun), stopped last
+    support: list[Child] = []  # rerun and the router, stopped last
     children: list[Child] = []
+    watched: list[Child] = []  # the router and the services once all are spawned
     try:
         rerun_cmd = _rerun_command(args.rerun, args.rerun_port)
         if rerun_cmd:
@@ -258,11 +278,15 @@ def _up(args: argparse.Namespace) -> int:
                 raise HairbotError(f"rerun did not start on port {args.rerun_port} (is another viewer running?):\n{viewer.tail()}")
             env.update(HAIRBOT__RERUN__MODE="connect", HAIRBOT__RERUN__URL=f"rerun+http://127.0.0.1:{args.rerun_port}/proxy",
                        HAIRBOT__RERUN__RECORDING_ID=str(uuid.uuid4()))
+        if _listening(host, port):  # services would join whatever listens there: never start beside it
+            raise HairbotError(f"another program already listens on {host}:{port} (another `hairbot up`, or a Zenoh router?): "
+                               "stop it, or give this system another port with --set router.listen and --set bus.connect")
         router = spawn("router", [sys.executable, "-m", "tools.cli", "run", "router", *cfg_args])
         support.append(router)
         if not _wait_port(host, port, 10.0, router.proc):
             raise HairbotError(f"the Zenoh router did not start on {host}:{port}:\n{router.tail()}")
-        print(f"router on tcp/{host}:{port}; logs in {log_dir}")
+        scheme = "tls" if bus_settings.certs_dir else "tcp"
+        print(f"router on {scheme}/{host}:{port}; logs in {log_dir}")
         if rerun_cmd and args.rerun[0] == "serve":
             print(f"rerun web viewer: http://127.0.0.1:{RERUN_WEB_PORT}/?url=rerun%2Bhttp://127.0.0.1:{args.rerun_port}/proxy")
         for name in names:
@@ -270,13 +294,18 @@ def _up(args: argparse.Namespace) -> int:
         if "ui_bridge" in names:
             ui = config.section("ui_bridge", main_module("ui_bridge").Settings)
             print(f"web page: http://{ui.host}:{ui.port}/")
-        return _supervise(children, bus_settings, args.start_timeout, stop)
+        watched[:] = [router, *children]  # restarts replace entries here, so the finally below stops the live ones
+        return _supervise(watched, bus_settings, args.start_timeout, stop, lambda c: spawn(c.name, c.proc.args, again=True))
     finally:
-        _stop_all([c.proc for c in children])
-        _stop_all([c.proc for c in reversed(support)])
+        _stop_all([c.proc for c in (watched[1:] if watched else children)])
+        _stop_all([c.proc for c in reversed(support[:-1] + watched[:1] if watched else support)])
 
 
-def _supervise(children: list[Child], bus_settings: BusSettings, start_timeout: float, stop: threading.Event) -> int:
+def _supervise(everything: list[Child], bus_settings: BusSettings, start_timeout: float, stop: threading.Event,
+               respawn: Callable[[Child], Child]) -> int:
+    """Watch the router and the services: a service that fails before all are up stops everything
+    (a bad config says so at once); after that, whatever exits is started again with back-off
+    (`restart_delay`), and the table shows it."""
     monitor = Monitor(bus_settings.prefix)
     with open_bus(bus_settings, "launcher", alive=False) as bus:
         bus.watch_liveliness(monitor.on_liveliness)
@@ -286,10 +315,16 @@ def _supervise(children: list[Child], bus_settings: BusSettings, start_timeout: 
         tty = sys.stdout.isatty()
         last_print = 0.0
         while not stop.wait(0.5):
+            router, children = everything[0], everything[1:]
             for c in children:
                 if c.proc.poll() is not None and not all_up_reported:
                     print(f"hairbot up: {c.name} failed to start (exit {c.proc.returncode}):\n{c.tail()}", file=sys.stderr)
                     return 1
+            if router.proc.poll() is not None and not all_up_reported:
+                print(f"hairbot up: the router stopped (exit {router.proc.returncode}):\n{router.tail()}", file=sys.stderr)
+                return 1
+            if all_up_reported:
+                _restart_crashed(everything, respawn)
             up = all(c.name in monitor.alive for c in children)
             if up and not all_up_reported:
                 all_up_reported = True
@@ -300,9 +335,27 @@ def _supervise(children: list[Child], bus_settings: BusSettings, start_timeout: 
                 return 1
             now = time.monotonic()
             if tty:
-                print("\x1b[H\x1b[J" + _table(children, monitor), flush=True)
+                print("\x1b[H\x1b[J" + _table(everything, monitor), flush=True)
             elif now - last_print >= 10.0:
-                print(_table(children, monitor), flush=True)
+                print(_table(everything, monitor), flush=True)
                 last_print = now
     print("stopping ...", flush=True)
     return 0
+
+
+def _restart_crashed(everything: list[Child], respawn: Callable[[Child], Child]) -> None:
+    now = time.monotonic()
+    for i, c in enumerate(everything):
+        if c.proc.poll() is None:
+            if c.restarts and now - c.started_at > STEADY_S:
+                c.restarts = 0  # steady again: the next crash waits the shortest time
+            continue
+        if c.restart_at is None:
+            c.restart_at = now + restart_delay(c.restarts)
+            print(f"hairbot up: {c.name} exited (code {c.proc.returncode}); starting it again in {c.restart_at - now:.0f} s "
+                  f"(log {c.log_path}):\n{c.tail(6)}", file=sys.stderr, flush=True)
+        elif now >= c.restart_at:
+            fresh = respawn(c)
+            fresh.restarts = c.restarts + 1
+            everything[i] = fresh
+            print(f"hairbot up: {c.name} started again (pid {fresh.proc.pid}, restart {fresh.restarts})", flush=True)

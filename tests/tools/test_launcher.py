@@ -53,3 +53,52 @@ def test_up_rejects_an_unknown_config_section(up_env):
     out = subprocess.run(hairbot("up", "--set", "segmentr.alpha=0.5"), cwd=REPO, env=up_env,
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 1 and "unknown config section(s) segmentr" in out.stderr
+
+
+def test_a_crashed_service_is_started_again_and_shown(up_env):
+    """Issue 25: a kill -9 of a service left the system unable to comb until someone restarted it."""
+    from common.bus import BusSettings, open_bus
+
+    up = subprocess.Popen(hairbot("up", "--services", "planner,trajectory"), cwd=REPO, env=up_env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    import threading
+
+    threading.Thread(target=lambda: lines.extend(iter(up.stdout.readline, "")), daemon=True).start()
+    try:
+        deadline = time.monotonic() + 120
+        while not any("services up after" in line for line in lines):
+            assert up.poll() is None and time.monotonic() < deadline, "".join(lines)
+            time.sleep(0.2)
+        planner = next(c for c in psutil.Process(up.pid).children(recursive=True) if "planner" in " ".join(c.cmdline()))
+        planner.kill()
+        killed = time.monotonic()
+        while not any("planner started again" in line for line in lines):
+            assert time.monotonic() - killed < 30, "".join(lines)
+            time.sleep(0.2)
+        endpoint = up_env["HAIRBOT__BUS__CONNECT"]
+        with open_bus(BusSettings(connect=[endpoint.strip('[]"')]), "test", alive=False) as bus:
+            while "planner" not in bus.alive_services(timeout=1.0):
+                assert time.monotonic() - killed < 60, "".join(lines)
+        assert any("planner exited" in line for line in lines)
+    finally:
+        up.send_signal(signal.SIGINT)
+        try:
+            up.wait(15)
+        except subprocess.TimeoutExpired:
+            up.kill()
+
+
+def test_up_refuses_a_port_another_program_listens_on(up_env):
+    """Issue 25: with another process on the router's port, the services joined whatever listened there."""
+    import socket
+
+    endpoint = up_env["HAIRBOT__BUS__CONNECT"].strip('[]"')
+    port = int(endpoint.rsplit(":", 1)[1])
+    with socket.socket() as squatter:
+        squatter.bind(("127.0.0.1", port))
+        squatter.listen()
+        t = time.monotonic()
+        out = subprocess.run(hairbot("up", "--services", "planner"), cwd=REPO, env=up_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 1 and "already listens" in out.stderr, out.stderr
+    assert time.monotonic() - t < 20
