@@ -192,6 +192,8 @@ class Stop(Message):
 class ArmState(Message):
     """The arm at the control rate."""
 
+    VERSION = 2  # 2: the settings it applies
+
     backend: str = spec(choices=("sim", "jaco"))
     q: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad, Kinova SDK convention")
     dq: np.ndarray = spec(dtype="float64", shape=(6,), doc="rad/s")
@@ -201,6 +203,8 @@ class ArmState(Message):
     progress: float = spec(0.0, lo=0, hi=1)
     stop_reason: str = spec("")
     yield_m: float = spec(0.0, lo=0, hi=0.1, doc="how far the comb has given way out of the hair to keep the force down")
+    force_limit_n: float = spec(5.0, lo=0, hi=FORCE_HARD_CAP_N, doc="the force limit the arm applies: the running stroke's, else the next one's")
+    comb_speed_m_s: float = spec(0.0, lo=0, hi=1.0, doc="the comb speed the arm applies to the next stroke's corrections (0: its default)")
 
 
 @dataclass(kw_only=True)

@@ -188,7 +188,7 @@ class ArmDriver:
         except HardwareUnavailable as exc:
             self._fault(str(exc))
             return
-        force_limit = min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
+        force_limit = self.next_force_limit()
         safety = self.settings.safety
         shift = (StrokeShift(safety.shift_stroke_from_m)
                  if safety.follow_head and safety.shift_stroke_from_m < safety.head_moved_m else None)
@@ -420,7 +420,13 @@ class ArmDriver:
         return ArmState(backend=self.backend.name, q=r.q, dq=r.dq, force_n=float(np.clip(r.force_n, 0.0, 1000.0)),
                         status=self.status, trajectory_id=self._run.preview.trajectory_id if self._run else "",
                         progress=float(self.progress), stop_reason=self.stop_reason,
-                        yield_m=min(self._run.achieved_m, 0.1) if self._run else 0.0)
+                        yield_m=min(self._run.achieved_m, 0.1) if self._run else 0.0,
+                        force_limit_n=self._run.force_limit_n if self._run else self.next_force_limit(),
+                        comb_speed_m_s=self.user.comb_speed_m_s if self.user else 0.0)
+
+    def next_force_limit(self) -> float:
+        """The limit the next accepted stroke runs under: the user's, else the configured one."""
+        return min(self.user.force_limit_n if self.user else self.settings.force_limit_n, FORCE_HARD_CAP_N)
 
 
 def _off_plan(pose: np.ndarray, plan: np.ndarray) -> tuple[float, float]:

@@ -40,6 +40,7 @@ ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the 
 ARM_STALE_S = 1.0
 HEAD_STALE_S = 1.0  # head/estimate comes with each hair mask (~25 Hz)
 TEACH_STALE_S = 3.0  # teach/state comes once a second
+SETTINGS_SETTLE_S = 1.5  # the arm applies a change within one settings message; longer than this, it heard other ones
 TEACH_FRAMES_KEPT = 64  # taught frames a page may send corrections of (as many as teach/state lists)
 
 
@@ -89,6 +90,7 @@ class Bridge:
         self._next_client = 0
         self._teach = None
         self._teach_at = -math.inf
+        self._differs_since: float | None = None  # since when the arm applies another force limit than the page's
         self._teach_shapes: dict[str, tuple[int, int]] = {}  # taught frames sent to pages: their masks' size
         self._teach_count = 0
 
@@ -316,7 +318,14 @@ class Bridge:
             return base | {"known": False, "age_s": None if a is None else round(age, 1)}
         f = self._frame
         comb = comb_pixel(a.q, f.K, f.T_base_cam) if f is not None else None
-        return base | {"known": True, "status": a.status, "force_n": round(a.force_n, 2), "yield_mm": round(1000 * a.yield_m, 1),
+        applied = a.force_limit_n
+        differs = abs(applied - self.settings.force_limit_n) > 0.05 and a.status in ("idle", "stopped")  # a run keeps its own
+        self._differs_since = (self._differs_since or self._clock()) if differs else None
+        differs = differs and self._clock() - self._differs_since > SETTINGS_SETTLE_S
+        return base | {"known": True, "force_limit_n": applied,
+                       "settings_warning": (f"The arm applies a force limit of {applied:.1f} N, not the {self.settings.force_limit_n:.1f} N "
+                                            "set here: settings reached it from elsewhere. Check who else controls it.") if differs else "",
+                       "status": a.status, "force_n": round(a.force_n, 2), "yield_mm": round(1000 * a.yield_m, 1),
                        "progress": round(a.progress, 3),
                        "trajectory_id": a.trajectory_id, "stop_reason": a.stop_reason, "backend": a.backend,
                        "comb_px": None if comb is None else [round(comb[0], 1), round(comb[1], 1)]}

@@ -164,7 +164,7 @@ function renderArm() {
   view.setHead(h && h.ok ? h.px : null);
   const e = arm.last_event;
   const reason = arm.known && arm.stop_reason ? arm.stop_reason : e && e.event !== "started" && e.event !== "done" && e.reason;
-  setText("arm-reason", reason ? `Last stop: ${reason}` : "");
+  setText("arm-reason", [arm.settings_warning, reason ? `Last stop: ${reason}` : ""].filter(Boolean).join(" "));
 }
 
 let servicesShown = null;

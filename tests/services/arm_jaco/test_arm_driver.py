@@ -484,3 +484,12 @@ def test_far_from_the_head_the_plan_is_not_shifted():
             h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
         h.run(1, beat_for=preview.trajectory_id)
     assert np.allclose([s.q for s in h.states[1:]], preview.q[:119])
+
+
+def test_the_state_says_which_force_limit_the_arm_applies():
+    h = Harness()
+    h.run(2)
+    assert h.states[-1].force_limit_n == 5.0  # the configured one until the user sets theirs
+    h.driver.user_settings(UserSettings(force_limit_n=7.5, comb_speed_m_s=0.1))
+    h.run(2)
+    assert (h.states[-1].force_limit_n, h.states[-1].comb_speed_m_s) == (7.5, 0.1)

@@ -292,3 +292,25 @@ def test_the_arm_message_says_where_the_head_is_against_where_the_arm_was_set_up
     assert not head["ok"] and head["px"] is None and "too little hair" in head["reason"]
     clock.t += 2.0
     assert b._arm_message()["head"] is None  # an estimate a second old is none
+
+
+def test_the_page_says_when_the_arm_applies_other_settings_than_its_own(tmp_path):
+    """Issue 25: ui/settings from another process set 15 N on the arm; the page still showed 5 N."""
+    async def body():
+        b, _, clock = make(tmp_path)
+        page = b.connect(FakeSocket())
+
+        def arm(limit):
+            return ArmState(backend="sim", q=np.zeros(6), dq=np.zeros(6), force_n=0.0, status="idle", force_limit_n=limit)
+        b.on_bus("arm/state", arm(5.0))
+        assert b._arm_message()["settings_warning"] == "" and b._arm_message()["force_limit_n"] == 5.0
+        b.on_bus("arm/state", arm(15.0))
+        assert b._arm_message()["settings_warning"] == "", "a change on its way is not a warning"
+        clock.t += 2.0
+        b.on_bus("arm/state", arm(15.0))
+        shown = b._arm_message()
+        assert "15.0 N, not the 5.0 N" in shown["settings_warning"] and shown["force_limit_n"] == 15.0
+        b.on_bus("arm/state", arm(5.0))
+        assert b._arm_message()["settings_warning"] == ""
+        assert page is not None
+    run(body)
