@@ -143,7 +143,14 @@ def _watchdog_run(bus: Bus, rec: _Recorder) -> float:
 
 
 def _force_run(bus: Bus, rec: _Recorder, poses: np.ndarray, limit_n: float) -> tuple[float, float] | None:
-    preview = bench_strokes.press(rec.states[-1].q, poses, LIMITS, TOOL)
+    try:
+        preview = bench_strokes.press(rec.states[-1].q, poses, LIMITS, TOOL)
+    except ValueError:  # the runs before left the arm where no press passes the limits: back home first
+        home = bench_strokes.move_to(rec.states[-1].q, jm.HOME_Q, LIMITS, TOOL)
+        beats = _start(bus, rec, home)
+        rec.end_of(home.trajectory_id, home.duration_s + 30.0)
+        beats.stop()
+        preview = bench_strokes.press(rec.states[-1].q, poses, LIMITS, TOOL)
     t0 = time.time_ns()
     beats = _start(bus, rec, preview)
     end = rec.end_of(preview.trajectory_id, preview.duration_s + 30.0)

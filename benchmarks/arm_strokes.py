@@ -46,6 +46,17 @@ def joint_move(q_from: np.ndarray, joint: int, delta_rad: float, limits: SafetyL
     return preview_of(trajectory, trajectory.comb_poses[:1])
 
 
+def move_to(q_from: np.ndarray, q_to: np.ndarray, limits: SafetyLimits, tool: jm.Tool,
+            comb_speed_m_s: float = 0.05) -> TrajectoryPreview:
+    """Every joint from q_from to q_to at once, rest to rest; ValueError if that breaks a limit."""
+    trajectory = time_trajectory([np.array([q_from, q_to], dtype=np.float64)], tool, limits.joints,
+                                 TimingSettings(comb_speed_m_s=comb_speed_m_s))
+    found = validate(trajectory.times, trajectory.q, tool, limits, np.asarray(q_from, np.float64))
+    if found:
+        raise ValueError(f"the move to {np.round(q_to, 2).tolist()}: {found[0]}")
+    return preview_of(trajectory, trajectory.comb_poses[:1])
+
+
 def press_poses(T_base_head: np.ndarray, head, depth_m: float, above_m: float = 0.06) -> np.ndarray:
     """Comb poses (N, 4, 4), teeth along the inward normal, every 5 mm from `above_m` over the scalp
     to `depth_m` past it, at PRESS_DIRECTION_HEAD of a sim_world Head placed at T_base_head."""
