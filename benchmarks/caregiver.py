@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from training.metrics import mask_score
+
 MIN_RADIUS, MAX_RADIUS = 3, 40
 SPECK_PX = 5  # wrong regions thinner than this are left: no caregiver paints single strands
 MIN_AREA_PX = 100  # nor ones smaller than a small dab
@@ -85,8 +87,7 @@ def next_stroke(mask: np.ndarray, truth: np.ndarray) -> Stroke | None:
 
 
 def iou(mask: np.ndarray, truth: np.ndarray) -> float:
-    union = (mask | truth).sum()
-    return float((mask & truth).sum() / union) if union else 1.0
+    return mask_score(mask, truth).iou
 
 
 def correct(mask: np.ndarray, truth: np.ndarray, max_strokes: int = 10, target_iou: float = 0.95) -> tuple[np.ndarray, list[Stroke]]:

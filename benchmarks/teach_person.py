@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import json
 import os
 import subprocess
@@ -107,7 +108,7 @@ def score(weights: Path, folders: list[Path], seconds: float) -> tuple[float, fl
     iou = mean_score(mask_score(segmenter.frame_probability(rgb)[0] > 0.5, truth) for rgb, truth in frames).iou
     published = mean_score(mask_score(segmenter.segment_image(rgb, depth, K, faces=False).mask, truth)
                            for (rgb, depth, K), (_, truth) in zip(live, frames)).iou
-    n = iter(range(10**9))
+    n = itertools.count()
 
     def one() -> None:
         rgb, depth, K = live[next(n) % len(live)]
@@ -139,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.monotonic()
     subprocess.run([sys.executable, "-m", "tools.cli", "teach", str(args.out / "taught"), "--out", str(new),
                     "--weights", str(args.weights), "--minutes", str(args.minutes), "--epochs", str(args.epochs), "--per-epoch", str(args.per_epoch)],
-                   check=True, env=os.environ | {"OMP_NUM_THREADS": str(os.cpu_count())})
+                   check=True, env=os.environ | {"OMP_NUM_THREADS": str(os.cpu_count())}, stdout=sys.stderr)  # --json: one line out
     minutes = (time.monotonic() - started) / 60
     after, after_mask, after_hz = score(new, others, args.seconds)
     result = {"person": dataclasses.asdict(STYLE) | {"skin_rgb": SKIN.tolist(), "wall_rgb": WALL.tolist()},

@@ -132,7 +132,8 @@ def run(ctx: ServiceContext) -> None:
             last = now
             frame = got.message
             result = segmenter.segment_frame(frame.rgb, frame.stamp_ns, frame.depth, frame.K, frame.depth_scale)
-            recent.add(frame, result.mask, result.probability)
+            probability = np.clip(result.probability * 255 + 0.5, 0, 255).astype(np.uint8)
+            recent.add(frame, result.mask, probability)
             rate.tick(now)
             plane = result.plane
             depth_mm = frame.depth_mm()
@@ -140,7 +141,7 @@ def run(ctx: ServiceContext) -> None:
             out.put(HairMask(
                 frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, mask=result.mask.astype(np.uint8),
                 face=face.astype(np.uint8), face_ok=bool(np.any(depth_mm)),
-                probability=np.clip(result.probability * 255 + 0.5, 0, 255).astype(np.uint8),
+                probability=probability,
                 plane_ok=plane is not None,
                 plane_point=plane.point if plane is not None else np.zeros(3),
                 plane_normal=plane.normal if plane is not None else np.array([0.0, 0.0, -1.0]),

@@ -6,8 +6,9 @@ to the depth (GrabCut, OpenCV's graph cut with colour mixtures), seeded from wha
   rough, wide stroke is trimmed to the hair's outline.
 - Elsewhere the network's probability seeds it: over `sure` (and in the mask) is hair, under
   `unlikely` is not, the rest GrabCut decides from the colours of the sure parts. On the
-  simulator's frames this left the network's own mask as good as it was (mean IoU 0.911 -> 0.914
-  on 15 frames), where seeding from the thresholded mask alone cost 0.02-0.03.
+  simulator's frames this left the network's own mask about as good as it was (mean IoU 0.911 ->
+  0.915 on 15 frames: 5 of the Teach benchmark's held-out person, 10 of the held-out test split;
+  -0.017 to +0.041 frame by frame), where seeding from the thresholded mask alone cost 0.02-0.03.
 - Where the depth says a pixel lies more than `behind_m` behind the hair (the wall, the chair's
   back) it is not hair whatever its colour: dark hair against a dark wall is where colour fails.
 - Only the parts connected to sure hair are kept: a hair-coloured patch of background never

@@ -107,7 +107,8 @@ class Profile:
 
     def add_frame(self, seq: int, rgb: np.ndarray, depth_mm: np.ndarray, K: np.ndarray, network_mask: np.ndarray,
                   probability: np.ndarray) -> str:
-        """Store a captured frame; returns its id (sortable by capture time)."""
+        """Store a captured frame (probability uint8 0..255, as in hair/mask); returns its id (sortable by
+        capture time)."""
         frame_id = f"{time.strftime('%Y%m%d-%H%M%S')}-{seq}"
         out = self.frames_dir / frame_id
         partial = out.with_name(frame_id + ".partial")
@@ -116,7 +117,7 @@ class Profile:
         _write(partial / "rgb.png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
         _write(partial / "depth.png", depth_mm.astype(np.uint16))
         _write(partial / "network.png", network_mask.astype(np.uint8) * 255)
-        _write(partial / "probability.png", np.clip(probability * 255 + 0.5, 0, 255).astype(np.uint8))
+        _write(partial / "probability.png", probability.astype(np.uint8))
         (partial / "camera.json").write_text(json.dumps({"K": np.asarray(K).tolist(), "depth_scale": 0.001}))
         os.replace(partial, out)
         return frame_id

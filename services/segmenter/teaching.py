@@ -3,8 +3,8 @@ the person's profile, the one-click suggestion, training in a child process (`ha
 a crash or a kill of it never touches the weights in use), and keep / restore.
 
 `TeachDesk` is driven by the service's loop: `handle` answers a TeachRequest, `poll` follows the
-training, `state` says where things stand. It loads no weights itself: keep and restore (and a
-profile change) return what the loop should load.
+training, `state` says where things stand. Keep and restore return the profile whose weights the
+loop should load in place of its own; the desk loads weights only for the before/after picture.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,7 +43,7 @@ class Training:
     """One `hairbot teach` child process: its progress lines read in a thread, its log in a file."""
 
     def __init__(self, argv: list[str], log_path: Path, env: dict[str, str]):
-        self.progress, self.result, self.started = 0.0, None, time.monotonic()
+        self.progress, self.result = 0.0, None
         self._log = log_path.open("w")
         self.proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=self._log, text=True, env=env,
                                      start_new_session=True)  # its own group: a cancel kills its workers too
@@ -90,7 +89,7 @@ class TeachDesk:
         self.root, self.shipped, self.settings, self.log, self._frame_of = profiles_dir, shipped, settings, log, frame_of
         self._load = load
         self.training: Training | None = None
-        self.training_profile = ""
+        self.training_profile = self.held_out = ""  # who is being taught, and the frame kept out to check it
         self.status, self.message = "idle", ""
         self.iou_before = self.iou_after = -1.0
 
@@ -167,8 +166,9 @@ class TeachDesk:
         if len(p.corrected()) < 2:
             raise ValueError("correct at least 2 frames first (one is kept out of training to check the result)")
         p.candidate.unlink(missing_ok=True)
+        self.held_out = p.corrected()[-1]  # the newest correction checks the training, and the picture shows it
         argv = [sys.executable, "-m", "tools.cli", "teach", str(p.frames_dir), "--out", str(p.candidate),
-                "--weights", str(self.shipped), "--minutes", f"{self.settings.minutes:g}",
+                "--hold-out", self.held_out, "--weights", str(self.shipped), "--minutes", f"{self.settings.minutes:g}",
                 "--epochs", str(self.settings.epochs), "--progress"]
         env = dict(os.environ)
         if self.settings.threads:
@@ -204,7 +204,7 @@ class TeachDesk:
     def _before_after(self, p: Profile) -> TeachFrame | None:
         """The frame kept out of training, its hair with the weights in use and with the new ones
         (each frame alone, as the segmenter publishes it), scored against its correction."""
-        frame_id = p.corrected()[-1]  # the one `hairbot teach` holds out: the last by name
+        frame_id = self.held_out
         try:
             rgb, depth, K, corrected = p.frame(frame_id)
             after = self._load(p.candidate).segment_image(rgb, depth, K, faces=False).mask
@@ -242,8 +242,8 @@ class TeachDesk:
 
 
 class RecentFrames:
-    """The last second of segmented frames with their masks and probabilities, so the page can
-    capture the one it showed: the frame asked for, or the newest segmented before it (a busy
+    """The last second of segmented frames with their masks and probabilities (uint8, as in
+    hair/mask), so the page can capture the one it showed: the frame asked for, or the newest segmented before it (a busy
     segmenter skips frames; the page shows each frame with the newest mask)."""
 
     def __init__(self, keep: int = 30):

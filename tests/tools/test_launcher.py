@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import signal
+import socket
 import subprocess
+import threading
 import time
 
 import psutil
 
+from common.bus import BusSettings, open_bus
 from services import SERVICES
 from tests.conftest import REPO, hairbot
 
@@ -57,13 +60,9 @@ def test_up_rejects_an_unknown_config_section(up_env):
 
 def test_a_crashed_service_is_started_again_and_shown(up_env):
     """Issue 25: a kill -9 of a service left the system unable to comb until someone restarted it."""
-    from common.bus import BusSettings, open_bus
-
     up = subprocess.Popen(hairbot("up", "--services", "planner,trajectory"), cwd=REPO, env=up_env,
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
-    import threading
-
     threading.Thread(target=lambda: lines.extend(iter(up.stdout.readline, "")), daemon=True).start()
     try:
         deadline = time.monotonic() + 120
@@ -91,8 +90,6 @@ def test_a_crashed_service_is_started_again_and_shown(up_env):
 
 def test_up_refuses_a_port_another_program_listens_on(up_env):
     """Issue 25: with another process on the router's port, the services joined whatever listened there."""
-    import socket
-
     endpoint = up_env["HAIRBOT__BUS__CONNECT"].strip('[]"')
     port = int(endpoint.rsplit(":", 1)[1])
     with socket.socket() as squatter:

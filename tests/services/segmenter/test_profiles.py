@@ -56,7 +56,7 @@ def test_frames_are_kept_with_their_corrections(tmp_path):
     rgb = np.full((6, 8, 3), 90, np.uint8)
     network = np.zeros((6, 8), bool)
     network[1:3] = True
-    fid = p.add_frame(7, rgb, np.full((6, 8), 800, np.uint16), np.eye(3), network, network * 0.9)
+    fid = p.add_frame(7, rgb, np.full((6, 8), 800, np.uint16), np.eye(3), network, (network * 230).astype(np.uint8))
     assert p.frames() == [fid] and p.corrected() == []
     got_rgb, depth, K, mask = p.frame(fid)
     assert (got_rgb == rgb).all() and depth[0, 0] == 800 and (mask == network).all()
