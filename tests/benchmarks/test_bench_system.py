@@ -44,11 +44,20 @@ def test_listener_measures_the_mask_rate_and_its_age(bus_settings):
     assert got["own_ms"] == pytest.approx([5.0] * len(got["own_ms"]))
 
 
-def test_the_machine_speed_probe_times_its_loop():
+def test_the_machine_speed_probe_reports_its_fastest_run_in_ms(monkeypatch):
+    # A fake clock: the wall time of a shared 2-core machine swings 2x (CI failed on a real one).
+    import benchmarks.cli as bench_cli
+
+    ticks = iter([0.0, 0.030, 1.0, 1.012, 2.0, 2.020])
+    monkeypatch.setattr(bench_cli.time, "perf_counter", lambda: next(ticks))
+    assert bench_cli.machine_speed_ms(1000, repeats=3) == pytest.approx(12.0)
+
+
+def test_the_machine_speed_probe_times_a_real_loop():
     from benchmarks.cli import machine_speed_ms
 
-    short, long = machine_speed_ms(200_000, repeats=3), machine_speed_ms(800_000, repeats=3)
-    assert 0 < short < long and 2.0 < long / short < 8.0, (short, long)  # four times the steps, about four times the time
+    short, long = machine_speed_ms(100_000, repeats=5), machine_speed_ms(1_600_000, repeats=5)
+    assert 0 < short < long, (short, long)  # sixteen times the steps: longer however noisy the machine
 
 
 def test_the_page_driver_starts_the_system_from_this_checkout():
