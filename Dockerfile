@@ -18,6 +18,7 @@ COPY training ./training
 COPY config ./config
 RUN pip install --no-cache-dir ".[$GROUP]" && rerun analytics disable
 ENV PYTHONUNBUFFERED=1 \
-    HAIRBOT__BUS__CONNECT='["tcp/zenoh:7447"]' \
+    HAIRBOT__BUS__CONNECT='["tls/zenoh:7447"]' \
+    HAIRBOT__BUS__CERTS_DIR=/certs \
     HAIRBOT__BUS__SHM_POOL_MB=0
 ENTRYPOINT ["hairbot"]

@@ -1,21 +1,42 @@
 # `docker compose up`: the Zenoh router and one container per service, each from its own image that
 # installs only that process's dependency group (Dockerfile, GROUP; the simulated default adds "sim").
-# Services are clients of the router (no multicast in containers). Other apps join at tcp/127.0.0.1:7447.
+# The bus is TLS with mutual authentication and the router's access control, as under `hairbot up`:
+# on the first start the one-shot `certs` container makes the robot's authority and one certificate
+# per role in the `certs` volume (`hairbot certs`); each container joins as its own role. Services are
+# clients of the router (no multicast in containers). Other apps join at tls/127.0.0.1:7447 with the
+# volume's app.pem (`docker compose cp certs:/certs ./certs`; docs/deployment.md).
 # The web page is on http://127.0.0.1:8080 (published on loopback only).
 x-service: &service
   restart: unless-stopped
   depends_on: [zenoh]
   environment:
-    HAIRBOT__BUS__CONNECT: '["tcp/zenoh:7447"]'
+    HAIRBOT__BUS__CONNECT: '["tls/zenoh:7447"]'
+    HAIRBOT__BUS__CERTS_DIR: /certs
     HAIRBOT__BUS__CONNECT_TIMEOUT_S: "60"
   volumes:
     - ./config:/app/config:ro
+    - certs:/certs:ro
 
 services:
+  certs:
+    build: {context: ., args: {GROUP: "certs"}}
+    image: hairbot-certs:latest
+    command: ["certs", "/certs", "--hosts", "zenoh", "--keep"]  # an authority already in the volume stays
+    restart: "no"
+    volumes:
+      - certs:/certs
+
   zenoh:
-    image: eclipse/zenoh:1.10.2
+    image: hairbot-certs:latest  # the router needs only zenoh; its rules come from common/topics.py
+    command: ["run", "router"]
     restart: unless-stopped
-    command: ["--listen", "tcp/0.0.0.0:7447", "--no-multicast-scouting"]
+    depends_on:
+      certs: {condition: service_completed_successfully}
+    environment:
+      HAIRBOT__ROUTER__LISTEN: '["tls/0.0.0.0:7447"]'
+      HAIRBOT__BUS__CERTS_DIR: /certs
+    volumes:
+      - certs:/certs:ro
     ports:
       - "127.0.0.1:7447:7447"
 
@@ -36,6 +57,7 @@ services:
     cpu_shares: 110
     volumes:
       - ./config:/app/config:ro
+      - certs:/certs:ro
       - profiles:/root/.local/share/hairbot/profiles  # each person's taught weights (Teach mode) outlive the container
 
   planner:
@@ -67,4 +89,5 @@ services:
       - "127.0.0.1:8080:8080"
 
 volumes:
+  certs: {}  # the robot's certificate authority and role certificates
   profiles: {}

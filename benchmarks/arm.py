@@ -171,17 +171,19 @@ def _row(measure: str, values: list[float], unit: str = "ms") -> dict:
 
 def bench_command(args: argparse.Namespace) -> dict:
     runs = max(3, round(2 * args.seconds))
+    # The plain bus: the benchmark plays both the trajectory service and the page (two roles).
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    connect = f'bus.connect=["{endpoint}"]'
+    plain = ["--set", 'bus.certs_dir=""']
     cli = [sys.executable, "-m", "tools.cli", "run"]
-    router = subprocess.Popen([*cli, "router", "--set", f'router.listen=["{endpoint}"]'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    router = subprocess.Popen([*cli, "router", *plain, "--set", f'router.listen=["{endpoint}"]'],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     # Force yield off (its default too): the presses measure the force stop itself.
-    arm = subprocess.Popen([*cli, "arm_jaco", "--set", connect, "--set", "sim.motion=0", "--set", "arm_jaco.force_yield=false",
+    arm = subprocess.Popen([*cli, "arm_jaco", *plain, "--set", f'bus.connect=["{endpoint}"]', "--set", "sim.motion=0", "--set", "arm_jaco.force_yield=false",
                             "--set", "safety.skull_keep_out=false", "--set", "safety.face_keep_out=false"],
                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         time.sleep(1.0)
-        with open_bus(BusSettings(connect=[endpoint]), "bench", alive=False) as bus:
+        with open_bus(BusSettings(connect=[endpoint], certs_dir=""), "bench", alive=False) as bus:
             rec = _Recorder(bus)
             rec.wait(lambda: rec.states[-1] if rec.states else None, "arm/state from arm_jaco", 90.0)
             stops = [_stop_run(bus, rec) for _ in range(runs)]

@@ -36,10 +36,12 @@ class SyntheticCamera:
     W, H = 640, 480
     HAIR = (slice(120, 360), slice(200, 440))
 
-    def __init__(self, bus, rate_hz: float = 30.0):
+    def __init__(self, camera_bus, rate_hz: float = 30.0, mask_bus=None):
         from common.messages import HairMask, RgbdFrame
 
-        self._bus, self._period, self._stop = bus, 1.0 / rate_hz, threading.Event()
+        # one bus as each role under access control (camera_kinect's frames, segmenter's masks)
+        self._camera_bus, self._mask_bus = camera_bus, mask_bus or camera_bus
+        self._period, self._stop = 1.0 / rate_hz, threading.Event()
         self._frame_cls, self._mask_cls = RgbdFrame, HairMask
         self.rgb = cv2.GaussianBlur(np.random.default_rng(1).integers(40, 220, (self.H, self.W, 3), dtype=np.uint8), (3, 3), 0)
         self.mask = np.zeros((self.H, self.W), np.uint8)
@@ -56,7 +58,7 @@ class SyntheticCamera:
         self._thread.join(2)
 
     def _run(self) -> None:
-        cam, seg = self._bus.publisher("camera/rgbd"), self._bus.publisher("hair/mask")
+        cam, seg = self._camera_bus.publisher("camera/rgbd"), self._mask_bus.publisher("hair/mask")
         depth = np.zeros((self.H, self.W), np.uint16)
         due = time.monotonic()
         while not self._stop.wait(max(0.0, due - time.monotonic())):
@@ -85,8 +87,10 @@ class SystemUnderTest:
     def __init__(self, log_dir: Path, settings_file: Path, extra_sets: tuple[str, ...] = (), start_timeout_s: float = 150.0,
                  services: str = ""):
         self.port, self.router_port = free_port(), free_port()
-        endpoint = f'["tcp/127.0.0.1:{self.router_port}"]'
-        self.env = dict(os.environ, HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint, PYTHONUNBUFFERED="1")
+        self.certs = log_dir.parent / f"{log_dir.name}-certs"  # empty: `hairbot up` makes them, as on a machine's first start
+        endpoint = f'["{self.endpoint}"]'
+        self.env = dict(os.environ, HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint,
+                        HAIRBOT__BUS__CERTS_DIR=str(self.certs), PYTHONUNBUFFERED="1")
         self.argv = [sys.executable, "-m", "tools.cli", "up", "--log-dir", str(log_dir), "--start-timeout", str(start_timeout_s),
                      "--set", f"ui_bridge.port={self.port}", "--set", f"ui_bridge.settings_file={settings_file}",
                      *[a for s in extra_sets for a in ("--set", s)], *(["--services", services] if services else [])]
@@ -100,7 +104,14 @@ class SystemUnderTest:
 
     @property
     def endpoint(self) -> str:
-        return f"tcp/127.0.0.1:{self.router_port}"
+        return f"tls/127.0.0.1:{self.router_port}"
+
+    def bus_settings(self, identity: str = ""):
+        """A bus of this system for the test or benchmark itself; `identity`: the role whose messages
+        it sends (the router's access control drops the rest), else the terminal client's."""
+        from common.bus import BusSettings
+
+        return BusSettings(connect=[self.endpoint], certs_dir=str(self.certs), identity=identity)
 
     def __enter__(self) -> Self:
         self.proc = subprocess.Popen(self.argv, cwd=REPO, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -162,7 +173,7 @@ def head_tracking_sets(folder: Path) -> tuple[str, ...]:
     was set up for), a head reference taken there on a first run of the camera and the segmenter
     (the person where the arm was set up for, as `hairbot head-reference` takes it), and
     `safety.follow_head` on."""
-    from common.bus import BusSettings, open_bus
+    from common.bus import open_bus
     from common.jaco.safety_settings import SafetySettings
     from tools.head_reference import take_reference
 
@@ -170,7 +181,7 @@ def head_tracking_sets(folder: Path) -> tuple[str, ...]:
     path = folder / "head_reference.npz"
     with SystemUnderTest(folder / "reference-logs", folder / "reference-ui.json", extra_sets=mounted,
                          services="camera_kinect,segmenter") as sut, \
-            open_bus(BusSettings(connect=[sut.endpoint]), "head_tracking_sets", alive=False) as bus:
+            open_bus(sut.bus_settings(), "head_tracking_sets", alive=False) as bus:
         reference, _, _ = take_reference(bus, SafetySettings().head_centre, 60.0)
     reference.save(path)
     return (*mounted, f"segmenter.head_reference={path}", "safety.follow_head=true")

@@ -42,13 +42,13 @@ def _first_mask(bus, timeout_s: float = 60.0) -> np.ndarray:
     raise RuntimeError(f"no hair/mask with hair within {timeout_s:.0f} s")
 
 
-def run_strokes(endpoint: str, runs: int, method: str = "image") -> list[dict]:
+def run_strokes(settings: BusSettings, runs: int, method: str = "image") -> list[dict]:
     """Each stroke's outcome, reason, peak force (N) and largest yield (m) on a running system."""
     from benchmarks.page_driver import hair_points
     from tools.stroke_client import run_stroke
 
     states: collections.deque = collections.deque(maxlen=100_000)
-    with open_bus(BusSettings(connect=[endpoint]), "bench_strokes", alive=False) as bus:
+    with open_bus(settings, "bench_strokes", alive=False) as bus:
         bus.subscribe_raw(bus.key("arm/state"), lambda sample: states.append(ArmState.decode(sample.payload.to_bytes())))
         points = hair_points(_first_mask(bus), margin_px=MARGIN_PX)[:runs]
         results = []
@@ -82,7 +82,7 @@ def bench_command(args: argparse.Namespace) -> dict:
             sets = (*head_tracking_sets(Path(tmp)), *sets)
         with SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
             time.sleep(WARMUP_S)
-            results = run_strokes(sut.endpoint, runs)
+            results = run_strokes(sut.bus_settings(), runs)
     rows = [{"start": f"{r['start'][0]},{r['start'][1]}", "outcome": r["outcome"], "peak_force_n": r["peak_force_n"],
              "after_trip_n": "" if r["peak_after_trip_n"] is None else r["peak_after_trip_n"],
              "max_yield_mm": round(1000 * r["max_yield_m"], 1), "reason": r["reason"][:90]} for r in results]

@@ -32,7 +32,7 @@ from common.topics import TOPICS, QoS
 WARMUP_S = 10.0  # the segmenter's first inferences and the camera's first frames are slow
 
 
-def listen(endpoint: str, seconds: float) -> dict:
+def listen(settings: BusSettings, seconds: float) -> dict:
     """Per-stream counts and hair/mask latencies over `seconds` on a running system."""
     counts: collections.Counter = collections.Counter()
     heads = {"count": 0, "ok": 0}
@@ -41,7 +41,7 @@ def listen(endpoint: str, seconds: float) -> dict:
     own_ms: list[float] = []
     lock = threading.Lock()
     streams = [name for name, t in TOPICS.items() if t.qos is QoS.STREAM]
-    with open_bus(BusSettings(connect=[endpoint]), "bench_system", alive=False) as bus:
+    with open_bus(settings, "bench_system", alive=False) as bus:
 
         def on_sample(sample, name: str) -> None:
             arrived = time.time_ns()
@@ -82,7 +82,7 @@ def bench_command(args: argparse.Namespace) -> dict:
             sets += head_tracking_sets(Path(tmp))
         with SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", extra_sets=sets) as sut:
             time.sleep(WARMUP_S)
-            got = listen(sut.endpoint, seconds)
+            got = listen(sut.bus_settings(), seconds)
     load = os.getloadavg()
     rows = [{"measure": f"{name} rate (Hz)", "value": hz} for name, hz in got["rates_hz"].items() if hz > 0]
     rows += [{"measure": "hair/mask: camera frame to mask here", **percentiles_ms(got["latency_ms"])},

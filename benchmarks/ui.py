@@ -50,16 +50,16 @@ class _BusTap:
     their own, closed by `close_streams` before the clicks: decoding 30 frames a second here would
     take a share of the cores that the services under test then lack."""
 
-    def __init__(self, endpoint: str):
-        self.endpoint, self.frames, self.frame, self.mask = endpoint, 0, None, None
+    def __init__(self, settings: BusSettings):
+        self.settings, self.frames, self.frame, self.mask = settings, 0, None, None
         self.stamps: dict[str, dict[str, tuple[int, str, bool]]] = {"path/request": {}, "path/candidate": {}, "arm/trajectory": {}}
         self.compute_ms: dict[str, float] = {}
         self._stop, self._stop_streams = threading.Event(), threading.Event()
         self._streams_cm = None
 
     def __enter__(self) -> Self:
-        settings = BusSettings(connect=[self.endpoint])
-        self._cm, self._streams_cm = open_bus(settings, "bench_ui", alive=False), open_bus(settings, "bench_ui_streams", alive=False)
+        self._cm = open_bus(self.settings, "bench_ui", alive=False)
+        self._streams_cm = open_bus(self.settings, "bench_ui_streams", alive=False)
         commands, streams = self._cm.__enter__().inbox(*self.stamps), self._streams_cm.__enter__().inbox("camera/rgbd", "hair/mask")
 
         def watch_streams() -> None:
@@ -196,7 +196,8 @@ def _bridge_alone_fps(seconds: float) -> tuple[int, float]:
 
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-ui-") as tmp, \
             SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json", services="ui_bridge") as sut, \
-            open_bus(BusSettings(connect=[sut.endpoint]), "bench_ui", alive=False) as bus, SyntheticCamera(bus, 30.0), \
+            open_bus(sut.bus_settings("camera_kinect"), "bench_ui", alive=False) as camera, \
+            open_bus(sut.bus_settings("segmenter"), "bench_ui_masks", alive=False) as masks, SyntheticCamera(camera, 30.0, masks), \
             sync_playwright() as p:
         browser = launch_chromium(p)
         page = browser.new_page(viewport={"width": 1280, "height": 900})
@@ -218,7 +219,7 @@ def bench_command(args: argparse.Namespace) -> dict:
         raise SystemExit(f"hairbot bench ui: --clicks must be at least 3, got {clicks}")
     speed_ms = machine_speed_ms()  # before anything of hairbot runs
     with tempfile.TemporaryDirectory(prefix="hairbot-bench-ui-") as tmp, \
-            SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json") as sut, _BusTap(sut.endpoint) as tap:
+            SystemUnderTest(Path(tmp) / "logs", Path(tmp) / "ui.json") as sut, _BusTap(sut.bus_settings()) as tap:
         deadline = time.monotonic() + 60
         while tap.mask is None or tap.frame is None:
             if time.monotonic() > deadline:

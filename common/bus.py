@@ -21,13 +21,14 @@ from typing import Callable, Iterator
 import zenoh
 
 from common import keys
-from common.errors import ConfigError, MessageError
+from common.errors import ConfigError, HairbotError, MessageError
 from common.topics import QoS, Topic, topic
 from common.wire import Message, spec
 
 log = logging.getLogger("hairbot.bus")
 
 _PRIORITY = {QoS.STREAM: zenoh.Priority.DATA, QoS.COMMAND: zenoh.Priority.INTERACTIVE_HIGH, QoS.STOP: zenoh.Priority.REAL_TIME}
+DEFAULT_CERTS_DIR = "~/.local/state/hairbot/certs"  # this machine's own authority, made by `hairbot up`
 COMMAND_QUEUE = 1024  # commands are small and rare; a backlog this long means a stuck consumer
 
 
@@ -36,15 +37,16 @@ class BusSettings:
     """[bus]: how this process joins the Zenoh network."""
 
     mode: str = spec("client", choices=("client", "peer"), doc="client of a router (the default topology), or peer")
-    connect: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="router endpoints")
+    connect: list[str] = spec(lambda: ["tls/127.0.0.1:7447"], doc="router endpoints")
     listen: list[str] = spec(list, doc="endpoints to listen on (peer mode)")
     prefix: str = spec("", max_len=200, doc="namespace for every key, one per robot, e.g. lab/jaco1")
     shm_pool_mb: int = spec(64, lo=0, hi=4096, doc="shared-memory pool for local RGB-D frames (~40 of them); 0 disables SHM")
     compress_images: bool = spec(False, doc="JPEG/PNG frames and masks, for links between machines")
     connect_timeout_s: float = spec(10.0, lo=0, hi=600, doc="how long to wait for the router at start")
     zenoh_config: str = spec("", doc="optional Zenoh JSON5 file applied before these settings")
-    certs_dir: str = spec("", doc="a folder from `hairbot certs`: join over TLS (tls/ endpoints) with mutual authentication, "
-                          "as `identity`, under the router's access control; empty: plain TCP, no authentication")
+    certs_dir: str = spec(DEFAULT_CERTS_DIR, doc="a folder from `hairbot certs` (`hairbot up` makes the default one on its "
+                          "first start): join over TLS (tls/ endpoints) with mutual authentication, as `identity`, under "
+                          "the router's access control; empty: plain TCP (tcp/ endpoints), no authentication")
     identity: str = spec("", max_len=64, doc="the certificate this process presents (certs_dir/NAME.pem); default: its role "
                          "(the service's name, `replay`, or `client` for hairbot's terminal commands)")
 
@@ -56,7 +58,7 @@ class BusSettings:
 class RouterSettings:
     """[router]: the Zenoh router `hairbot up` starts on this machine."""
 
-    listen: list[str] = spec(lambda: ["tcp/127.0.0.1:7447"], doc="where the router listens; other apps connect here")
+    listen: list[str] = spec(lambda: ["tls/127.0.0.1:7447"], doc="where the router listens; other apps connect here")
 
 
 def identity_of(process: str) -> str:
@@ -74,8 +76,9 @@ def tls_config(settings: BusSettings, identity: str, serving: bool) -> dict:
     cert, key_file, ca = folder / f"{identity}.pem", folder / f"{identity}-key.pem", folder / "ca.pem"
     for path in (ca, cert, key_file):
         if not path.is_file():
+            first = " (or start `hairbot up` once: it makes this default folder)" if settings.certs_dir == DEFAULT_CERTS_DIR else ""
             raise ConfigError(f"[bus] certs_dir {settings.certs_dir!r} has no {path.name}: make the certificates with "
-                              f"`hairbot certs {settings.certs_dir}` (identity {identity!r})")
+                              f"`hairbot certs {settings.certs_dir}`{first} (identity {identity!r})")
     side = "listen" if serving else "connect"
     return {"root_ca_certificate": str(ca), f"{side}_certificate": str(cert), f"{side}_private_key": str(key_file),
             "enable_mtls": True}
@@ -102,12 +105,17 @@ def zenoh_config(settings: BusSettings, *, mode: str | None = None, listen: list
     }
     if settings.shm_pool_mb > 0:
         values["transport/shared_memory/transport_optimization/pool_size"] = settings.shm_pool_mb * 1024 * 1024
+    endpoints = [*values["connect/endpoints"], *values["listen/endpoints"]]
     if settings.certs_dir:
-        plain = [e for e in [*values["connect/endpoints"], *values["listen/endpoints"]] if not e.startswith("tls/")]
+        plain = [e for e in endpoints if not e.startswith("tls/")]
         if plain:
-            raise ConfigError(f"[bus] certs_dir is set, so every endpoint must be tls/HOST:PORT; not {', '.join(plain)}")
+            raise ConfigError(f"[bus] certs_dir is set, so every endpoint must be tls/HOST:PORT; not {', '.join(plain)} "
+                              '(for the plain, unauthenticated bus also set certs_dir = "")')
         serving = values["mode"] == "router"
         values["transport/link/tls"] = tls_config(settings, settings.identity or ("router" if serving else identity), serving)
+    elif secure := [e for e in endpoints if e.startswith("tls/")]:
+        raise ConfigError(f"{', '.join(secure)} needs the certificates of [bus] certs_dir (empty here); for the plain, "
+                          "unauthenticated bus use tcp/ endpoints in [bus] connect and [router] listen")
     if access_control is not None:
         values["access_control"] = access_control
     for path, value in values.items():
@@ -249,6 +257,8 @@ class Bus:
         self.bad_log = RateLimitedLog(logging.getLogger(f"hairbot.{service}"))
         self.observers: list[Callable[[str, Message], None]] = []
         self._keep: list[object] = []  # declared entities live as long as the bus
+        self._routers: set[str] = set()
+        self.router_lost_at: float | None = None  # monotonic time this client lost its last router; None while joined
 
     def key(self, name: str) -> str:
         return keys.key(name, self.settings.prefix)
@@ -286,6 +296,29 @@ class Bus:
         self._keep.append(self.session.liveliness().declare_subscriber(
             keys.liveliness_pattern(self.settings.prefix), callback, history=True))
 
+    def watch_router(self) -> None:
+        """Say at once when this client loses its router, and when it is back. A router that stops
+        closes its links and Zenoh reports it within milliseconds; a cut cable only after the
+        link's lease (about 10 s): the arm's own watchdog covers that case."""
+        def on_transport(event) -> None:
+            if str(event.transport.whatami) != str(zenoh.WhatAmI.ROUTER):
+                return
+            zid = str(event.transport.zid)
+            if event.kind == zenoh.SampleKind.PUT:
+                if self.router_lost_at is not None:
+                    log.warning("%s: joined the router again after %.1f s", self.service, time.monotonic() - self.router_lost_at)
+                self._routers.add(zid)
+                self.router_lost_at = None
+                return
+            self._routers.discard(zid)
+            if not self._routers and self.router_lost_at is None:
+                self.router_lost_at = time.monotonic()
+                log.warning("%s: lost the router (%s): nothing is sent or received until it is back; Zenoh keeps "
+                            "trying to join it. Is it running (`hairbot up` shows it in its table)?",
+                            self.service, ", ".join(self.settings.connect))
+
+        self._keep.append(self.session.info.declare_transport_events_listener(on_transport, history=True))
+
     def publisher(self, name: str) -> Publisher:
         return Publisher(self, topic(name))
 
@@ -305,12 +338,30 @@ class Bus:
         query.drop()
 
     def request(self, name: str, message: Message, reply_type: type[Message], timeout: float = 5.0) -> Message:
-        """Send `message` as a query on topic `name` and decode the first reply as `reply_type`."""
-        for reply in self.session.get(self.key(name), payload=message.encode(), timeout=timeout):
+        """Send `message` as a query on topic `name` and decode the first reply as `reply_type`; a
+        lost router ends the wait at once."""
+        replies: collections.deque = collections.deque()
+        finished = threading.Event()
+
+        def on_reply(reply) -> None:
+            replies.append(reply)
+            finished.set()
+
+        began = time.monotonic()
+        self.session.get(self.key(name), zenoh.handlers.Callback(on_reply, finished.set), payload=message.encode(),
+                         timeout=timeout)
+        while not finished.wait(0.1) and self.router_lost_at is None:
+            pass
+        if not replies and self.settings.mode == "client" and not list(self.session.info.routers_zid()):
+            raise HairbotError(f"no answer on {name}: this process lost the router; is it running (`hairbot up` "
+                               "shows it in its table)?")
+        if replies:
+            reply = replies[0]
             if reply.ok is not None:
                 return reply_type.decode(reply.ok.payload.to_bytes())
             raise MessageError(f"{name}: the service answered with an error: {reply.err.payload.to_string()}")
-        raise TimeoutError(f"no answer on {name} within {timeout:.1f} s: is the service running (`hairbot status`)?")
+        raise TimeoutError(f"no answer on {name} (after {time.monotonic() - began:.1f} s of at most {timeout:.0f} s): "
+                           "is the service running (`hairbot status`)?")
 
     def declare_alive(self) -> None:
         self._keep.append(self.session.liveliness().declare_token(keys.liveliness_key(self.service, self.settings.prefix)))
@@ -338,6 +389,8 @@ def open_bus(settings: BusSettings, service: str, *, alive: bool = True) -> Iter
         ) from None
     bus = Bus(session, settings, service)
     try:
+        if settings.mode == "client":
+            bus.watch_router()
         if alive:
             bus.declare_alive()
         yield bus

@@ -5,13 +5,9 @@ import time
 
 import msgpack
 import zenoh
+from join_bus import bus_config
 
-conf = zenoh.Config()
-conf.insert_json5("mode", '"client"')
-conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
-conf.insert_json5("scouting/multicast/enabled", "false")
-
-with zenoh.open(conf) as session:
+with zenoh.open(bus_config()) as session:
     reason = " ".join(sys.argv[1:]) or "stop from examples/emergency_stop.py"
     payload = msgpack.packb({"v": 1, "stamp_ns": time.time_ns(), "seq": 0, "reason": reason, "source": "example"})
     session.put("arm/stop", payload, priority=zenoh.Priority.REAL_TIME, congestion_control=zenoh.CongestionControl.BLOCK)

@@ -2,10 +2,7 @@
 import msgpack
 import numpy as np
 import zenoh
-
-conf = zenoh.Config()
-conf.insert_json5("mode", '"client"')
-conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
+from join_bus import bus_config
 
 
 def on_mask(sample):
@@ -16,6 +13,6 @@ def on_mask(sample):
           f"plane normal {np.frombuffer(m['plane_normal']['data']).round(2)}")
 
 
-with zenoh.open(conf) as session:
+with zenoh.open(bus_config()) as session:
     session.declare_subscriber("hair/mask", on_mask)
     input("watching hair/mask; Enter stops\n")

@@ -1,6 +1,6 @@
 """`hairbot certs DIR`: a small certificate authority for one robot's bus, and one certificate per role.
 
-    hairbot certs DIR [--hosts NAME,...] [--days 825] [--force]
+    hairbot certs DIR [--hosts NAME,...] [--days 825] [--force | --keep]
 
 DIR receives ca.pem (the authority every process trusts) and ca-key.pem (keep it off the robot's
 machines once the certificates are made), router.pem / router-key.pem (valid for localhost,
@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from common.access_control import ROLES, ROUTER
+from common.errors import ConfigError
 
 LOCAL_NAMES = ("localhost", "127.0.0.1", "::1")
 
@@ -33,6 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--hosts", default="", help="comma-separated names or addresses the router is reached by, besides this machine's loopback")
     p.add_argument("--days", type=int, default=825, help="how long the role certificates are valid (the authority: 10 years)")
     p.add_argument("--force", action="store_true", help="replace certificates already in the folder")
+    p.add_argument("--keep", action="store_true", help="a folder that already holds an authority is left as it is, "
+                   "and that is no error (a container's first start makes them, later starts keep them)")
     p.set_defaults(func=run)
 
 
@@ -90,7 +93,24 @@ def make_certificates(folder: Path, hosts: list[str], days: int = 825) -> list[P
     return written
 
 
+def ensure_certificates(folder: Path, hosts: list[str]) -> bool:
+    """Make the folder's certificates unless it already holds an authority; whether it made them.
+    `hairbot up` calls it, so one machine's bus is authenticated with nothing to set up."""
+    if (folder / "ca.pem").exists():
+        return False
+    try:
+        import cryptography  # noqa: F401
+    except ImportError:
+        raise ConfigError(f'[bus] certs_dir {str(folder)!r} is empty and making its certificates needs the cryptography '
+                          'package: pip install -e ".[certs]" (or set [bus] certs_dir to a folder from `hairbot certs`)') from None
+    make_certificates(folder, hosts)
+    return True
+
+
 def run(args: argparse.Namespace) -> int:
+    if (args.folder / "ca.pem").exists() and args.keep and not args.force:
+        print(f"hairbot certs: {args.folder} already holds certificates; kept")
+        return 0
     if (args.folder / "ca.pem").exists() and not args.force:
         print(f"hairbot certs: {args.folder} already holds certificates; --force replaces them all "
               "(every machine then needs the new ones)", file=sys.stderr)

@@ -28,15 +28,23 @@ it is the public API other assistive apps program against.
 
 ## Joining
 
-Every process is a Zenoh client of one router (`hairbot up` starts it on `tcp/127.0.0.1:7447`;
-in docker-compose it is the `eclipse/zenoh` container), multicast scouting off. Another app on
-the same machine connects to that endpoint and sees every key:
+Every process is a Zenoh client of one router (`hairbot up` starts it on `tls/127.0.0.1:7447`;
+in docker-compose it is the `zenoh` container), multicast scouting off. The bus is TLS with mutual
+authentication: a program joins with a certificate of the robot's own authority, which `hairbot up`
+makes on its first start in `~/.local/state/hairbot/certs` (`hairbot certs` for other machines,
+[deployment.md](deployment.md)). Other programs use the `app` certificate: they may subscribe to
+every key and send `arm/stop`; the router drops anything else they send.
+[examples/join_bus.py](../examples/join_bus.py) is the whole of it:
 
 ```python
-import zenoh, msgpack
+import json, os, zenoh, msgpack
+certs = os.path.expanduser("~/.local/state/hairbot/certs")
 conf = zenoh.Config()
 conf.insert_json5("mode", '"client"')
-conf.insert_json5("connect/endpoints", '["tcp/127.0.0.1:7447"]')
+conf.insert_json5("connect/endpoints", '["tls/127.0.0.1:7447"]')
+conf.insert_json5("transport/link/tls", json.dumps({
+    "root_ca_certificate": f"{certs}/ca.pem", "connect_certificate": f"{certs}/app.pem",
+    "connect_private_key": f"{certs}/app-key.pem", "enable_mtls": True}))
 with zenoh.open(conf) as session:
     sub = session.declare_subscriber("hair/mask", lambda s: print(msgpack.unpackb(s.payload.to_bytes())["frame_seq"]))
     input("press Enter to stop")

@@ -27,6 +27,7 @@ from common.messages import ServiceStats
 from common.runtime import serve
 from common.topics import TOPICS
 from services import SERVICES, main_module
+from tools.certs import ensure_certificates
 from tools.dependency_groups import check_service, install_command, install_missing
 
 STOP_TIMEOUT_S = 4.0  # SIGTERM, then SIGKILL: everything is down within 5 s of Ctrl-C
@@ -278,6 +279,11 @@ def _up(args: argparse.Namespace) -> int:
                 raise HairbotError(f"rerun did not start on port {args.rerun_port} (is another viewer running?):\n{viewer.tail()}")
             env.update(HAIRBOT__RERUN__MODE="connect", HAIRBOT__RERUN__URL=f"rerun+http://127.0.0.1:{args.rerun_port}/proxy",
                        HAIRBOT__RERUN__RECORDING_ID=str(uuid.uuid4()))
+        if bus_settings.certs_dir:
+            folder = Path(bus_settings.certs_dir).expanduser()
+            if ensure_certificates(folder, [socket.gethostname()] if host in ("0.0.0.0", "::") else [host]):
+                print(f"made this machine's bus certificates in {folder} (first start); other programs join with its "
+                      "app.pem (docs/bus.md)")
         if _listening(host, port):  # services would join whatever listens there: never start beside it
             raise HairbotError(f"another program already listens on {host}:{port} (another `hairbot up`, or a Zenoh router?): "
                                "stop it, or give this system another port with --set router.listen and --set bus.connect")

@@ -96,7 +96,9 @@ def run_stroke(bus: Bus, args: argparse.Namespace, report: dict) -> int:
     _say(args, f"path {path.path_id} ({path.method}, {len(path.points)} points): ({path.points[0][0]:.0f}, "
                f"{path.points[0][1]:.0f}) -> ({path.points[-1][0]:.0f}, {path.points[-1][1]:.0f}) in "
                f"{path.compute_ms:.1f} ms; ended: {path.stop_reason or '-'}")
-    preview = _wait_preview(inbox, path.path_id, args.timeout)
+    preview = _wait_preview(bus, inbox, path.path_id, args.timeout)
+    if bus.router_lost_at is not None:
+        return _outcome(args, report, "no_router", _LOST)
     if preview is None:
         return _outcome(args, report, "no_trajectory", f"no preview for path {path.path_id} within {args.timeout:.0f} s: is the trajectory service running?")
     report["trajectory"] = {"trajectory_id": preview.trajectory_id, "ok": preview.ok, "reason": preview.reason,
@@ -114,10 +116,13 @@ def run_stroke(bus: Bus, args: argparse.Namespace, report: dict) -> int:
     return _execute(bus, inbox, preview, args, report)
 
 
-def _wait_preview(inbox, path_id: str, timeout_s: float) -> TrajectoryPreview | None:
+_LOST = "lost the router: is it running (`hairbot up` shows it in its table)?"
+
+
+def _wait_preview(bus: Bus, inbox, path_id: str, timeout_s: float) -> TrajectoryPreview | None:
     deadline = time.monotonic() + timeout_s
-    while (left := deadline - time.monotonic()) > 0:
-        got = inbox.get(timeout=left)
+    while (left := deadline - time.monotonic()) > 0 and bus.router_lost_at is None:
+        got = inbox.get(timeout=min(left, 0.25))
         if got is not None and got.topic == "arm/trajectory" and got.message.path_id == path_id:
             return got.message
     return None
@@ -140,14 +145,17 @@ def _execute(bus: Bus, inbox, preview: TrajectoryPreview, args: argparse.Namespa
         bus.publisher("arm/decision").put(Decision(trajectory_id=preview.trajectory_id, content_hash=preview.content_hash,
                                                    accept=True, source=SOURCE))
         _say(args, "accepted; waiting for the arm (Ctrl-C stops it)")
-        event = _wait_end(inbox, preview.trajectory_id, started + preview.duration_s + STOP_GRACE_S, args)
+        event = _wait_end(bus, inbox, preview.trajectory_id, started + preview.duration_s + STOP_GRACE_S, args)
+        if bus.router_lost_at is not None:
+            return _outcome(args, report, "no_router", f"{_LOST} The arm stops by itself when the heartbeats stop "
+                            "reaching it; check it before the next stroke.", started)
         if event is None:
             _stop(bus, "hairbot stroke saw no end of the trajectory in time")
             return _outcome(args, report, "timeout", "no done or stopped event in time: stop sent", started)
         return _outcome(args, report, event.event, event.reason, started, code=0 if event.event == "done" else 1)
     except KeyboardInterrupt:
         _stop(bus, "Ctrl-C in hairbot stroke")
-        event = _wait_end(inbox, preview.trajectory_id, time.monotonic() + 5.0, args)
+        event = _wait_end(bus, inbox, preview.trajectory_id, time.monotonic() + 5.0, args)
         _outcome(args, report, "interrupted", event.reason if event else "stop sent; no answer from the arm", started)
         return 130
     finally:
@@ -155,9 +163,9 @@ def _execute(bus: Bus, inbox, preview: TrajectoryPreview, args: argparse.Namespa
         beating.join(1.0)
 
 
-def _wait_end(inbox, trajectory_id: str, deadline: float, args: argparse.Namespace) -> ArmEvent | None:
-    while (left := deadline - time.monotonic()) > 0:
-        got = inbox.get(timeout=min(left, 0.5))
+def _wait_end(bus: Bus, inbox, trajectory_id: str, deadline: float, args: argparse.Namespace) -> ArmEvent | None:
+    while (left := deadline - time.monotonic()) > 0 and bus.router_lost_at is None:
+        got = inbox.get(timeout=min(left, 0.25))
         if got is None or got.topic != "arm/event" or got.message.trajectory_id != trajectory_id:
             continue
         if got.message.event == "started":

@@ -128,6 +128,9 @@ class ArmDriver:
         self._run: _Run | None = None
         self._queue, self._queued = np.empty((0, jm.N_JOINTS)), 0  # stop targets and how many were played
         self._give_way: GiveWay | None = None  # giving way out of the hair, while stopping
+        # A stop brakes as hard as the arm itself may (jm.arm_capability: 3x the planned accelerations,
+        # as giving way does): from the comb speed within 0.06 s, not the 0.17 s of planned motion.
+        self._stop_deceleration = jm.arm_capability(settings.joints).acceleration
         self._ending: tuple[str, str] | None = None  # the run ends with this event after this cycle's command
         self._events: list[ArmEvent] = []
         self._stroke: SimStroke | None = None
@@ -362,7 +365,7 @@ class ArmDriver:
         self._q_cmd, self._v_cmd = np.array(q, dtype=np.float64), v
 
     def _begin_stop(self, reason: str) -> None:
-        self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
+        self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self._stop_deceleration, self.dt), 0
         self._give_way = None
         self.status, self.stop_reason = "stopping", reason
         self.watchdog.disarm()
@@ -384,7 +387,7 @@ class ArmDriver:
         self._run.gave_way_in_vain = bool(give_way.problem)
         self.stop_reason += f"; gave way {give_way.moved_m(self._q_cmd) * 100:.1f} cm" + (
             f" ({give_way.problem})" if give_way.problem else "")
-        self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self.settings.joints.acceleration, self.dt), 0
+        self._queue, self._queued = stop_ramp(self._q_cmd, self._v_cmd, self._stop_deceleration, self.dt), 0
 
     def _finish(self, event: str, reason: str) -> None:
         run, self._run, self._ending = self._run, None, None

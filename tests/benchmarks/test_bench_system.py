@@ -16,7 +16,6 @@ AGE_MS = 40.0  # how old the frame is when its mask is published
 
 
 def test_listener_measures_the_mask_rate_and_its_age(bus_settings):
-    endpoint = bus_settings.connect[0]
     mask = samples()["hair/mask"]
     stop = threading.Event()
     with open_bus(bus_settings, "test", alive=False) as bus:
@@ -32,7 +31,7 @@ def test_listener_measures_the_mask_rate_and_its_age(bus_settings):
         thread = threading.Thread(target=publish, daemon=True)
         thread.start()
         try:
-            got = listen(endpoint, 3.0)
+            got = listen(bus_settings, 3.0)
         finally:
             stop.set()
             thread.join(2)

@@ -11,7 +11,7 @@ from common.messages import PathCandidate
 
 stop = threading.Event()
 signal.signal(signal.SIGTERM, lambda *_: stop.set())
-with open_bus(BusSettings(connect=[sys.argv[1]]), "echo") as bus:
+with open_bus(BusSettings(connect=[sys.argv[1]], certs_dir=""), "echo") as bus:
     inbox = bus.inbox("path/request")
     out = bus.publisher("path/candidate")
     while not stop.is_set():

@@ -93,7 +93,7 @@ def test_only_the_right_roles_publish_and_strangers_cannot_join(secure_router):
             with open_bus(_settings(endpoint, rogue, "trajectory"), "trajectory", alive=False):
                 pass  # another authority's certificate: refused at the handshake
         with pytest.raises(ConfigError, match="cannot join the bus"):
-            with open_bus(BusSettings(connect=[endpoint.replace("tls/", "tcp/")], connect_timeout_s=3.0), "plain", alive=False):
+            with open_bus(BusSettings(connect=[endpoint.replace("tls/", "tcp/")], certs_dir="", connect_timeout_s=3.0), "plain", alive=False):
                 pass
 
 
@@ -114,4 +114,7 @@ def test_a_missing_certificate_and_a_plain_endpoint_are_clear_errors(tmp_path):
             pass
     with pytest.raises(ConfigError, match="tls/HOST:PORT"):
         with open_bus(BusSettings(connect=["tcp/127.0.0.1:1"], certs_dir=str(tmp_path)), "planner", alive=False):
+            pass
+    with pytest.raises(ConfigError, match="needs the certificates of"):  # TLS, but the certificates left out
+        with open_bus(BusSettings(connect=["tls/127.0.0.1:1"], certs_dir=""), "planner", alive=False):
             pass

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -15,7 +16,7 @@ from common.bus import open_bus
 from common.messages import PathRequest, ServiceStats
 from common.runtime import inputs_of
 from services import SERVICES
-from tests.conftest import REPO, hairbot
+from tests.conftest import REPO, hairbot, settings_of
 
 from .samples import samples
 
@@ -111,22 +112,24 @@ def test_sigterm_stops_a_service_within_2_s(router_env, bus_settings):
         _wait(lambda: "planner" not in bus.alive_services(), 3, "the token to go away")
 
 
-def test_missing_router_gives_a_clear_error(tmp_path):
-    env = dict(os.environ, HAIRBOT__BUS__CONNECT='["tcp/127.0.0.1:9"]', HAIRBOT__BUS__CONNECT_TIMEOUT_S="0")
+def test_missing_router_gives_a_clear_error(certs_dir):
+    env = dict(os.environ, HAIRBOT__BUS__CONNECT='["tls/127.0.0.1:9"]', HAIRBOT__BUS__CERTS_DIR=str(certs_dir),
+               HAIRBOT__BUS__CONNECT_TIMEOUT_S="0")
     out = subprocess.run(hairbot("run", "planner"), cwd=REPO, env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 1
-    assert "cannot join the bus at tcp/127.0.0.1:9" in out.stderr and "hairbot up" in out.stderr
+    assert "cannot join the bus at tls/127.0.0.1:9" in out.stderr and "hairbot up" in out.stderr
 
 
-def test_outside_program_stop_decodes_as_a_valid_stop(router_env, bus_settings, tmp_path):
-    """examples/emergency_stop.py uses only zenoh + msgpack and the documented schema."""
-    src = (REPO / "examples/emergency_stop.py").read_text().replace("tcp/127.0.0.1:7447", bus_settings.connect[0])
-    script = tmp_path / "stop.py"
-    script.write_text(src)
-    with open_bus(bus_settings, "t", alive=False) as bus:
+def test_outside_program_stop_decodes_as_a_valid_stop(tls_router_env):
+    """examples/emergency_stop.py uses only zenoh + msgpack and the documented schema, on the default
+    bus (TLS, as the `app` role)."""
+    env = dict(tls_router_env, HAIRBOT_ROUTER=json.loads(tls_router_env["HAIRBOT__BUS__CONNECT"])[0],
+               HAIRBOT_CERTS=tls_router_env["HAIRBOT__BUS__CERTS_DIR"])
+    with open_bus(settings_of(tls_router_env), "t", alive=False) as bus:
         inbox = bus.inbox("arm/stop")
         time.sleep(0.3)
-        out = subprocess.run([sys.executable, str(script), "test", "reason"], capture_output=True, text=True, timeout=30)
+        out = subprocess.run([sys.executable, str(REPO / "examples/emergency_stop.py"), "test", "reason"], env=env,
+                             capture_output=True, text=True, timeout=30)
         assert out.returncode == 0, out.stderr
         got = inbox.get(timeout=5)
     assert got is not None and got.message.reason == "test reason" and bus.counters.dropped["arm/stop"] == 0

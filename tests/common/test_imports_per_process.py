@@ -49,7 +49,7 @@ def run_until_alive(name: str, env: dict, extra: list[str], port: str, log: Path
                                 stdout=subprocess.DEVNULL, stderr=err, text=True)
     came_up = False
     try:
-        with open_bus(BusSettings(connect=[f"tcp/127.0.0.1:{port}"]), "import-test", alive=False) as bus:
+        with open_bus(BusSettings(connect=[f"tcp/127.0.0.1:{port}"], certs_dir=""), "import-test", alive=False) as bus:
             deadline = time.monotonic() + timeout_s
             while time.monotonic() < deadline and proc.poll() is None and not came_up:
                 came_up = name in bus.alive_services(0.5)

@@ -19,11 +19,24 @@ COMPOSE = os.environ.get("HAIRBOT_COMPOSE_BIN") or shutil.which("docker-compose"
 def test_services_match_what_hairbot_up_starts():
     spec = yaml.safe_load((REPO / "docker-compose.yml").read_text())
     services = spec["services"]
-    assert set(services) == {"zenoh", *SERVICES}
-    assert services["zenoh"]["image"].startswith("eclipse/zenoh")
+    assert set(services) == {"certs", "zenoh", *SERVICES}
+    assert services["zenoh"]["command"] == ["run", "router"]
     for name in SERVICES:
         assert services[name]["command"] == ["run", name]
-        assert services[name]["environment"]["HAIRBOT__BUS__CONNECT"] == '["tcp/zenoh:7447"]'
+        assert services[name]["environment"]["HAIRBOT__BUS__CONNECT"] == '["tls/zenoh:7447"]'
+
+
+def test_the_bus_is_authenticated_as_under_hairbot_up():
+    """Issue 25: TLS with mutual authentication and the router's access control in containers too;
+    the router's certificate names the host the services reach it by."""
+    services = yaml.safe_load((REPO / "docker-compose.yml").read_text())["services"]
+    certs = services["certs"]
+    assert certs["command"][:2] == ["certs", "/certs"] and certs["command"][certs["command"].index("--hosts") + 1] == "zenoh"
+    assert services["zenoh"]["depends_on"]["certs"]["condition"] == "service_completed_successfully"
+    assert services["zenoh"]["environment"]["HAIRBOT__ROUTER__LISTEN"] == '["tls/0.0.0.0:7447"]'
+    for name in ("zenoh", *SERVICES):
+        assert services[name]["environment"]["HAIRBOT__BUS__CERTS_DIR"] == "/certs", name
+        assert "certs:/certs:ro" in services[name]["volumes"], name
 
 
 def test_each_service_has_an_image_of_its_own_dependency_group():
@@ -49,4 +62,4 @@ def test_docker_compose_config_validates():
         args = [a for f in files for a in ("-f", f)]
         out = subprocess.run([COMPOSE, *args, "config", "--services"], cwd=REPO, capture_output=True, text=True, timeout=120)
         assert out.returncode == 0, out.stderr
-        assert set(out.stdout.split()) == {"zenoh", *SERVICES}
+        assert set(out.stdout.split()) == {"certs", "zenoh", *SERVICES}

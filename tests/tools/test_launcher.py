@@ -10,9 +10,9 @@ import time
 
 import psutil
 
-from common.bus import BusSettings, open_bus
+from common.bus import open_bus
 from services import SERVICES
-from tests.conftest import REPO, hairbot
+from tests.conftest import REPO, hairbot, settings_of
 
 
 def test_up_status_and_clean_stop(up_env):
@@ -75,8 +75,7 @@ def test_a_crashed_service_is_started_again_and_shown(up_env):
         while not any("planner started again" in line for line in lines):
             assert time.monotonic() - killed < 30, "".join(lines)
             time.sleep(0.2)
-        endpoint = up_env["HAIRBOT__BUS__CONNECT"]
-        with open_bus(BusSettings(connect=[endpoint.strip('[]"')]), "test", alive=False) as bus:
+        with open_bus(settings_of(up_env), "test", alive=False) as bus:
             while "planner" not in bus.alive_services(timeout=1.0):
                 assert time.monotonic() - killed < 60, "".join(lines)
         assert any("planner exited" in line for line in lines)

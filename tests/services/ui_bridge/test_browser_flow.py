@@ -41,12 +41,12 @@ pytestmark = pytest.mark.skipif(bool(_missing()), reason=_missing() or "-")
 class BusWatch:
     """The test's own view of the bus: the newest hair mask, and every arm state, arm event and request."""
 
-    def __init__(self, endpoint: str):
-        self.endpoint, self.mask, self.log = endpoint, None, []
+    def __init__(self, settings: BusSettings):
+        self.settings, self.mask, self.log = settings, None, []
         self._stop = threading.Event()
 
     def __enter__(self):
-        self._cm = open_bus(BusSettings(connect=[self.endpoint]), "browser_test", alive=False)
+        self._cm = open_bus(self.settings, "browser_test", alive=False)
         bus = self._cm.__enter__()
         self._inbox = bus.inbox("hair/mask", "arm/state", "arm/event", "path/request", "arm/stop")
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -83,7 +83,7 @@ def system(tmp_path_factory):
     # A still person (sim.motion=0): with the default sway of a few mm, strokes planned on one frame
     # often end on the 5 N force stop (issue 6; up to 3 in a row on a loaded CI machine). These
     # tests are about the page's flow; the force stop is tested in tests/services/arm_jaco.
-    with SystemUnderTest(tmp / "logs", tmp / "ui.json", extra_sets=("sim.motion=0",)) as sut, BusWatch(sut.endpoint) as watch:
+    with SystemUnderTest(tmp / "logs", tmp / "ui.json", extra_sets=("sim.motion=0",)) as sut, BusWatch(sut.bus_settings()) as watch:
         deadline = time.monotonic() + 30
         while watch.mask is None or not watch.mask.any():
             assert time.monotonic() < deadline, "no hair mask on the bus within 30 s"
