@@ -203,7 +203,8 @@ def bench_command(args: argparse.Namespace) -> dict:
         rows += [_row("force: first reading over 5 N -> back under 5 N (giving way)", [f[0] for f in tripped]),
                  _row("force: peak from the trip until at rest", [f[1] for f in tripped], unit="N")]
     notes = [(f"joint speed when stopped: {np.median([s[2] for s in stops]):.3f} rad/s median (a joint move at the 0.05 m/s "
-              "comb limit); the ramp to rest takes |v| / 0.6 rad/s^2 on joints 1-3"),
+              f"comb limit); the ramp to rest takes |v| / {jm.arm_capability().acceleration[0]:.1f} rad/s^2 on joints 1-3 "
+              "(the arm's own braking: 3x the planned accelerations)"),
              "stamps: the sender's message stamp to the stamp of arm_jaco's arm/state (publish time); 100 Hz control loop",
              f"force: {len(tripped)} of {runs} presses tripped the 5 N limit (sim head still: sim.motion = 0; force yield off)",
              "watchdog rule: 500 ms of silence; heartbeats every 100 ms"]

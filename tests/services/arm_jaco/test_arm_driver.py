@@ -204,8 +204,10 @@ def test_a_stop_halts_motion_starting_in_the_next_control_cycle():
     # next shows the first ramp step: the stop changed the command in the cycle it arrived.
     v0 = after[0].dq
     assert after[0].status == "stopping" and np.max(np.abs(v0)) > 0.05
-    n = stop_cycles(v0, jm.JointLimits().acceleration, DT)
-    assert 5 < n < 40
+    # Braking as hard as the arm may (3x the planned accelerations): at rest from the comb speed
+    # within 0.08 s (issue 25: stop to standstill in 0.1 s; at the planned 0.6 rad/s^2 it took 0.2 s).
+    n = stop_cycles(v0, jm.arm_capability().acceleration, DT)
+    assert 3 < n <= 8
     v = np.array([s.dq for s in after[1: n + 3]])
     expected = v0[None] * np.clip(1.0 - np.arange(1, n + 3)[:, None] / n, 0.0, None)
     assert np.allclose(v, expected, atol=1e-9), "decelerating at once, at rest after n cycles, staying at rest"
