@@ -3,14 +3,17 @@
 A recording holds the exact payload bytes of every message on the chosen topics, one MCAP channel
 per topic (named by topic, without the bus prefix) with message encoding "msgpack" and the topic's
 schema registered (encoding "hairbot-fields+json", see `Message.schema`). Chunks are ZSTD-compressed
-and written straight to the OS, so a `kill -9` loses at most the chunk being filled; a file without
-its summary (such a kill) still reads, up to its last whole chunk.
+and written straight to the OS, each followed by a provisional end (DataEnd, a Footer without
+summary, the magic) that the next chunk overwrites: a `kill -9` loses at most the chunk being
+filled, and what is left is a valid MCAP file that stock readers (mcap's `make_reader`, the `mcap`
+CLI) read to its last whole chunk. Closed normally, it ends with the full summary and indexes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import queue
 import signal
 import sys
@@ -21,10 +24,11 @@ from typing import Iterator, NamedTuple
 
 import zenoh
 from mcap.exceptions import McapError
-from mcap.records import Channel, Footer
+from mcap.data_stream import RecordBuilder
+from mcap.records import Channel, DataEnd, Footer
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 
 from common.bus import BusSettings, open_bus
 from common.config import add_config_arguments, config_from_args
@@ -59,14 +63,53 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     rep.set_defaults(func=cmd_replay)
 
 
+class _SealedFile:
+    """The recording's file as the MCAP writer sees it. What the writer writes is held until
+    `commit`, which writes it in one system call over the previous provisional end, followed by a
+    new one, so the file on disk is a complete MCAP file after every commit (the writer writes only
+    whole chunks, and the header, schemas and channels before them)."""
+
+    def __init__(self, path: str | Path):
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._data_end = 0  # where the writer's data ends on disk; the provisional end follows it
+        self._pending = bytearray()
+        builder = RecordBuilder()
+        DataEnd(data_section_crc=0).write(builder)  # 0: no CRC (allowed by the spec)
+        Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(builder)
+        self._provisional_end = builder.end() + MCAP0_MAGIC
+
+    def write(self, data: bytes) -> int:
+        self._pending += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self._data_end + len(self._pending)
+
+    def commit(self, final: bool = False) -> None:
+        if not self._pending and not final:
+            return
+        data = bytes(self._pending) + (b"" if final else self._provisional_end)
+        view, at = memoryview(data), self._data_end
+        while view:
+            written = os.pwrite(self._fd, view, at)
+            view, at = view[written:], at + written
+        self._data_end += len(self._pending)
+        self._pending.clear()
+        if final:
+            os.ftruncate(self._fd, self._data_end)
+
+    def close(self) -> None:
+        self.commit(final=True)
+        os.close(self._fd)
+
+
 class McapRecorder:
     """Writes payloads to MCAP from one thread; `put` may be called from any thread."""
 
     def __init__(self, path: str | Path, topics: list[str], prefix: str = ""):
-        # Buffered, and flushed after each message (below): mcap's Writer wraps an unbuffered file in
-        # a BufferedWriter of its own that it never flushes, so the last few KB (the footer, short
-        # messages at the end) were lost when the file was closed.
-        self._file = open(path, "wb")
+        # Not a raw file: mcap's Writer wraps one in a BufferedWriter of its own that it never
+        # flushes, so the last few KB (the footer, short messages at the end) were lost at close.
+        self._file = _SealedFile(path)
         self._writer = Writer(self._file, chunk_size=CHUNK_BYTES, compression=CompressionType.ZSTD)
         self._writer.start(profile="hairbot", library="hairbot")
         self._channels: dict[str, int] = {}
@@ -76,6 +119,7 @@ class McapRecorder:
                 name=t.message.__name__, encoding=SCHEMA_ENCODING, data=json.dumps(t.message.schema()).encode())
             self._channels[name] = self._writer.register_channel(
                 topic=name, message_encoding="msgpack", schema_id=schema_id, metadata={"bus_prefix": prefix})
+        self._file.commit()  # a valid, empty recording from the start
         self._queue: queue.Queue[Recorded | None] = queue.Queue(QUEUE_LIMIT)
         self.written = 0
         self.dropped = 0
@@ -95,7 +139,7 @@ class McapRecorder:
                                      publish_time=item.log_time_ns, sequence=seqs[item.topic])
             seqs[item.topic] += 1
             self.written += 1
-            self._file.flush()  # a chunk the writer has just completed reaches the OS at once (kill -9)
+            self._file.commit()  # a chunk the writer has just completed reaches the OS at once (kill -9)
 
     def close(self) -> None:
         self._queue.put(None)

@@ -179,10 +179,37 @@ def _rerun_command(mode: list[str], port: int) -> list[str] | None:
     if mode[0] == "serve":
         return base + ["--serve-web", "--web-viewer-port", str(RERUN_WEB_PORT)]
     if mode[0] == "save" and len(mode) == 2:
-        return base + ["--serve-grpc", "--save", mode[1]]
+        return base + ["--serve-grpc", "--save", str(_rrd_stream(Path(mode[1])))]
     if mode[0] == "view":
         return base
     raise ConfigError(f"--rerun {' '.join(mode)}: expected off, serve, save FILE.rrd or view")
+
+
+def _rrd_stream(rrd: Path) -> Path:
+    """Where rerun streams a `--rerun save` recording while the system runs: its `--save` file has
+    no footer (`rerun rrd verify`: "Missing RRD footer") and one chunk per log call."""
+    return rrd.with_name(rrd.name + ".stream")
+
+
+def close_rrd(rrd: Path, timeout_s: float = 600.0) -> str:
+    """Turn the rerun stream of `rrd` into `rrd` itself: compacted and with its footer, so that
+    `rerun rrd verify` passes. The stream is removed once that worked, kept (and named) if not."""
+    stream = _rrd_stream(rrd)
+    if not stream.exists():
+        return f"rerun: no recording was streamed to {stream}"
+    try:
+        done = subprocess.run(["rerun", "rrd", "optimize", str(stream), "-o", str(rrd)], capture_output=True, text=True,
+                              timeout=timeout_s)
+        ok = done.returncode == 0 and rrd.is_file()
+        why = done.stderr.strip().splitlines()[-1:] if not ok else []
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        ok, why = False, [str(exc)]
+    if not ok:
+        return (f"rerun: could not close {rrd} ({' '.join(why)}); the stream is in {stream}: "
+                f"`rerun rrd optimize {stream} -o {rrd}` makes the file")
+    size = stream.stat().st_size
+    stream.unlink()
+    return f"rerun: saved {rrd} ({rrd.stat().st_size / 1e6:.1f} MB, compacted from {size / 1e6:.1f} MB)"
 
 
 RESTART_BACKOFF_S = (1.0, 2.0, 4.0, 8.0, 15.0, 30.0)  # after the n-th crash in a row
@@ -252,8 +279,8 @@ def _up(args: argparse.Namespace) -> int:
     cfg_args = (["--config", args.config] if args.config else []) + [a for o in args.overrides for a in ("--set", o)]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # Ctrl-C, a service manager, a closed terminal
+        signal.signal(sig, lambda *_: stop.set())
 
     def spawn(name: str, argv: list[str], again: bool = False) -> Child:
         path = log_dir / f"{name}.log"
@@ -305,6 +332,8 @@ def _up(args: argparse.Namespace) -> int:
     finally:
         _stop_all([c.proc for c in (watched[1:] if watched else children)])
         _stop_all([c.proc for c in reversed(support[:-1] + watched[:1] if watched else support)])
+        if args.rerun[0] == "save" and len(args.rerun) == 2:  # however it stopped: Ctrl-C, SIGTERM, a failed start
+            print(close_rrd(Path(args.rerun[1])), flush=True)
 
 
 def _supervise(everything: list[Child], bus_settings: BusSettings, start_timeout: float, stop: threading.Event,

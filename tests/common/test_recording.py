@@ -7,6 +7,8 @@ import subprocess
 import threading
 import time
 
+from mcap.reader import make_reader
+
 from benchmarks.bus import synthetic_frame
 from common.bus import open_bus
 from common.messages import PathRequest
@@ -102,6 +104,10 @@ def test_kill_9_loses_at_most_the_last_chunk(router_env, bus_settings, tmp_path)
     per_chunk = 4 * 1024 * 1024 // len(synthetic_frame(0).encode()) + 1
     assert len(frames) - per_chunk <= len(got) < len(frames) + 1
     assert all(r.topic == "camera/rgbd" for r in got)
+    # Issue 25: the stock reader raised RecordLengthLimitExceeded on such a file; it reads the same now.
+    with out.open("rb") as f:
+        stock = [(channel.topic, message.data) for _, channel, message in make_reader(f).iter_messages()]
+    assert len(got) > 0 and stock == [(r.topic, r.data) for r in got]
 
 
 def test_a_closed_recording_holds_every_message_and_its_footer(tmp_path, capsys):
@@ -115,3 +121,8 @@ def test_a_closed_recording_holds_every_message_and_its_footer(tmp_path, capsys)
     recorder.close()
     assert [r.data for r in read_recording(out)] == sent
     assert "ends early" not in capsys.readouterr().err
+    with out.open("rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics.message_count == len(sent)  # the full summary, not a provisional end
+        assert [m.data for _, _, m in reader.iter_messages()] == sent
