@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import Iterator, NamedTuple
 
 import zenoh
-from mcap.exceptions import McapError
 from mcap.data_stream import RecordBuilder
+from mcap.exceptions import McapError
 from mcap.records import Channel, DataEnd, Footer
 from mcap.records import Message as McapMessage
 from mcap.stream_reader import StreamReader
