@@ -1,5 +1,6 @@
 # One image per role: `--build-arg GROUP=arm` installs only what the arm driver's process needs (no
-# torch, no OpenCV); docker-compose.yml builds one image per service this way (pyproject.toml's groups).
+# torch, no OpenCV); GROUP empty, the base alone (the router, `hairbot certs`). docker-compose.yml
+# builds one image per service this way (pyproject.toml's groups).
 FROM python:3.11-slim-bookworm
 ARG GROUP=all
 RUN apt-get update && apt-get install -y --no-install-recommends libglib2.0-0 libusb-1.0-0 \
@@ -16,7 +17,7 @@ COPY sim_world ./sim_world
 COPY tools ./tools
 COPY training ./training
 COPY config ./config
-RUN pip install --no-cache-dir ".[$GROUP]" && rerun analytics disable
+RUN pip install --no-cache-dir ".${GROUP:+[$GROUP]}" && rerun analytics disable
 ENV PYTHONUNBUFFERED=1 \
     HAIRBOT__BUS__CONNECT='["tls/zenoh:7447"]' \
     HAIRBOT__BUS__CERTS_DIR=/certs \

@@ -19,7 +19,7 @@ x-service: &service
 
 services:
   certs:
-    build: {context: ., args: {GROUP: "certs"}}
+    build: {context: ., args: {GROUP: ""}}  # the base alone: zenoh and cryptography
     image: hairbot-certs:latest
     command: ["certs", "/certs", "--hosts", "zenoh", "--keep"]  # an authority already in the volume stays
     restart: "no"

@@ -156,7 +156,8 @@ class Received:
 class Inbox:
     """Subscriptions feeding one consumer thread. STOP topics are served first, then commands, then streams."""
 
-    def __init__(self, counters: Counters, bad_log: RateLimitedLog):
+    def __init__(self, counters: Counters, bad_log: RateLimitedLog, check: Callable[[Topic, Message], None] | None = None):
+        self._check = check  # raises MessageError for a message that must not be taken (an unsigned command)
         self._cond = threading.Condition()
         self._queues: dict[str, collections.deque] = {}
         self._topics: dict[str, Topic] = {}
@@ -188,6 +189,13 @@ class Inbox:
             self._queues[name].append((data, query))
             self._cond.notify_all()
 
+    def _decode(self, name: str, payload: bytes) -> Message:
+        t = self._topics[name]
+        message = t.message.decode(payload)
+        if self._check is not None:
+            self._check(t, message)
+        return message
+
     def get(self, timeout: float | None = None) -> Received | None:
         """The next valid message, or None after `timeout` seconds. Malformed payloads are counted, logged and skipped."""
         deadline = None if timeout is None else time.monotonic() + timeout
@@ -203,7 +211,7 @@ class Inbox:
                 payload, query = self._queues[name].popleft()
             self._counters.received[name] += 1
             try:
-                return Received(name, self._topics[name].message.decode(payload), query)
+                return Received(name, self._decode(name, payload), query)
             except MessageError as exc:
                 self._counters.dropped[name] += 1
                 self._bad_log.warning(name, f"dropped malformed message on {name}: {exc}")
@@ -220,7 +228,7 @@ class Inbox:
         for payload, _query in payloads:
             self._counters.received[name] += 1
             try:
-                out.append(self._topics[name].message.decode(payload))
+                out.append(self._decode(name, payload))
             except MessageError as exc:
                 self._counters.dropped[name] += 1
                 self._bad_log.warning(name, f"dropped malformed message on {name}: {exc}")
@@ -232,6 +240,7 @@ class Publisher:
 
     def __init__(self, bus: Bus, t: Topic):
         self.topic, self._bus, self._seq = t, bus, 0
+        self._signer = bus.signer() if t.signed else None
         self._pub = bus.raw_publisher(t.name)
 
     def put(self, message: Message) -> bytes:
@@ -239,6 +248,8 @@ class Publisher:
             raise TypeError(f"{self.topic.name} carries {self.topic.message.__name__}, not {type(message).__name__}")
         message.seq = self._seq
         self._seq += 1
+        if self._signer is not None:
+            message.signature = self._signer.sign(message)
         payload = message.encode(compress=self._bus.settings.compress_images)
         self._pub.put(payload)
         self._bus.counters.published[self.topic.name] += 1
@@ -259,6 +270,21 @@ class Bus:
         self._keep: list[object] = []  # declared entities live as long as the bus
         self._routers: set[str] = set()
         self.router_lost_at: float | None = None  # monotonic time this client lost its last router; None while joined
+        self._signer, self._verifier = None, None
+
+    def signer(self):
+        """This process's role key, for the topics it publishes that are signed (None on the plain bus)."""
+        if self._signer is None and self.settings.certs_dir:
+            from common.signing import Signer
+
+            self._signer = Signer(self.settings.certs_dir, self.settings.identity or identity_of(self.service))
+        return self._signer
+
+    def _check_signature(self, t: Topic, message: Message) -> None:
+        if t.signed:
+            from common.access_control import publishers
+
+            self._verifier.signer_of(message, publishers(t.name))
 
     def key(self, name: str) -> str:
         return keys.key(name, self.settings.prefix)
@@ -323,7 +349,19 @@ class Bus:
         return Publisher(self, topic(name))
 
     def inbox(self, *names: str) -> Inbox:
-        inbox = Inbox(self.counters, self.bad_log)
+        """With certificates, messages of signed topics not signed by one of the topic's publishers
+        are dropped (common/signing.py); the certificates of those publishers are loaded here."""
+        check = None
+        if self.settings.certs_dir and any(topic(n).signed for n in names):
+            from common.access_control import publishers
+            from common.signing import Verifier
+
+            self._verifier = self._verifier or Verifier(self.settings.certs_dir)
+            for name in names:
+                if topic(name).signed:
+                    self._verifier.preload(publishers(name))
+            check = self._check_signature
+        inbox = Inbox(self.counters, self.bad_log, check)
         for name in names:
             self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name))))
         return inbox

@@ -136,6 +136,11 @@ class PathCandidate(FromFrame):
     compute_ms: float = spec(0.0, lo=0, hi=1e6)
 
 
+SIGNATURE_DOC = ("on a bus with certificates: ECDSA P-256 signature (hex, DER) by the sender's role key over every other "
+                 "field but seq (common/signing.py); receivers drop the message unless a publisher of the topic signed it; "
+                 "empty on the plain bus")
+
+
 @dataclass(kw_only=True)
 class TrajectoryPreview(FromFrame):
     """What the arm would do for a path: shown to the user, executed only after an exact accept."""
@@ -158,6 +163,7 @@ class TrajectoryPreview(FromFrame):
     head_centre_m: np.ndarray = spec(lambda: np.zeros(3), dtype="float64", shape=(3,),
                                      doc="the head centre the stroke was planned around, base frame, m")
     unreachable: list[str] = spec(list, doc="one line per path point that failed IK: 'index: reason'")
+    signature: str = spec("", max_len=160, doc=SIGNATURE_DOC)
 
 
 def trajectory_hash(trajectory_id: str, dt: float, q: np.ndarray, comb_poses: np.ndarray) -> str:
@@ -178,6 +184,7 @@ class Decision(Message):
     content_hash: str = spec(max_len=64)
     accept: bool = spec()
     source: str = spec("", max_len=64, doc="who decided: ui, cli, ...")
+    signature: str = spec("", max_len=160, doc=SIGNATURE_DOC)
 
 
 @dataclass(kw_only=True)
@@ -236,6 +243,7 @@ class UserSettings(Message):
     straightness: float = spec(0.8, lo=0.0, hi=1.0, doc="method straight: 0 follows the flow, 1 is straightest")
     profile: str = spec("default", max_len=PROFILE_MAX_LEN, doc="whose hair: the segmenter uses this person's taught weights "
                         "(the shipped ones until they are taught); letters, digits, - and _")
+    signature: str = spec("", max_len=160, doc=SIGNATURE_DOC)
 
     def check(self) -> None:
         check_profile_name(self.profile)

@@ -35,6 +35,7 @@ class Topic:
     publishers: tuple[str, ...]
     subscribers: tuple[str, ...]
     doc: str
+    signed: bool = False  # on a bus with certificates: signed by a publisher, verified by every subscriber (common.signing)
 
 
 TOPICS: dict[str, Topic] = {t.name: t for t in (
@@ -49,9 +50,9 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("path/candidate", m.PathCandidate, QoS.COMMAND, ("planner",), ("trajectory", "ui_bridge"),
           "A planned pixel path, or the reason there is none."),
     Topic("arm/trajectory", m.TrajectoryPreview, QoS.COMMAND, ("trajectory",), ("arm_jaco", "ui_bridge", "planner"),
-          "The preview of what the arm would do; nothing moves until a Decision names its id and hash."),
+          "The preview of what the arm would do; nothing moves until a Decision names its id and hash.", signed=True),
     Topic("arm/decision", m.Decision, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco", "trajectory"),
-          "Accept or reject a preview."),
+          "Accept or reject a preview.", signed=True),
     Topic("arm/stop", m.Stop, QoS.STOP, ("ui_bridge", "hairbot stroke", "any app"), ("arm_jaco",),
           "Halt now. Any well-formed message stops motion within one control cycle."),
     Topic("arm/state", m.ArmState, QoS.STREAM, ("arm_jaco",), ("ui_bridge", "trajectory"),
@@ -61,7 +62,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic("ui/heartbeat", m.Heartbeat, QoS.COMMAND, ("ui_bridge", "hairbot stroke"), ("arm_jaco",),
           "Liveness of whoever accepted the running stroke; 0.5 s of silence stops the arm."),
     Topic("ui/settings", m.UserSettings, QoS.COMMAND, ("ui_bridge",), ("segmenter", "trajectory", "arm_jaco"),
-          "The user's force limit, comb speed, path method and profile; sent on change and once a second."),
+          "The user's force limit, comb speed, path method and profile; sent on change and once a second.", signed=True),
     Topic("teach/request", m.TeachRequest, QoS.COMMAND, ("ui_bridge",), ("segmenter",),
           "The caregiver teaching the segmenter this person: capture, correct, suggest, train, cancel, keep, restore."),
     Topic("teach/frame", m.TeachFrame, QoS.COMMAND, ("segmenter",), ("ui_bridge",),

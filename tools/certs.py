@@ -102,7 +102,7 @@ def ensure_certificates(folder: Path, hosts: list[str]) -> bool:
         import cryptography  # noqa: F401
     except ImportError:
         raise ConfigError(f'[bus] certs_dir {str(folder)!r} is empty and making its certificates needs the cryptography '
-                          'package: pip install -e ".[certs]" (or set [bus] certs_dir to a folder from `hairbot certs`)') from None
+                          'package (a dependency of hairbot: pip install -e .)') from None
     make_certificates(folder, hosts)
     return True
 
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         import cryptography  # noqa: F401
     except ImportError:
-        print('hairbot certs: needs the cryptography package: pip install -e ".[certs]"', file=sys.stderr)
+        print("hairbot certs: needs the cryptography package (a dependency of hairbot): pip install -e .", file=sys.stderr)
         return 2
     hosts = [h.strip() for h in args.hosts.split(",") if h.strip()]
     written = make_certificates(args.folder, hosts, args.days)

@@ -74,7 +74,9 @@ def bus_markdown() -> str:
     out += ["", "QoS classes: " + "; ".join(f"**{q.value}**: {text}" for q, text in QOS_TEXT.items()) + ".", ""]
     for t in TOPICS.values():
         schema = t.message.schema()
-        out += [f"### {schema['name']}", "", f"Key `{t.name}`, version {schema['version']}. {schema['doc']} {t.doc}", "",
+        signed = (" **Signed**: on a bus with certificates its publisher signs it (`signature`) and every subscriber "
+                  "drops it unless one of the publishers above did (common/signing.py).") if t.signed else ""
+        out += [f"### {schema['name']}", "", f"Key `{t.name}`, version {schema['version']}. {schema['doc']} {t.doc}{signed}", "",
                 "| field | type | constraints | meaning |", "|---|---|---|---|"]
         for name, f in schema["fields"].items():
             cons = []

@@ -18,8 +18,6 @@ from common.errors import ConfigError
 from common.messages import Stop, TrajectoryPreview, trajectory_hash
 from tests.conftest import REPO, free_port, hairbot, wait_port
 
-pytest.importorskip("cryptography", reason="hairbot certs needs the cryptography package (the certs group)")
-
 
 def test_the_rules_follow_the_topic_table():
     assert publishers("arm/trajectory") == ("trajectory",)

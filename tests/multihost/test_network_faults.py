@@ -26,8 +26,6 @@ import pytest
 from common.bus import BusSettings, open_bus
 from tests.conftest import REPO
 
-pytest.importorskip("cryptography", reason="hairbot certs needs the cryptography package (the certs group)")
-
 START = "350,190"  # on the hair of the still default person, a stroke the arm can comb (left view)
 STOP_WITHIN_S = 0.6
 TAG = f"{os.getpid() % 100000}"

@@ -4,11 +4,7 @@ from __future__ import annotations
 
 import subprocess
 
-import pytest
-
 from tests.conftest import REPO, hairbot
-
-pytest.importorskip("cryptography", reason="hairbot certs needs the cryptography package (the certs group)")
 
 
 def _certs(folder, *flags: str) -> subprocess.CompletedProcess:

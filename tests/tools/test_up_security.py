@@ -23,8 +23,6 @@ from common.messages import ArmEvent, ArmState, Decision, Heartbeat, Stop, UserS
 from tests.conftest import REPO, free_port, hairbot, settings_of
 from tests.services.arm_jaco.conftest import slow_move
 
-pytest.importorskip("cryptography", reason="hairbot up makes the certificates with the cryptography package (the certs group)")
-
 
 @pytest.fixture(scope="module")
 def system(tmp_path_factory):
