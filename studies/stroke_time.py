@@ -1,0 +1,116 @@
+"""Where a stroke's time goes (issue 26: strokes of 12-25 s from Accept to done, asked <= 8 s).
+
+The clicks of `studies.click_study` on the simulated default (a still person), planned as the
+trajectory service plans them. A trajectory rests at every corner (the arm's start, the ready
+pose when it goes through it, the top of the approach, both ends of the stroke), so its pieces are
+the spans between rests: the transit (everything before the approach), the approach, the stroke
+and the retreat. Printed per piece, over the ok plans: the median seconds and share of the
+duration; for the stroke, what its length would take at the comb speed alone, and the share of its
+samples where a joint, not the comb, sets the pace (the wrist turning).
+
+    python -m studies.stroke_time [--clicks 8] [--views left,right] [--start home|ready] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from common.hair_plane import fit_hair_plane, hair_points
+from common.jaco import model as jm
+from common.jaco.safety_settings import SafetySettings
+from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DepthView, FramePlanner
+from services.planner.plan_result import PlanError
+from services.trajectory.comb_poses import StrokeGeometry
+from services.trajectory.depth_lookup import MissingDepthError
+from services.trajectory.ready import ready_configuration
+from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
+from sim_world.clicks import sample_clicks
+from studies.click_study import COMB_SPEED_M_S, render_views
+
+PIECES = ("transit", "approach", "stroke", "retreat")
+
+
+def rests(dq: np.ndarray) -> np.ndarray:
+    """Sample indices where the arm is at rest between moves (and the first and last)."""
+    still = np.max(np.abs(dq), axis=1) < 1e-9
+    idx = np.nonzero(still)[0]
+    keep = [i for i in idx if i in (0, len(dq) - 1) or not (still[i - 1] and still[i + 1])]
+    return np.unique(keep)
+
+
+def breakdown(trajectory, tool: jm.Tool, joints: jm.JointLimits) -> dict[str, float]:
+    """Seconds per piece, and for the stroke its comb-speed-only time and its joint-bound share."""
+    times, q, dq = trajectory.times, trajectory.q, trajectory.dq
+    corners = rests(dq)
+    # Joined pieces share their rest sample; a piece that barely moves can leave two rests adjacent.
+    spans = [(a, b) for a, b in zip(corners[:-1], corners[1:]) if b - a > 1]
+    if len(spans) < 3:
+        return {}
+    approach, stroke, retreat = spans[-3:]
+    out = {"transit": float(times[approach[0]] - times[0]),
+           "approach": float(times[approach[1]] - times[approach[0]]),
+           "stroke": float(times[stroke[1]] - times[stroke[0]]),
+           "retreat": float(times[retreat[1]] - times[retreat[0]])}
+    tips = jm.forward_kinematics(q[stroke[0]:stroke[1] + 1], tool)[:, :3, 3]
+    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(times[stroke[0]:stroke[1] + 1])
+    joint_share = np.max(np.abs(dq[stroke[0]:stroke[1]]) / joints.velocity, axis=1)
+    out["stroke_at_comb_speed"] = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / COMB_SPEED_M_S)
+    # A sample is joint-bound when the comb goes clearly slower than its limit while a joint is near its own.
+    out["stroke_joint_bound_share"] = float(np.mean((speed < 0.8 * COMB_SPEED_M_S) & (joint_share[: len(speed)] > 0.8)))
+    return out
+
+
+def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
+    safety = SafetySettings()
+    settings = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+    limits = safety.limits(COMB_SPEED_M_S)
+    rows = []
+    rng = np.random.default_rng(0)
+    for frame in render_views("medium-wavy", 0, tuple(safety.head_centre), views).values():
+        plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+        q_start = jm.HOME_Q
+        if start == "ready":
+            seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
+            q_start = ready_configuration(plane.in_base(frame.T_base_cam)[1], jm.HOME_Q, limits, seeds, settings.tool,
+                                          settings.ik, settings.timing)
+        planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm.astype(np.float32) * 0.001, frame.K),
+                               max_stroke_m=DEFAULT_MAX_STROKE_M)
+        for click in sample_clicks(frame.hair_mask, clicks, rng):
+            try:
+                pixels = planner.plan((float(click[0]), float(click[1])), "image").points
+                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings)
+            except (PlanError, MissingDepthError):
+                continue
+            if plan.ok and (parts := breakdown(plan.trajectory, settings.tool, settings.joints)):
+                rows.append({"view": frame.view, "duration_s": float(plan.trajectory.duration), **parts})
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--clicks", type=int, default=8, help="clicks per view")
+    parser.add_argument("--views", default="left,right")
+    parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    rows = run(args.clicks, tuple(args.views.split(",")), args.start)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+    if not rows:
+        print("no ok plan")
+        return
+    total = np.median([r["duration_s"] for r in rows])
+    print(f"{len(rows)} ok plans from {args.start}; median duration {total:.1f} s")
+    for piece in PIECES:
+        values = [r[piece] for r in rows]
+        share = np.median([r[piece] / r["duration_s"] for r in rows])
+        print(f"  {piece:<9} median {np.median(values):5.1f} s  ({share:.0%} of the duration; max {np.max(values):.1f} s)")
+    print(f"  stroke at the comb speed alone: median {np.median([r['stroke_at_comb_speed'] for r in rows]):.1f} s; "
+          f"joint-bound samples in the stroke: median {np.median([r['stroke_joint_bound_share'] for r in rows]):.0%}")
+
+
+if __name__ == "__main__":
+    main()
