@@ -5,8 +5,8 @@ trajectory service plans them. A trajectory rests at every corner (the arm's sta
 pose when it goes through it, the top of the approach, both ends of the stroke), so its pieces are
 the spans between rests: the transit (everything before the approach), the approach, the stroke
 and the retreat. Printed per piece, over the ok plans: the median seconds and share of the
-duration; for the stroke, what its length would take at the comb speed alone, and the share of its
-samples where a joint, not the comb, sets the pace (the wrist turning).
+duration; for the stroke, what its length would take at the comb speed alone, its mean comb
+speed, and the largest share of their speed and acceleration limits the joints use along it.
 
     python -m studies.stroke_time [--clicks 8] [--views left,right] [--start home|ready] [--json]
 """
@@ -55,11 +55,12 @@ def breakdown(trajectory, tool: jm.Tool, joints: jm.JointLimits) -> dict[str, fl
            "stroke": float(times[stroke[1]] - times[stroke[0]]),
            "retreat": float(times[retreat[1]] - times[retreat[0]])}
     tips = jm.forward_kinematics(q[stroke[0]:stroke[1] + 1], tool)[:, :3, 3]
-    speed = np.linalg.norm(np.diff(tips, axis=0), axis=1) / np.diff(times[stroke[0]:stroke[1] + 1])
-    joint_share = np.max(np.abs(dq[stroke[0]:stroke[1]]) / joints.velocity, axis=1)
-    out["stroke_at_comb_speed"] = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)) / COMB_SPEED_M_S)
-    # A sample is joint-bound when the comb goes clearly slower than its limit while a joint is near its own.
-    out["stroke_joint_bound_share"] = float(np.mean((speed < 0.8 * COMB_SPEED_M_S) & (joint_share[: len(speed)] > 0.8)))
+    length = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
+    out["stroke_at_comb_speed"] = length / COMB_SPEED_M_S
+    out["stroke_comb_speed_mean"] = length / out["stroke"]
+    # How much of the joints' limits the stroke uses at its peak: well under 1 means the timing, not a limit, sets its pace.
+    out["stroke_joint_speed_use"] = float(np.max(np.abs(dq[stroke[0]:stroke[1]]) / joints.velocity))
+    out["stroke_joint_accel_use"] = float(np.max(np.abs(trajectory.ddq[stroke[0]:stroke[1]]) / joints.acceleration))
     return out
 
 
@@ -108,8 +109,11 @@ def main() -> None:
         values = [r[piece] for r in rows]
         share = np.median([r[piece] / r["duration_s"] for r in rows])
         print(f"  {piece:<9} median {np.median(values):5.1f} s  ({share:.0%} of the duration; max {np.max(values):.1f} s)")
-    print(f"  stroke at the comb speed alone: median {np.median([r['stroke_at_comb_speed'] for r in rows]):.1f} s; "
-          f"joint-bound samples in the stroke: median {np.median([r['stroke_joint_bound_share'] for r in rows]):.0%}")
+    med = {k: np.median([r[k] for r in rows]) for k in ("stroke_at_comb_speed", "stroke_comb_speed_mean",
+                                                          "stroke_joint_speed_use", "stroke_joint_accel_use")}
+    print(f"  the stroke at the comb speed alone: median {med['stroke_at_comb_speed']:.1f} s; its mean comb speed "
+          f"{med['stroke_comb_speed_mean']:.3f} m/s (limit {COMB_SPEED_M_S}); at its peak the joints use "
+          f"{med['stroke_joint_speed_use']:.0%} of their speed and {med['stroke_joint_accel_use']:.0%} of their acceleration limits")
 
 
 if __name__ == "__main__":

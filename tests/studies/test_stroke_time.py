@@ -24,4 +24,5 @@ def test_pieces_are_the_spans_between_rests():
     durations = [(len(p[0]) - 1) / 100.0 for p in parts]
     got = breakdown(join_pieces(parts, 100.0), TOOL, jm.JointLimits())
     assert [got[k] for k in ("transit", "approach", "stroke", "retreat")] == pytest.approx(durations, abs=0.011)
-    assert got["stroke_at_comb_speed"] > 0 and 0.0 <= got["stroke_joint_bound_share"] <= 1.0
+    assert 0 < got["stroke_at_comb_speed"] <= got["stroke"] and got["stroke_comb_speed_mean"] <= 0.05 + 1e-6
+    assert 0 < got["stroke_joint_speed_use"] <= 1.0 + 1e-6 and 0 < got["stroke_joint_accel_use"] <= 1.0 + 1e-6
