@@ -6,7 +6,8 @@ pose when it goes through it, the top of the approach, both ends of the stroke),
 the spans between rests: the transit (everything before the approach), the approach, the stroke
 and the retreat. Printed per piece, over the ok plans: the median seconds and share of the
 duration; for the stroke, what its length would take at the comb speed alone, its mean comb
-speed, and the largest share of their speed and acceleration limits the joints use along it.
+speed, the largest share of their speed and acceleration limits the joints use along it, and a
+lower bound on its time: the same joint path, time-optimal under those limits (`optimal_time`).
 
     python -m studies.stroke_time [--clicks 8] [--views left,right] [--start home|ready] [--json]
 """
@@ -21,12 +22,13 @@ import numpy as np
 from common.hair_plane import fit_hair_plane, hair_points
 from common.jaco import model as jm
 from common.jaco.safety_settings import SafetySettings
+from common.jaco.timing import TimingSettings, path_spline
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DepthView, FramePlanner
 from services.planner.plan_result import PlanError
 from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.ready import ready_configuration
-from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
+from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke, timed_within
 from sim_world.clicks import sample_clicks
 from studies.click_study import COMB_SPEED_M_S, render_views
 
@@ -64,6 +66,38 @@ def breakdown(trajectory, tool: jm.Tool, joints: jm.JointLimits) -> dict[str, fl
     return out
 
 
+def optimal_time(spline, tool: jm.Tool, limits: jm.JointLimits, settings: TimingSettings, per_segment: int = 20) -> float:
+    """A lower bound on the time along `spline` from rest to rest: time-optimal under the joints'
+    speed and acceleration limits and the comb's speed limit, jerk left unlimited (the classic
+    phase-plane integration: the speed limit curve, then forward and backward passes at the
+    largest acceleration the joints allow there)."""
+    u = np.linspace(0.0, spline.length, spline.segments * per_segment + 1)
+    du = u[1] - u[0]
+    q1, q2 = spline(u, 1), spline(u, 2)
+    comb = jm.forward_kinematics(spline(u), tool)[:, :3, 3]
+    rate = np.linalg.norm(np.gradient(comb, du, axis=0), axis=1)
+    v, a = limits.velocity, limits.acceleration
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # speed limits on u': joint speed, comb speed, and the speed at which following the
+        # path's bend alone (q'' u'^2) takes each joint's whole acceleration
+        ceiling = np.minimum.reduce([np.min(v / np.abs(q1), axis=1), settings.speed_limit(comb) / np.maximum(rate, 1e-12),
+                                     np.min(np.sqrt(a / np.abs(q2)), axis=1)]) ** 2
+
+    def accel_range(k: int, x: float) -> tuple[float, float]:
+        """The path acceleration u'' the joints allow at grid point k moving at u'^2 = x."""
+        moving = np.abs(q1[k]) > 1e-12
+        ends = np.stack([(-a - q2[k] * x), (a - q2[k] * x)])[:, moving] / q1[k][moving]
+        return float(np.max(np.min(ends, axis=0))), float(np.min(np.max(ends, axis=0)))
+
+    forward, backward = np.zeros(len(u)), np.zeros(len(u))
+    for k in range(len(u) - 1):
+        forward[k + 1] = min(ceiling[k + 1], max(0.0, forward[k] + 2 * du * max(accel_range(k, forward[k])[1], 0.0)))
+    for k in range(len(u) - 1, 0, -1):
+        backward[k - 1] = min(ceiling[k - 1], max(0.0, backward[k] - 2 * du * min(accel_range(k, backward[k])[0], 0.0)))
+    speed = np.sqrt(np.minimum(forward, backward))
+    return float(np.sum(du / np.maximum(0.5 * (speed[1:] + speed[:-1]), 1e-12)))
+
+
 def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
     safety = SafetySettings()
     settings = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
@@ -86,6 +120,9 @@ def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
             except (PlanError, MissingDepthError):
                 continue
             if plan.ok and (parts := breakdown(plan.trajectory, settings.tool, settings.joints)):
+                timing = timed_within(settings, limits).timing
+                spline = path_spline(plan.ik.q[plan.comb.stroke], settings.tool, settings.joints, timing)
+                parts["stroke_optimal"] = optimal_time(spline, settings.tool, settings.joints, timing)
                 rows.append({"view": frame.view, "duration_s": float(plan.trajectory.duration), **parts})
     return rows
 
@@ -109,11 +146,14 @@ def main() -> None:
         values = [r[piece] for r in rows]
         share = np.median([r[piece] / r["duration_s"] for r in rows])
         print(f"  {piece:<9} median {np.median(values):5.1f} s  ({share:.0%} of the duration; max {np.max(values):.1f} s)")
-    med = {k: np.median([r[k] for r in rows]) for k in ("stroke_at_comb_speed", "stroke_comb_speed_mean",
+    med = {k: np.median([r[k] for r in rows]) for k in ("stroke_at_comb_speed", "stroke_comb_speed_mean", "stroke_optimal",
                                                           "stroke_joint_speed_use", "stroke_joint_accel_use")}
+    ratio = np.median([r["stroke"] / r["stroke_optimal"] for r in rows])
     print(f"  the stroke at the comb speed alone: median {med['stroke_at_comb_speed']:.1f} s; its mean comb speed "
           f"{med['stroke_comb_speed_mean']:.3f} m/s (limit {COMB_SPEED_M_S}); at its peak the joints use "
           f"{med['stroke_joint_speed_use']:.0%} of their speed and {med['stroke_joint_accel_use']:.0%} of their acceleration limits")
+    print(f"  the same joint path of the stroke, time-optimal under the speed and acceleration limits (jerk free): "
+          f"median {med['stroke_optimal']:.1f} s; the timed stroke takes {ratio:.1f}x that (median)")
 
 
 if __name__ == "__main__":

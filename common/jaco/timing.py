@@ -186,9 +186,9 @@ def sample_profile(profile: ruckig.Trajectory, times: np.ndarray) -> tuple[np.nd
     return p + tau * (v + tau * (a / 2 + tau * j / 6)), v + tau * (a + tau * j / 2), a + tau * j
 
 
-def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings) -> tuple[np.ndarray, ...]:
-    """Rest-to-rest samples (q, dq, ddq, comb poses) along waypoints q (K, 6), K >= 1."""
-    dt = 1.0 / settings.control_rate_hz
+def path_parameter(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits,
+                   settings: TimingSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Waypoints q (K, 6) densified, and their path parameter s (step 1): (dense, s)."""
     dense = densify(q) if len(q) > 1 else q
     comb = jm.forward_kinematics(dense, tool)[:, :3, 3]
     # Path length in "comb metres at full speed": each step counts for the time it needs at the
@@ -198,7 +198,20 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     allowed = settings.speed_limit(comb)
     comb_time = np.linalg.norm(np.diff(comb, axis=0), axis=1) / np.minimum(allowed[:-1], allowed[1:])
     steps = settings.comb_speed_m_s * np.maximum(comb_time, joint_time)
-    s = np.concatenate([[0.0], np.cumsum(steps)])
+    return dense, np.concatenate([[0.0], np.cumsum(steps)])
+
+
+def path_spline(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings) -> CubicBSpline | None:
+    """The C2 joint path through waypoints q (K, 6) before re-parameterisation (steps 1-2); None
+    when nothing moves."""
+    dense, s = path_parameter(q, tool, limits, settings)
+    return _fit(s, dense, settings.spline_step_m) if s[-1] >= 1e-9 else None
+
+
+def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, settings: TimingSettings) -> tuple[np.ndarray, ...]:
+    """Rest-to-rest samples (q, dq, ddq, comb poses) along waypoints q (K, 6), K >= 1."""
+    dt = 1.0 / settings.control_rate_hz
+    dense, s = path_parameter(q, tool, limits, settings)
     if s[-1] < 1e-9:  # nothing moves: a single sample at rest
         rest = np.zeros((1, jm.N_JOINTS))
         return dense[:1], rest, rest.copy(), jm.forward_kinematics(dense[:1], tool)
