@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -103,3 +106,24 @@ def up_env(tmp_path, certs_dir):
     """Env for `hairbot up` with its own router port and log folder, on TLS and access control (its default)."""
     return bus_env(free_port(), certs_dir, HAIRBOT_LOG_DIR=str(tmp_path / "logs"), HAIRBOT__UI_BRIDGE__PORT=str(free_port()),
                    HAIRBOT__UI_BRIDGE__SETTINGS_FILE=str(tmp_path / "ui_settings.json"))
+
+
+@contextlib.contextmanager
+def running_up(args: list[str], env: dict, timeout_s: float = 120.0):
+    """`hairbot up ARGS` until all its services are up; yields (the process, its output lines, still
+    growing); Ctrl-C (SIGINT) at the end."""
+    up = subprocess.Popen(hairbot("up", *args), cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    threading.Thread(target=lambda: lines.extend(iter(up.stdout.readline, "")), daemon=True).start()
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not any("services up after" in line for line in lines):
+            assert up.poll() is None and time.monotonic() < deadline, "".join(lines)
+            time.sleep(0.2)
+        yield up, lines
+    finally:
+        up.send_signal(signal.SIGINT)
+        try:
+            up.wait(15)
+        except subprocess.TimeoutExpired:
+            up.kill()

@@ -5,14 +5,13 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
-import threading
 import time
 
 import psutil
 
 from common.bus import open_bus
 from services import SERVICES
-from tests.conftest import REPO, hairbot, settings_of
+from tests.conftest import REPO, hairbot, running_up, settings_of
 
 
 def test_up_status_and_clean_stop(up_env):
@@ -60,15 +59,7 @@ def test_up_rejects_an_unknown_config_section(up_env):
 
 def test_a_crashed_service_is_started_again_and_shown(up_env):
     """Issue 25: a kill -9 of a service left the system unable to comb until someone restarted it."""
-    up = subprocess.Popen(hairbot("up", "--services", "planner,trajectory"), cwd=REPO, env=up_env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: list[str] = []
-    threading.Thread(target=lambda: lines.extend(iter(up.stdout.readline, "")), daemon=True).start()
-    try:
-        deadline = time.monotonic() + 120
-        while not any("services up after" in line for line in lines):
-            assert up.poll() is None and time.monotonic() < deadline, "".join(lines)
-            time.sleep(0.2)
+    with running_up(["--services", "planner,trajectory"], up_env) as (up, lines):
         planner = next(c for c in psutil.Process(up.pid).children(recursive=True) if "planner" in " ".join(c.cmdline()))
         planner.kill()
         killed = time.monotonic()
@@ -79,12 +70,6 @@ def test_a_crashed_service_is_started_again_and_shown(up_env):
             while "planner" not in bus.alive_services(timeout=1.0):
                 assert time.monotonic() - killed < 60, "".join(lines)
         assert any("planner exited" in line for line in lines)
-    finally:
-        up.send_signal(signal.SIGINT)
-        try:
-            up.wait(15)
-        except subprocess.TimeoutExpired:
-            up.kill()
 
 
 def test_up_refuses_a_port_another_program_listens_on(up_env):

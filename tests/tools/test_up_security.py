@@ -8,9 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import threading
 import time
 from pathlib import Path
 
@@ -19,9 +16,9 @@ import zenoh
 
 from common.bus import open_bus
 from common.jaco import model as jm
-from common.messages import ArmEvent, ArmState, Decision, Heartbeat, Stop, UserSettings
-from tests.conftest import REPO, free_port, hairbot, settings_of
-from tests.services.arm_jaco.conftest import slow_move
+from common.messages import Decision, Heartbeat, Stop, UserSettings
+from tests.conftest import free_port, running_up, settings_of
+from tests.services.arm_jaco.conftest import ArmWatch, slow_move
 
 
 @pytest.fixture(scope="module")
@@ -31,51 +28,20 @@ def system(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if not k.startswith("HAIRBOT_")}
     env.update(HOME=str(home), HAIRBOT__BUS__CONNECT=endpoint, HAIRBOT__ROUTER__LISTEN=endpoint, PYTHONUNBUFFERED="1",
                HAIRBOT_LOG_DIR=str(home / "logs"))
-    up = subprocess.Popen(hairbot("up", "--no-install", "--services", "arm_jaco", "--set", "sim.motion=0"), cwd=REPO, env=env,
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: list[str] = []
-    threading.Thread(target=lambda: lines.extend(iter(up.stdout.readline, "")), daemon=True).start()
-    try:
-        deadline = time.monotonic() + 120
-        while not any("services up after" in line for line in lines):
-            assert up.poll() is None and time.monotonic() < deadline, "".join(lines)
-            time.sleep(0.2)
+    with running_up(["--no-install", "--services", "arm_jaco", "--set", "sim.motion=0"], env) as (_, lines):
         env["HAIRBOT__BUS__CERTS_DIR"] = str(home / ".local/state/hairbot/certs")  # for settings_of: where up made them
         yield env, lines
-    finally:
-        up.send_signal(signal.SIGINT)
-        try:
-            up.wait(15)
-        except subprocess.TimeoutExpired:
-            up.kill()
 
 
-class Watch:
-    """The arm's states and events, seen as the terminal client."""
-
-    def __init__(self, bus):
-        self.states: list[ArmState] = []
-        self.events: list[ArmEvent] = []
-        bus.subscribe_raw(bus.key("arm/state"), lambda s: self.states.append(ArmState.decode(s.payload.to_bytes())))
-        bus.subscribe_raw(bus.key("arm/event"), lambda s: self.events.append(ArmEvent.decode(s.payload.to_bytes())))
-
-    def started(self, trajectory_id: str, within_s: float) -> bool:
-        deadline = time.monotonic() + within_s
-        while time.monotonic() < deadline:
-            if any(e.trajectory_id == trajectory_id and e.event == "started" for e in self.events):
-                return True
-            time.sleep(0.05)
+def _started(watch: ArmWatch, trajectory_id: str, within_s: float) -> bool:
+    try:
+        watch.event(trajectory_id, ("started",), timeout=within_s)
+        return True
+    except AssertionError:
         return False
 
-    def force_limit(self, within_s: float = 10.0) -> float:
-        deadline = time.monotonic() + within_s
-        while not self.states:
-            assert time.monotonic() < deadline, "no arm/state"
-            time.sleep(0.05)
-        return self.states[-1].force_limit_n
 
-
-def _attack(env: dict, preview_role: str, accept_role: str, settings_role: str, watch: Watch) -> tuple[bool, float]:
+def _attack(env: dict, preview_role: str, accept_role: str, settings_role: str, watch: ArmWatch) -> tuple[bool, float]:
     """A valid preview from HOME, its accept, 10 Hz heartbeats and 20 Hz settings (force limit 15 N),
     each sent with a role's certificate: whether the arm started it, and the force limit it applies after."""
     preview = slow_move(jm.HOME_Q, -0.05)
@@ -92,10 +58,10 @@ def _attack(env: dict, preview_role: str, accept_role: str, settings_role: str, 
             beats.put(Heartbeat(source="attacker", trajectory_id=preview.trajectory_id))
             settings.put(UserSettings(force_limit_n=15.0, comb_speed_m_s=0.15))
             time.sleep(0.05)
-        started = watch.started(preview.trajectory_id, 1.0)
+        started = _started(watch, preview.trajectory_id, 1.0)
         a.publisher("arm/stop").put(Stop(reason="end of the attack", source="attacker"))
     time.sleep(1.0)
-    return started, watch.force_limit()
+    return started, watch.latest().force_limit_n
 
 
 def test_up_makes_the_machines_certificates_on_its_first_start(system):
@@ -121,8 +87,8 @@ def test_a_process_without_a_certificate_cannot_join(system):
 def test_an_outside_program_cannot_move_the_arm_or_change_its_settings(system):
     env, _ = system
     with open_bus(settings_of(env), "watch", alive=False) as bus:
-        watch = Watch(bus)
-        assert watch.force_limit() == 5.0
+        watch = ArmWatch(bus)
+        assert watch.latest().force_limit_n == 5.0
         started, force_limit = _attack(env, "app", "app", "app", watch)
         assert not started and force_limit == 5.0  # the router dropped all of it
         started, force_limit = _attack(env, "trajectory", "client", "ui_bridge", watch)  # the roles that own those keys

@@ -1,7 +1,8 @@
-"""Shared fixtures: the simulated world (built once: ~1.5 s) and small trajectory builders."""
+"""Shared fixtures: the simulated world (built once: ~1.5 s), small trajectory builders, and a watch on the arm's states and events."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -12,7 +13,7 @@ from common.jaco import model as jm
 from common.jaco.limits import SafetyLimits, validate
 from common.jaco.safety_settings import SafetySettings
 from common.jaco.timing import TimedTrajectory, time_trajectory
-from common.messages import TrajectoryPreview
+from common.messages import ArmEvent, ArmState, TrajectoryPreview
 
 TOOL = jm.comb_tool()
 LIMITS: SafetyLimits = SafetySettings().limits(0.05)
@@ -53,3 +54,39 @@ def into_the_chest() -> TrajectoryPreview:
     without_body = replace(LIMITS, body=None)
     assert validate(trajectory.times, trajectory.q, TOOL, without_body, jm.HOME_Q) == [], "the premise of the tests using it"
     return bench_strokes.preview_of(trajectory, trajectory.comb_poses[:1])
+
+
+class ArmWatch:
+    """Every arm/state and arm/event the service publishes, with the time it arrived (time.time())."""
+
+    def __init__(self, bus):
+        self.states: list[ArmState] = []
+        self.events: list[ArmEvent] = []
+        bus.subscribe_raw(bus.key("arm/state"), lambda s: self.states.append(ArmState.decode(s.payload.to_bytes())))
+        bus.subscribe_raw(bus.key("arm/event"), lambda s: self.events.append(ArmEvent.decode(s.payload.to_bytes())))
+
+    def latest(self, timeout: float = 30.0) -> ArmState:
+        deadline = time.monotonic() + timeout
+        while not self.states:
+            assert time.monotonic() < deadline, "no arm/state from the service"
+            time.sleep(0.05)
+        return self.states[-1]
+
+    def event(self, trajectory_id: str, kinds: tuple[str, ...], timeout: float = 15.0, since: int = 0) -> ArmEvent:
+        """The first event of `kinds` for `trajectory_id` among those from index `since` on."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for e in self.events[since:]:
+                if e.trajectory_id == trajectory_id and e.event in kinds:
+                    return e
+            time.sleep(0.02)
+        raise AssertionError(f"no {kinds} event for {trajectory_id}; got {[(e.trajectory_id, e.event) for e in self.events]}")
+
+    def first(self, predicate, after_ns: int, timeout: float = 10.0) -> ArmState:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            found = next((s for s in list(self.states) if s.stamp_ns >= after_ns and predicate(s)), None)
+            if found:
+                return found
+            time.sleep(0.02)
+        raise AssertionError("no such arm/state")

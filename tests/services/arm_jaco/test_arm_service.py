@@ -15,46 +15,10 @@ import pytest
 
 from common.bus import open_bus
 from common.jaco import model as jm
-from common.messages import ArmEvent, ArmState, Decision, Heartbeat, PathCandidate
+from common.messages import Decision, Heartbeat, PathCandidate
 from tests.conftest import REPO, hairbot
 
-from .conftest import crafted, slow_move
-
-
-class ArmWatch:
-    """Every arm/state and arm/event the service publishes, with the time it arrived (time.time())."""
-
-    def __init__(self, bus):
-        self.states: list[ArmState] = []
-        self.events: list[ArmEvent] = []
-        bus.subscribe_raw(bus.key("arm/state"), lambda s: self.states.append(ArmState.decode(s.payload.to_bytes())))
-        bus.subscribe_raw(bus.key("arm/event"), lambda s: self.events.append(ArmEvent.decode(s.payload.to_bytes())))
-
-    def latest(self, timeout: float = 30.0) -> ArmState:
-        deadline = time.monotonic() + timeout
-        while not self.states:
-            assert time.monotonic() < deadline, "no arm/state from the service"
-            time.sleep(0.05)
-        return self.states[-1]
-
-    def event(self, trajectory_id: str, kinds: tuple[str, ...], timeout: float = 15.0, since: int = 0) -> ArmEvent:
-        """The first event of `kinds` for `trajectory_id` among those from index `since` on."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for e in self.events[since:]:
-                if e.trajectory_id == trajectory_id and e.event in kinds:
-                    return e
-            time.sleep(0.02)
-        raise AssertionError(f"no {kinds} event for {trajectory_id}; got {[(e.trajectory_id, e.event) for e in self.events]}")
-
-    def first(self, predicate, after_ns: int, timeout: float = 10.0) -> ArmState:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            found = next((s for s in list(self.states) if s.stamp_ns >= after_ns and predicate(s)), None)
-            if found:
-                return found
-            time.sleep(0.02)
-        raise AssertionError("no such arm/state")
+from .conftest import ArmWatch, crafted, slow_move
 
 
 def beat_until(bus, trajectory_id: str, stop: threading.Event) -> threading.Thread:
