@@ -23,7 +23,10 @@ path, not as a chain of joint-space segments:
 3. The chain rule turns joint limits into bounds on the path parameter u: joint velocity is
    q' u', acceleration q'' u'^2 + q' u'', jerk q''' u'^3 + 3 q'' u' u'' + q' u''' (primes on u
    are time derivatives here). We take the largest bounds on u', u'', u''' that keep every joint
-   within its limits and the comb (|dp/du| u') within the comb speed limit.
+   within its limits and the comb (|dp/du| u') within the comb speed limit. How much of the
+   acceleration and jerk budgets the cruising speed may take, leaving the rest to speeding up and
+   slowing down, is chosen per piece from `BUDGET_SPLITS`, whichever gives the shortest profile
+   (the even split held a bending stroke to 10.3 s that another times in 9.9 s).
 4. Ruckig times u from rest to rest under those bounds (1 DOF, offline `calculate`); sampling it
    every 1/control_rate s gives q, dq, ddq.
 
@@ -48,6 +51,9 @@ from common.jaco.speed_zone import SpeedZone, comb_speed_limit
 
 COMB_SPEED_HARD_CAP_M_S = 0.15  # linear speed cap of the assistive feeding arm in the field notes
 REPARAM_WINDOW = 11  # spline segments over which the path parameter's compression is smoothed
+# Shares of the acceleration and jerk budgets the cruising speed may take (SplineBounds.path): each
+# piece is timed with every split and keeps the fastest; the re-parameterisation compares by the first.
+BUDGET_SPLITS = ((0.5, 1 / 3), (0.7, 0.4), (0.85, 0.45), (0.3, 0.25))
 REPARAM_PASSES = 2  # each evens out what the one before left (a long transit's cruise time: 35 -> 24 -> 19 s)
 
 
@@ -128,20 +134,21 @@ class SplineBounds:
         allowed = settings.speed_limit(comb)
         return cls(d1, d2, d3, np.minimum(allowed[:-1], allowed[1:]) / np.maximum(rate, 1e-12))
 
-    def path(self, limits: jm.JointLimits, margin: float) -> tuple[float, float, float]:
+    def path(self, limits: jm.JointLimits, margin: float, split: tuple[float, float] = (0.5, 1 / 3)) -> tuple[float, float, float]:
         """Largest (u', u'', u''') bounds that keep every joint and the comb within their limits
-        along the whole spline, times `margin`."""
+        along the whole spline, times `margin`. `split`: the shares of the budgets the cruising
+        speed may take: of the acceleration for q'' u'^2, and of the jerk for q''' u'^3 and again
+        for 3 q'' u' u''; the rest is left to speeding up and slowing down (BUDGET_SPLITS)."""
         d1, d2, d3 = self.d1.max(axis=0), self.d2.max(axis=0), self.d3.max(axis=0)
         v, a, j = limits.velocity, limits.acceleration, limits.jerk
-        # Budgets are split so every term keeps a share: q'' u'^2 takes at most half the acceleration,
-        # q''' u'^3 and 3 q'' u' u'' at most a third of the jerk each.
+        accel_share, jerk_share = split
         speed = min(
             float(np.min(self.comb_ratio)),
             _min_ratio(v, d1),
-            _min_ratio(0.5 * a, d2) ** 0.5,
-            _min_ratio(j / 3, d3) ** (1 / 3),
+            _min_ratio(accel_share * a, d2) ** 0.5,
+            _min_ratio(jerk_share * j, d3) ** (1 / 3),
         ) * margin
-        accel = min(_min_ratio(a - d2 * speed**2, d1), _min_ratio(j / 3, 3 * d2 * speed)) * margin
+        accel = min(_min_ratio(a - d2 * speed**2, d1), _min_ratio(jerk_share * j, 3 * d2 * speed)) * margin
         jerk = _min_ratio(j - d3 * speed**3 - 3 * d2 * speed * accel, d1) * margin
         return speed, accel, jerk
 
@@ -234,14 +241,10 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
         if refit.length / refit_best[0] >= spline.length / best[0]:
             break
         spline, bounds, best = refit, refit_bounds, refit_best
-    speed, accel, jerk = best
-    params = ruckig.InputParameter(1)
-    params.current_position, params.target_position = [0.0], [spline.length]
-    params.max_velocity, params.max_acceleration, params.max_jerk = [speed], [accel], [jerk]
-    profile = ruckig.Trajectory(1)
-    result = ruckig.Ruckig(1).calculate(params, profile)
-    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
-        raise RuntimeError(f"Ruckig could not time the path: {result}")
+    # How the budgets are split between cruising and changing speed: whichever split gives the
+    # shortest profile (each keeps every joint within its limits).
+    profile = min((_profile(spline.length, bounds.path(limits, settings.bound_margin, split)) for split in BUDGET_SPLITS),
+                  key=lambda p: p.duration)
     # Sample up to the next multiple of dt; past its end the profile holds at rest.
     times = np.arange(int(np.ceil(profile.duration / dt - 1e-9)) + 1) * dt
     u, u_dot, u_ddot = sample_profile(profile, np.minimum(times, profile.duration))
@@ -249,6 +252,19 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     dq = q1 * u_dot[:, None]
     ddq = q2 * (u_dot**2)[:, None] + q1 * u_ddot[:, None]
     return q_t, dq, ddq, jm.forward_kinematics(q_t, tool)
+
+
+def _profile(length: float, bounds: tuple[float, float, float]) -> ruckig.Trajectory:
+    """The 1-DOF rest-to-rest profile over `length` under (u', u'', u''') bounds."""
+    speed, accel, jerk = bounds
+    params = ruckig.InputParameter(1)
+    params.current_position, params.target_position = [0.0], [length]
+    params.max_velocity, params.max_acceleration, params.max_jerk = [speed], [accel], [jerk]
+    profile = ruckig.Trajectory(1)
+    result = ruckig.Ruckig(1).calculate(params, profile)
+    if result not in (ruckig.Result.Working, ruckig.Result.Finished):
+        raise RuntimeError(f"Ruckig could not time the path: {result}")
+    return profile
 
 
 def _fit(s: np.ndarray, dense: np.ndarray, step: float) -> CubicBSpline:

@@ -134,3 +134,19 @@ def test_pieces_timed_apart_and_joined_are_the_trajectory(stroke):
     for name in ("times", "q", "dq", "ddq", "comb_poses", "peak_joint_speed"):
         np.testing.assert_array_equal(getattr(joined, name), getattr(trajectory, name))
     assert joined.duration == trajectory.duration and joined.peak_comb_speed == trajectory.peak_comb_speed
+
+
+def test_the_fastest_budget_split_is_kept_within_every_limit(monkeypatch):
+    """A bending joint path (the wrist turning along the stroke) cruises on the budget split that
+    lets it go fastest, faster than the even split, and every sample stays within the limits."""
+    import common.jaco.timing as timing
+
+    bend = np.array([jm.HOME_Q + [0.0, 0.0, 0.0, 0.6 * np.sin(x), 0.4 * np.cos(x), 0.8 * x] for x in np.linspace(0, 3, 40)])
+    settings = TimingSettings(comb_speed_m_s=0.05)
+    best = time_piece(bend, TOOL, LIMITS, settings)
+    monkeypatch.setattr(timing, "BUDGET_SPLITS", timing.BUDGET_SPLITS[:1])
+    even = time_piece(bend, TOOL, LIMITS, settings)
+    assert len(best[0]) < len(even[0])  # 9.88 s against 10.34 s on 25 Dec
+    q, dq, ddq = best[0], best[1], best[2]
+    assert np.all(np.abs(dq) <= LIMITS.velocity * (1 + 1e-9)) and np.all(np.abs(ddq) <= LIMITS.acceleration * (1 + 1e-9))
+    assert np.all(np.abs(np.diff(q, 3, axis=0)) / 0.01**3 <= LIMITS.jerk * (1 + 1e-6))
