@@ -50,14 +50,18 @@ def contact_sheet(path: Path, seed: int = 0, size: int = 96) -> Path:
     return path
 
 
-def comb_back_of_head(world: World, passes: int = 3, width_m: float = 0.05, across: bool = False) -> None:
-    """Comb the back of the head with parallel strokes along (or across) the groomed flow."""
+def comb_back_of_head(world: World, passes: int = 3, width_m: float = 0.05, across: bool = False) -> list[np.ndarray]:
+    """Comb the back of the head with parallel strokes along (or across) the groomed flow; the
+    strokes' comb poses (each (N, 4, 4), base frame)."""
     s = world.head.params.scale
+    strokes = []
     for _ in range(passes):
         for y in np.linspace(-0.07, 0.07, 8) * s:
             start = np.array([-0.06, y, 0.10]) * s if not across else np.array([-0.09, 0.0, 0.09 - abs(y)]) * s
-            poses = surface_stroke(world.head, world.style, start, 0.2 * s, 0.003, across=across)
-            world.apply_stroke(*to_base(poses, world.head_pose(0.0)), width_m, 0.03)
+            poses, times = to_base(surface_stroke(world.head, world.style, start, 0.2 * s, 0.003, across=across), world.head_pose(0.0))
+            world.apply_stroke(poses, times, width_m, 0.03)
+            strokes.append(poses)
+    return strokes
 
 
 def combing_figure(path: Path, seed: int = 0) -> tuple[dict[str, float], dict[str, float]]:

@@ -19,10 +19,10 @@ correlation +0.83 to +0.94 per style and view, medium-straight and long-wavy, fr
 from the left), but the smaller change of one combing (3 passes of 8 strokes: misalignment 30.9 ->
 26.3 degrees on teased medium-straight hair) it does not see: the score rose in 2 of the 6 frames
 where the misalignment fell (from behind it fell, 0.778 -> 0.738; cells of 12-48 px, tensor windows
-of 5 and 9 px, with and without the coherence weights all alike). Its cells show why: from behind,
-the combed swath down the middle scored higher after combing, and its borders, where combed hair
-meets the teased hair beside it and splays, lower; the ground truth averages every strand. Not
-yet fit to end a session: per-cell change over the cells a stroke covered is the next thing to try.
+of 5 and 9 px, with and without the coherence weights all alike), and its mean over the cells
+under the comb's swaths (nearly all the hair from behind) rose in 1. In one frame's cells (teased
+medium-straight, from behind) the middle of the back looked more coherent after combing and the
+sides, where strands splay out, less. Not yet fit to end a session.
 """
 
 from __future__ import annotations
