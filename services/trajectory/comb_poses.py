@@ -155,6 +155,18 @@ def comb_poses(
     return CombPoses(poses, slice(len(approach), len(approach) + len(tips)), surface, filled)
 
 
+def tilted(poses: np.ndarray, angle_rad: float) -> np.ndarray:
+    """The same poses tilted by `angle_rad` about tool y, the stroke's direction: the teeth lean to
+    one side of the stroke, the path and the sweep unchanged.
+
+    The comb's pose need not be exact: a small tilt combs the same hair, and it is the freedom a
+    task-space region gives the arm (Berenson et al., IJRR 2011) where the ideal pose is out of its
+    reach or past a joint's limit."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    turn = np.array([[c, 0.0, s, 0.0], [0.0, 1.0, 0.0, 0.0], [-s, 0.0, c, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    return np.asarray(poses, dtype=np.float64) @ turn
+
+
 def turned_half(poses: np.ndarray) -> np.ndarray:
     """The same poses turned by pi about tool z: the comb's other face leads, teeth unchanged.
 

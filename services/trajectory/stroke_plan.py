@@ -6,7 +6,9 @@ the bus; the service (main.py) feeds it and publishes what it returns.
 
 Choosing the arm configuration ("branch"): a 6-joint arm reaches most poses in several ways
 (elbow, wrist), and the comb is symmetric about its teeth, so each stroke can also be combed with
-the frame turned by pi (`comb_poses.turned_half`). IK seeded from the arm's current state picks
+the frame turned by pi (`comb_poses.turned_half`); and the comb's pose need not be exact, so when
+no start reaches the ideal pose, the same again with the comb tilted about the stroke's direction
+(`PlannerSettings.tilts_rad`, `comb_poses.tilted`; none by default yet). IK seeded from the arm's current state picks
 the branch nearest to it; it is kept if the whole path is reachable and the Jacobian's smallest
 singular value stays above `min_singular_value` along it (away from the wrist singularity, where
 joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the first poses of the
@@ -52,7 +54,7 @@ from common.jaco import model as jm
 from common.jaco.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
 from common.jaco.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from common.jaco.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
-from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, turned_half
+from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, tilted, turned_half
 from services.trajectory.ready import ReadyCache
 
 # The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
@@ -73,6 +75,13 @@ class PlannerSettings:
     min_singular_value: float = 0.01  # of the tool Jacobian, see the module docstring
     fallback_seeds: int = 32
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
+    # Tilts about the stroke's direction the comb may take (`comb_poses.tilted`), tried once the
+    # ideal pose has failed from every start (`branches`). Off by default: +-15 degrees took the
+    # default scene's ok plans from 12 to 17 of 32 clicks and their median duration from 25.6 to
+    # 23.6 s, the median plan time no longer (studies.click_study --clicks 8 --styles medium-wavy
+    # --views left,right, 25 Dec), but with it the head-shift study's comb went 7.1 mm into the moved
+    # head's skull (allowance 3 mm; tests/studies/test_head_shift_study.py): to understand first.
+    tilts_rad: tuple[float, ...] = ()
 
 
 def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
@@ -171,7 +180,9 @@ def branches(
     `profile` gets the IK time ("ik").
     """
     profile = profile or PlanProfile()
-    frames = (poses, turned_half(poses))
+    # The ideal pose and its half turn through every set of starts first; the tilted ones only if none of those will do.
+    groups = [(poses, turned_half(poses))]
+    groups += [tuple(f for a in settings.tilts_rad for f in (tilted(poses, a), turned_half(tilted(poses, a))))] if settings.tilts_rad else []
     weak: list[tuple[float, np.ndarray, PathIK, str]] = []
     unreachable = [] if unreachable is None else unreachable
 
@@ -186,7 +197,7 @@ def branches(
             if result := judged(targets, result, origin):
                 yield targets, result, origin
 
-    def both_frames(starts: tuple[np.ndarray, ...], origin: str) -> Iterator[tuple[np.ndarray, PathIK, str]]:
+    def both_frames(frames: tuple[np.ndarray, ...], starts: tuple[np.ndarray, ...], origin: str) -> Iterator[tuple[np.ndarray, PathIK, str]]:
         return tier([f for _ in starts for f in frames], [s for s in starts for _ in frames], origin)
 
     def judged(targets: np.ndarray, result: PathIK, origin: str) -> PathIK | None:
@@ -202,32 +213,33 @@ def branches(
         profile.ik_log.append(f"{origin}: weak")
         return None
 
-    yield from both_frames((q_current,), "current")
-    yield from both_frames(remembered, "remembered")
-    yield from both_frames(preferred(), "ready")
-    seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
-    continuous = ~settings.joints.bounded
-    # Both frames' first pose from every seed in one batch (the seeds' slow convergence across the
-    # joint ranges makes it the costliest IK of a plan; one batch costs little more than half).
-    with profile.stage("ik"):
-        first = np.concatenate([np.repeat(f[:1], len(seeds), axis=0) for f in frames])
-        solved = solve_batch(first, np.tile(seeds, (len(frames), 1)), settings.tool, settings.joints, settings.ik)
-    paths, starts = [], []
-    for k, targets in enumerate(frames):
-        q, pos_err, rot_err = (a[k * len(seeds) : (k + 1) * len(seeds)] for a in solved[:3])
-        found = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
-        # Unwrap continuous joints toward the current state, then try the nearest distinct ones.
-        found = np.where(continuous, found - np.round((found - q_current) / (2 * np.pi)) * 2 * np.pi, found)
-        distinct: list[np.ndarray] = []
-        for start in found[np.argsort(np.max(np.abs(found - q_current), axis=1))]:
-            if len(distinct) == settings.max_branches:
-                break
-            if all(np.max(np.abs(start - other)) > 0.2 for other in distinct):
-                distinct.append(start)
-        paths += [targets] * len(distinct)
-        starts += distinct
-    # All at once: in one batch the seeds cost about two solved one by one (most are unreachable).
-    yield from tier(paths, starts, "seed")
+    for frames in groups:
+        yield from both_frames(frames, (q_current,), "current")
+        yield from both_frames(frames, remembered, "remembered")
+        yield from both_frames(frames, preferred(), "ready")
+        seeds = fallback_seeds(settings.fallback_seeds, settings.joints)
+        continuous = ~settings.joints.bounded
+        # Both frames' first pose from every seed in one batch (the seeds' slow convergence across the
+        # joint ranges makes it the costliest IK of a plan; one batch costs little more than half).
+        with profile.stage("ik"):
+            first = np.concatenate([np.repeat(f[:1], len(seeds), axis=0) for f in frames])
+            solved = solve_batch(first, np.tile(seeds, (len(frames), 1)), settings.tool, settings.joints, settings.ik)
+        paths, starts = [], []
+        for k, targets in enumerate(frames):
+            q, pos_err, rot_err = (a[k * len(seeds) : (k + 1) * len(seeds)] for a in solved[:3])
+            found = q[(pos_err < settings.ik.position_tolerance_m) & (rot_err < settings.ik.orientation_tolerance_rad)]
+            # Unwrap continuous joints toward the current state, then try the nearest distinct ones.
+            found = np.where(continuous, found - np.round((found - q_current) / (2 * np.pi)) * 2 * np.pi, found)
+            distinct: list[np.ndarray] = []
+            for start in found[np.argsort(np.max(np.abs(found - q_current), axis=1))]:
+                if len(distinct) == settings.max_branches:
+                    break
+                if all(np.max(np.abs(start - other)) > 0.2 for other in distinct):
+                    distinct.append(start)
+            paths += [targets] * len(distinct)
+            starts += distinct
+        # All at once: in one batch the seeds cost about two solved one by one (most are unreachable).
+        yield from tier(paths, starts, "seed")
     for _, targets, result, origin in sorted(weak, key=lambda item: -item[0]):
         yield targets, result, origin
 

@@ -7,7 +7,7 @@ import pytest
 
 from common.hair_plane import HairPlane, fit_hair_plane, hair_points
 from common.jaco import model as jm
-from services.trajectory.comb_poses import StrokeGeometry, comb_poses, stroke_rotations, turned_half
+from services.trajectory.comb_poses import StrokeGeometry, comb_poses, stroke_rotations, tilted, turned_half
 from services.trajectory.depth_lookup import MissingDepthError, lookup_depth, smooth_along_path
 from sim_world import sphere_scene as hs
 
@@ -169,3 +169,14 @@ def test_the_tangent_window_ignores_wiggles_shorter_than_the_comb():
     neighbours = np.degrees(np.arccos(np.abs(stroke_rotations(points, normal, 0.0)[:, 0, 1])))
     assert neighbours.max() > 20.0  # the paper's centred difference follows every wiggle
     assert along[8:-8].max() < 5.0  # a 3 cm window sees the line (the ends have one side only)
+
+
+def test_a_tilted_comb_keeps_its_path_and_sweep_and_leans_its_teeth_by_the_angle():
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[:, :3, 3] = [[0.1, 0.2, 0.3], [0.1, 0.25, 0.3], [0.1, 0.3, 0.3]]
+    leaned = tilted(poses, np.radians(15.0))
+    np.testing.assert_allclose(leaned[:, :3, 3], poses[:, :3, 3])  # the same path
+    np.testing.assert_allclose(leaned[:, :3, 1], poses[:, :3, 1])  # the same sweep (tool y)
+    cos = np.einsum("ij,ij->i", leaned[:, :3, 2], poses[:, :3, 2])
+    np.testing.assert_allclose(cos, np.cos(np.radians(15.0)))  # the teeth lean by 15 degrees
+    np.testing.assert_allclose(np.linalg.det(leaned[:, :3, :3]), 1.0)
