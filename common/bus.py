@@ -268,6 +268,7 @@ class Bus:
         self.bad_log = RateLimitedLog(logging.getLogger(f"hairbot.{service}"))
         self.observers: list[Callable[[str, Message], None]] = []
         self._keep: list[object] = []  # declared entities live as long as the bus
+        self.identity = settings.identity or identity_of(service)  # the role whose certificate it presents
         self._routers: set[str] = set()
         self.router_lost_at: float | None = None  # monotonic time this client lost its last router; None while joined
         self._signer, self._verifier = None, None
@@ -277,14 +278,8 @@ class Bus:
         if self._signer is None and self.settings.certs_dir:
             from common.signing import Signer
 
-            self._signer = Signer(self.settings.certs_dir, self.settings.identity or identity_of(self.service))
+            self._signer = Signer(self.settings.certs_dir, self.identity)
         return self._signer
-
-    def _check_signature(self, t: Topic, message: Message) -> None:
-        if t.signed:
-            from common.access_control import publishers
-
-            self._verifier.signer_of(message, publishers(t.name))
 
     def key(self, name: str) -> str:
         return keys.key(name, self.settings.prefix)
@@ -356,11 +351,14 @@ class Bus:
             from common.access_control import publishers
             from common.signing import Verifier
 
-            self._verifier = self._verifier or Verifier(self.settings.certs_dir)
-            for name in names:
-                if topic(name).signed:
-                    self._verifier.preload(publishers(name))
-            check = self._check_signature
+            verifier = self._verifier = self._verifier or Verifier(self.settings.certs_dir)
+            signers = {name: publishers(name) for name in names if topic(name).signed}
+            for roles in signers.values():
+                verifier.preload(roles)
+
+            def check(t: Topic, message: Message) -> None:
+                if t.name in signers:
+                    verifier.signer_of(message, signers[t.name])
         inbox = Inbox(self.counters, self.bad_log, check)
         for name in names:
             self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name))))

@@ -23,6 +23,12 @@ import json
 from pathlib import Path
 
 import numpy as np
+from cryptography import x509
+from cryptography.exceptions import InvalidSignature
+from cryptography.hazmat.primitives import hashes
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.hazmat.primitives.serialization import load_pem_private_key
+from cryptography.x509.oid import NameOID
 
 from common.errors import ConfigError, MessageError
 from common.wire import Message
@@ -52,8 +58,6 @@ class Signer:
     """Signs with one role's key (certs_dir/ROLE-key.pem)."""
 
     def __init__(self, certs_dir: str, role: str):
-        from cryptography.hazmat.primitives.serialization import load_pem_private_key
-
         path = _folder(certs_dir) / f"{role}-key.pem"
         try:
             self._key = load_pem_private_key(path.read_bytes(), password=None)
@@ -63,9 +67,6 @@ class Signer:
         self.role = role
 
     def sign(self, message: Message) -> str:
-        from cryptography.hazmat.primitives import hashes
-        from cryptography.hazmat.primitives.asymmetric import ec
-
         return self._key.sign(signed_bytes(message), ec.ECDSA(hashes.SHA256())).hex()
 
 
@@ -75,8 +76,6 @@ class Verifier:
     authority (certs_dir/ca.pem), for that role, and be valid now."""
 
     def __init__(self, certs_dir: str):
-        from cryptography import x509
-
         self._folder = _folder(certs_dir)
         try:
             self._ca = x509.load_pem_x509_certificate((self._folder / "ca.pem").read_bytes())
@@ -86,9 +85,6 @@ class Verifier:
 
     def _public_key(self, role: str):
         if role not in self._keys:
-            from cryptography import x509
-            from cryptography.x509.oid import NameOID
-
             path = self._folder / f"{role}.pem"
             try:
                 cert = x509.load_pem_x509_certificate(path.read_bytes())
@@ -113,10 +109,6 @@ class Verifier:
 
     def signer_of(self, message: Message, roles: tuple[str, ...]) -> str:
         """The role among `roles` whose signature the message carries; MessageError if none."""
-        from cryptography.exceptions import InvalidSignature
-        from cryptography.hazmat.primitives import hashes
-        from cryptography.hazmat.primitives.asymmetric import ec
-
         signature = getattr(message, "signature", "")
         if not signature:
             raise MessageError(f"{type(message).__name__}: not signed (only {', '.join(roles)} may send it)")

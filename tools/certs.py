@@ -22,7 +22,6 @@ import sys
 from pathlib import Path
 
 from common.access_control import ROLES, ROUTER
-from common.errors import ConfigError
 
 LOCAL_NAMES = ("localhost", "127.0.0.1", "::1")
 
@@ -98,11 +97,6 @@ def ensure_certificates(folder: Path, hosts: list[str]) -> bool:
     `hairbot up` calls it, so one machine's bus is authenticated with nothing to set up."""
     if (folder / "ca.pem").exists():
         return False
-    try:
-        import cryptography  # noqa: F401
-    except ImportError:
-        raise ConfigError(f'[bus] certs_dir {str(folder)!r} is empty and making its certificates needs the cryptography '
-                          'package (a dependency of hairbot: pip install -e .)') from None
     make_certificates(folder, hosts)
     return True
 
@@ -114,11 +108,6 @@ def run(args: argparse.Namespace) -> int:
     if (args.folder / "ca.pem").exists() and not args.force:
         print(f"hairbot certs: {args.folder} already holds certificates; --force replaces them all "
               "(every machine then needs the new ones)", file=sys.stderr)
-        return 2
-    try:
-        import cryptography  # noqa: F401
-    except ImportError:
-        print("hairbot certs: needs the cryptography package (a dependency of hairbot): pip install -e .", file=sys.stderr)
         return 2
     hosts = [h.strip() for h in args.hosts.split(",") if h.strip()]
     written = make_certificates(args.folder, hosts, args.days)

@@ -76,8 +76,8 @@ class PlannerSettings:
     fallback_seeds: int = 32
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
     # Tilts about the stroke's direction the comb may take (`comb_poses.tilted`), tried once the
-    # ideal pose has failed from every start (`branches`). Off by default: +-15 degrees took the
-    # default scene's ok plans from 12 to 17 of 32 clicks and their median duration from 25.6 to
+    # ideal pose has failed from every start (`branches`). Off by default: set to +-15 degrees, it took
+    # the default scene's ok plans from 12 to 17 of 32 clicks and their median duration from 25.6 to
     # 23.6 s, the median plan time no longer (studies.click_study --clicks 8 --styles medium-wavy
     # --views left,right, 25 Dec), but with it the head-shift study's comb went 7.1 mm into the moved
     # head's skull (allowance 3 mm; tests/studies/test_head_shift_study.py): to understand first.
