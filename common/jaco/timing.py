@@ -29,6 +29,11 @@ path, not as a chain of joint-space segments:
    (the even split held a bending stroke to 10.3 s that another times in 9.9 s).
 4. Ruckig times u from rest to rest under those bounds (1 DOF, offline `calculate`); sampling it
    every 1/control_rate s gives q, dq, ddq.
+5. The same spline is also timed with a bound per point (`phase_plane.py`: the phase plane's
+   forward and backward passes, then smoothed for jerk) for each of `PHASE_PLANE_TRIES`; the
+   shortest whose samples keep every limit replaces Ruckig's profile. On the click study's plans
+   (`studies.stroke_time --clicks 8`, 25 Dec) strokes went from 9.0 to 6.9 s (median) and whole
+   plans from 24.9 to 20.6 s, for ~20 ms more planning per plan (median 106 -> 126 ms).
 
 Why not chain 6-DOF Ruckig segments through via points with chosen via velocities (tried first):
 each jerk-limited segment must meet its via state exactly and cannot change velocity much in the
@@ -46,6 +51,7 @@ import numpy as np
 import ruckig
 
 from common.jaco import model as jm
+from common.jaco import phase_plane
 from common.jaco.bspline import CubicBSpline
 from common.jaco.speed_zone import SpeedZone, comb_speed_limit
 
@@ -55,6 +61,7 @@ REPARAM_WINDOW = 11  # spline segments over which the path parameter's compressi
 # piece is timed with every split and keeps the fastest; the re-parameterisation compares by the first.
 BUDGET_SPLITS = ((0.5, 1 / 3), (0.7, 0.4), (0.85, 0.45), (0.3, 0.25))
 REPARAM_PASSES = 2  # each evens out what the one before left (a long transit's cruise time: 35 -> 24 -> 19 s)
+PHASE_PLANE_TRIES = ((0.9, 0.5), (0.8, 0.4), (0.7, 0.5), (0.5, 1.0))  # (acceleration share, smoothing window s)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -247,7 +254,24 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
                   key=lambda p: p.duration)
     # Sample up to the next multiple of dt; past its end the profile holds at rest.
     times = np.arange(int(np.ceil(profile.duration / dt - 1e-9)) + 1) * dt
-    u, u_dot, u_ddot = sample_profile(profile, np.minimum(times, profile.duration))
+    best = _sampled(spline, tool, *sample_profile(profile, np.minimum(times, profile.duration)))
+    # A bound per point rather than one for the whole piece (phase_plane.py): kept where it is
+    # faster and its samples keep every limit.
+    grid = np.linspace(0.0, spline.length, spline.segments * phase_plane.GRID_PER_SEGMENT + 1)
+    comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
+    comb_ratio = settings.speed_limit(comb) / np.maximum(np.linalg.norm(np.gradient(comb, grid[1], axis=0), axis=1), 1e-12)
+    laws = phase_plane.time_laws(spline, comb_ratio, limits, dt, PHASE_PLANE_TRIES, settings.bound_margin)
+    for law in sorted((law for law in laws if len(law[0]) < len(best[0])), key=lambda law: len(law[0])):
+        candidate = _sampled(spline, tool, *law)
+        comb_at = candidate[3][:, :3, 3]
+        if phase_plane.within_limits(candidate[0], comb_at, settings.speed_limit(comb_at), dt, limits, 1.0):
+            return candidate
+    return best
+
+
+def _sampled(spline: CubicBSpline, tool: jm.Tool | None, u: np.ndarray, u_dot: np.ndarray,
+             u_ddot: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(q, dq, ddq, comb poses) at path parameters u moving at u', u''."""
     q_t, q1, q2 = spline(u), spline(u, 1), spline(u, 2)
     dq = q1 * u_dot[:, None]
     ddq = q2 * (u_dot**2)[:, None] + q1 * u_ddot[:, None]

@@ -143,6 +143,7 @@ def test_the_fastest_budget_split_is_kept_within_every_limit(monkeypatch):
 
     bend = np.array([jm.HOME_Q + [0.0, 0.0, 0.0, 0.6 * np.sin(x), 0.4 * np.cos(x), 0.8 * x] for x in np.linspace(0, 3, 40)])
     settings = TimingSettings(comb_speed_m_s=0.05)
+    monkeypatch.setattr(timing, "PHASE_PLANE_TRIES", ())  # Ruckig's profiles alone
     best = time_piece(bend, TOOL, LIMITS, settings)
     monkeypatch.setattr(timing, "BUDGET_SPLITS", timing.BUDGET_SPLITS[:1])
     even = time_piece(bend, TOOL, LIMITS, settings)

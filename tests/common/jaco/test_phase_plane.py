@@ -1,0 +1,82 @@
+"""The phase-plane timing: optimal where it can be checked by hand, and within every limit where used."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common.jaco import model as jm
+from common.jaco import phase_plane
+from common.jaco.timing import TimingSettings, time_piece
+
+TOOL = jm.comb_tool()
+LIMITS = jm.JointLimits()
+BEND = np.array([jm.HOME_Q + [0.0, 0.0, 0.0, 0.6 * np.sin(x), 0.4 * np.cos(x), 0.8 * x] for x in np.linspace(0, 3, 40)])
+
+
+def test_a_straight_line_gets_the_trapezoid_of_its_speed_and_acceleration_limits():
+    """One joint along u at unit rate: u' may reach v, u'' may be a, so rest to rest over L takes
+    L / v + v / a (the trapezoid), and the profile's peak is v."""
+    n, length = 2001, 2.0
+    q1 = np.zeros((n, 6))
+    q1[:, 0] = 1.0
+    q2 = np.zeros((n, 6))
+    du = length / (n - 1)
+    v, a = 0.5, 0.4
+    speed = phase_plane.phase_plane_speed(du, q1, q2, np.full(n, v), np.full(6, a))
+    assert speed[0] == speed[-1] == 0.0 and abs(speed.max() - v) < 1e-9
+    total = phase_plane.grid_times(du, speed)[-1]
+    assert abs(total - (length / v + v / a)) < 0.02
+
+
+def test_a_bend_lowers_the_ceiling_to_what_the_acceleration_allows():
+    """Following a bend |q''| at speed u' takes |q''| u'^2 of the acceleration: the ceiling is
+    sqrt(share * a / |q''|) where that is below the joints' speed limit."""
+    q1, q2 = np.zeros((3, 6)), np.zeros((3, 6))
+    q1[:, 0], q2[:, 0] = 0.1, [0.0, 2.0, 8.0]
+    ceiling = phase_plane.speed_ceiling(q1, q2, np.full(3, np.inf), LIMITS, share=0.5)
+    np.testing.assert_allclose(ceiling, [LIMITS.velocity[0] / 0.1, np.sqrt(0.3 / 2.0), np.sqrt(0.3 / 8.0)])
+
+
+def test_the_ceiling_is_lowered_to_its_minimum_within_the_window():
+    times = np.arange(10) * 0.1
+    ceiling = np.array([5.0, 5.0, 5.0, 1.0, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0])
+    np.testing.assert_allclose(phase_plane.lowered(ceiling, times, 0.2), [5, 1, 1, 1, 1, 1, 5, 5, 5, 5])
+
+
+def test_the_smoothed_time_law_covers_the_same_length_from_rest_to_rest():
+    u = np.linspace(0.0, 1.0, 201)
+    speed = np.minimum(np.sqrt(2 * 0.5 * u), np.sqrt(2 * 0.5 * (1 - u)))  # bang-bang at u'' = +-0.5
+    u_t, u_dot, u_ddot = phase_plane.smooth_time_law(u, np.minimum(speed, 0.3), 0.01, 0.4)
+    assert u_t[0] == 0.0 and abs(u_t[-1] - 1.0) < 1e-9 and np.all(np.diff(u_t) >= 0)
+    assert u_dot[0] == 0.0 and u_dot[-1] == 0.0 and u_dot.max() <= 0.3 + 1e-9
+    # Averaging over the window leaves the jerk bounded: about 2 max|u''| / window.
+    assert np.max(np.abs(np.diff(u_ddot))) / 0.01 < 2 * 0.5 / 0.4 * 1.5
+
+
+def test_a_bending_joint_path_is_timed_faster_and_within_every_limit(monkeypatch):
+    """The wrist turning along a stroke: one path-speed bound for the whole piece (Ruckig's profile
+    alone) against a bound per point, each sample's speed, acceleration and jerk within limits."""
+    import common.jaco.timing as timing
+
+    settings = TimingSettings(comb_speed_m_s=0.1)  # 7.7 s against 8.6 s on 25 Dec (at 0.05 m/s the comb's limit binds: 9.6 s against 9.9 s)
+    per_point = time_piece(BEND, TOOL, LIMITS, settings)
+    monkeypatch.setattr(timing, "PHASE_PLANE_TRIES", ())
+    whole = time_piece(BEND, TOOL, LIMITS, settings)
+    assert len(per_point[0]) < 0.95 * len(whole[0])
+    q = per_point[0]
+    np.testing.assert_allclose(q[[0, -1]], BEND[[0, -1]], atol=1e-6)
+    assert np.all(per_point[1][[0, -1]] == 0.0)
+    padded = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
+    for order, limit in ((1, LIMITS.velocity), (2, LIMITS.acceleration), (3, LIMITS.jerk)):
+        assert np.all(np.abs(np.diff(padded, order, axis=0)) / 0.01**order <= limit * (1 + 1e-9))
+    comb = per_point[3][:, :3, 3]
+    assert np.max(np.linalg.norm(np.diff(comb, axis=0), axis=1)) / 0.01 <= 0.1 * (1 + 1e-9)
+
+
+def test_a_profile_past_a_limit_is_refused():
+    """The judge itself: samples that jump past the jerk limit are not within limits."""
+    q = np.repeat(jm.HOME_Q[None], 50, axis=0)
+    q[25:, 0] += 1e-4
+    comb = jm.forward_kinematics(q, TOOL)[:, :3, 3]
+    assert not phase_plane.within_limits(q, comb, np.full(50, 0.05), 0.01, LIMITS, 1.0)
+    assert phase_plane.within_limits(np.repeat(jm.HOME_Q[None], 50, axis=0), np.repeat(comb[:1], 50, axis=0), np.full(50, 0.05), 0.01, LIMITS, 1.0)
