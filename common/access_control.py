@@ -7,8 +7,9 @@ certified process (egress). The table of publishers in `common.topics` is the on
 publishes what, so the rules cannot drift from it:
 
 - a topic's publishers may put on its key; "any app" means every certified process (`arm/stop`:
-  anyone may stop the arm), "every service" every role, "hairbot stroke" the terminal client;
-- `path/request` is also a query: its publishers may query it, the planner alone answer;
+  anyone may stop the arm), "every service" every role, "hairbot stroke" and "hairbot session" the terminal client;
+- `path/request` and `session/request` are also queries: their publishers may query them, the
+  planner alone answer;
 - every certified process may subscribe and look for the others' liveliness tokens, and hold its
   own (`alive/ROLE`: no process can pass for another service on the page).
 
@@ -25,8 +26,8 @@ from common.topics import TOPICS
 CLIENT, REPLAY, APP, ROUTER = "client", "replay", "app", "router"
 SERVICES = ("camera_kinect", "segmenter", "planner", "trajectory", "arm_jaco", "ui_bridge")
 ROLES = (*SERVICES, CLIENT, REPLAY, APP)
-_NAMES = {"hairbot stroke": (CLIENT,), "any app": ROLES, "every service": SERVICES, "replay": (REPLAY,)}
-QUERY_TOPICS = {"path/request": "planner"}  # served as a query too, answered by this role
+_NAMES = {"hairbot stroke": (CLIENT,), "hairbot session": (CLIENT,), "any app": ROLES, "every service": SERVICES, "replay": (REPLAY,)}
+QUERY_TOPICS = {"path/request": "planner", "session/request": "planner"}  # served as queries too, answered by this role
 
 
 def publishers(topic_name: str) -> tuple[str, ...]:

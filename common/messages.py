@@ -136,6 +136,53 @@ class PathCandidate(FromFrame):
     compute_ms: float = spec(0.0, lo=0, hi=1e6)
 
 
+@dataclass(kw_only=True)
+class HairNeatness(FromFrame):
+    """How neat the visible hair looks (services/planner/hair_neatness.py): per cell, how parallel
+    its strands are; compare one person over a session, not one style with another."""
+
+    score: float = spec(lo=0.0, hi=1.0, doc="the hair's mean neatness, 0 (every way) to 1 (all parallel); 0 without hair")
+    cell_px: int = spec(lo=1, hi=MAX_W, doc="cell (r, c) covers rows r*cell_px.. and columns c*cell_px..")
+    cells: np.ndarray = spec(dtype="float32", shape=(None, None), max_elems=MAX_W * MAX_H, lo=-1.0, hi=1.0,
+                             doc="per cell, 0..1; -1 where the cell has too little hair")
+
+
+SESSION_ACTIONS = ("next", "end")
+STROKE_OUTCOMES = ("", "done", "stopped", "refused", "skipped")
+
+
+@dataclass(kw_only=True)
+class SessionRequest(Message):
+    """A combing session asks the planner for its next stroke (answered with a PathCandidate, as a
+    click is) or ends. The planner only picks start points: each stroke is previewed and accepted
+    as a single one is."""
+
+    request_id: str = _id()
+    session_id: str = _id(doc="one per session, chosen by whoever runs it")
+    action: str = spec("next", choices=SESSION_ACTIONS)
+    method: str = spec("image", choices=METHODS)
+    max_strokes: int = spec(12, lo=1, hi=100, doc="the session ends after this many strokes done")
+    last_path_id: str = _id(default="", doc="the path of the previous answer, with how it ended")
+    last_outcome: str = spec("", choices=STROKE_OUTCOMES, doc="done / stopped by the arm / refused by the trajectory "
+                             "service / skipped by the person; empty for the first request")
+
+
+@dataclass(kw_only=True)
+class SessionState(Message):
+    """A combing session's progress: after every request of it."""
+
+    session_id: str = _id()
+    strokes_done: int = spec(0, lo=0, hi=1000)
+    refused: int = spec(0, lo=0, hi=1000, doc="start points the arm could not comb, or the person skipped")
+    neatness: np.ndarray = spec(dtype="float32", shape=(None,), max_elems=1001, lo=0.0, hi=1.0,
+                                doc="the camera's neatness score when the session began, then after each stroke done")
+    combed: float = spec(0.0, lo=0.0, hi=1.0, doc="share of the hair seen now that lies under the comb's swaths so far")
+    next_x: float = spec(-1.0, lo=-1, hi=MAX_W, doc="the start point just picked (pixels); -1 when none")
+    next_y: float = spec(-1.0, lo=-1, hi=MAX_H)
+    ended: bool = spec(False)
+    summary: str = spec("", doc="why it ended and what it did, in plain words (when ended)")
+
+
 SIGNATURE_DOC = ("on a bus with certificates: ECDSA P-256 signature (hex, DER) by the sender's role key over every other "
                  "field but seq (common/signing.py); receivers drop the message unless a publisher of the topic signed it; "
                  "empty on the plain bus")

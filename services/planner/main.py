@@ -1,4 +1,6 @@
-"""planner: turns a start point into a path along the hair's orientation field (path/candidate)."""
+"""planner: turns a start point into a path along the hair's orientation field (path/candidate),
+picks the start points of combing sessions (session/request -> session/state) and says how neat
+the hair looks (hair/neatness)."""
 
 from __future__ import annotations
 
@@ -28,9 +30,10 @@ class Settings:
 def run(ctx: ServiceContext) -> None:
     s: Settings = ctx.settings
     desk = PlanningDesk(DeskSettings(s.history_s, s.field_hz, s.max_mask_lag_s, s.max_stroke_m, s.reuse_field_s, s.hold_field_s))
-    inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request", "arm/trajectory")
+    inbox = ctx.bus.inbox("camera/rgbd", "hair/mask", "path/request", "session/request", "arm/trajectory")
     ctx.bus.serve_queries("path/request", inbox)
-    out = ctx.bus.publisher("path/candidate")
+    ctx.bus.serve_queries("session/request", inbox)
+    out = Outlets(ctx.bus.publisher("path/candidate"), ctx.bus.publisher("session/state"), ctx.bus.publisher("hair/neatness"))
     # The field is refreshed in a thread of its own, so a request never waits for one (15-25 ms);
     # only this thread touches the desk, and takes each finished field from the thread.
     with ThreadPoolExecutor(1, thread_name_prefix="field") as fields:
@@ -42,6 +45,8 @@ def run(ctx: ServiceContext) -> None:
             if building is not None and building.done():
                 try:
                     desk.install(building.result())
+                    if (neatness := desk.neatness()) is not None:
+                        out.neatness.put(neatness)
                 except PlanError as exc:
                     ctx.log.debug("no field for the latest frame: %s", exc)
                 building = None
@@ -49,17 +54,30 @@ def run(ctx: ServiceContext) -> None:
                 building = fields.submit(job)
 
 
-def _handle(ctx: ServiceContext, desk: PlanningDesk, got: Received, out: Publisher) -> None:
+@dataclass(frozen=True)
+class Outlets:
+    candidates: Publisher
+    sessions: Publisher
+    neatness: Publisher
+
+
+def _handle(ctx: ServiceContext, desk: PlanningDesk, got: Received, out: Outlets) -> None:
     if got.topic == "camera/rgbd":
         desk.add_frame(got.message)
-    elif got.topic == "hair/mask":
+        return
+    if got.topic == "hair/mask":
         desk.add_mask(got.message)
-    elif got.topic == "arm/trajectory":
+        return
+    if got.topic == "arm/trajectory":
         desk.release(got.message.path_id)
+        return
+    if got.topic == "session/request":
+        candidate, state = desk.next_stroke(got.message)
+        out.sessions.put(state)
     else:
         candidate = desk.answer(got.message)
-        out.put(candidate)
-        if got.query is not None:
-            ctx.bus.reply(got.query, candidate)
-        if not candidate.ok:
-            ctx.log.info("request %s: %s", got.message.request_id, candidate.reason)
+    out.candidates.put(candidate)
+    if got.query is not None:
+        ctx.bus.reply(got.query, candidate)
+    if not candidate.ok:
+        ctx.log.info("request %s: %s", got.message.request_id, candidate.reason)

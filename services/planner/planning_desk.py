@@ -32,8 +32,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
-from common.messages import HairMask, PathCandidate, PathRequest, RgbdFrame
+from common.messages import HairMask, HairNeatness, PathCandidate, PathRequest, RgbdFrame, SessionRequest, SessionState
+from services.planner.combing_session import CombingSession, SessionSettings
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PARAMS, DepthView, FramePlanner
+from services.planner.hair_neatness import hair_neatness
 from services.planner.plan_result import PlanError
 from services.planner.row_strips import Scratch
 
@@ -46,6 +48,7 @@ class DeskSettings:
     max_stroke_m: float = DEFAULT_MAX_STROKE_M  # a stroke ends at this length on the hair
     reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
     hold_field_s: float = 0.3  # after a path is sent, no refresh until its trajectory answer, at most this long
+    session: SessionSettings = SessionSettings()  # combing sessions (combing_session.py)
 
 
 Ready = tuple[RgbdFrame, int, FramePlanner]  # a frame, its mask's frame seq, the planner of both
@@ -60,6 +63,7 @@ class PlanningDesk:
         self._refresh_scratch = Scratch()  # for refreshes, which may run in another thread
         self._last_refresh = 0.0
         self._held: tuple[str, float] | None = None  # (path_id, until): see the module docstring
+        self._sessions: dict[str, CombingSession] = {}  # by session id, the most recently asked last
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -153,12 +157,100 @@ class PlanningDesk:
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
             result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
         except (FrameUnavailable, PlanError) as exc:
-            return PathCandidate(**frame_ref, request_id=req.request_id, path_id="", ok=False, reason=str(exc),
-                                 method=req.method, params={"error": exc.reason}, points=np.zeros((0, 2), np.float32),
-                                 compute_ms=(time.perf_counter() - began) * 1e3)
-        return PathCandidate(**frame_ref, request_id=req.request_id, path_id=uuid.uuid4().hex[:12], ok=True,
-                             method=req.method, params=_scalars(result.params), points=result.points.astype(np.float32),
-                             stop_reason=result.stop_reason, compute_ms=(time.perf_counter() - began) * 1e3)
+            return _refusal(req.request_id, req.method, frame_ref, exc, began)
+        return _candidate(req.request_id, frame_ref, result, began)
+
+    def neatness(self) -> HairNeatness | None:
+        """How neat the hair of the frame whose field is ready looks; None before the first field."""
+        if self._planner is None:
+            return None
+        frame, _, planner = self._planner
+        neat = hair_neatness(planner.orientation, planner.mask)
+        return HairNeatness(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, score=_score(neat), cell_px=neat.cell_px,
+                            cells=np.nan_to_num(neat.cells, nan=-1.0).astype(np.float32))
+
+    def next_stroke(self, req: SessionRequest, now: float | None = None) -> tuple[PathCandidate, SessionState]:
+        """A combing session's next stroke on the latest frame (combing_session.py), or its end
+        (ok false, params error "session_ended"), and the session's state after it."""
+        began = time.perf_counter()
+        session = self._sessions.pop(req.session_id, None) or CombingSession(req.session_id, req.max_strokes, self.s.session)
+        self._sessions[req.session_id] = session  # the newest last; the oldest is forgotten past MAX_SESSIONS
+        while len(self._sessions) > MAX_SESSIONS:
+            self._sessions.pop(next(iter(self._sessions)))
+        frame_ref = dict(frame_stamp_ns=0, frame_seq=0)
+        try:
+            frame = self.history.frame(-1)
+            frame, planner = self._planner_near(frame)
+            frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
+        except (FrameUnavailable, PlanError) as exc:
+            return _refusal(req.request_id, req.method, frame_ref, exc, began), _state(session, None)
+        neat = hair_neatness(planner.orientation, planner.mask)
+        session.begin(_score(neat))
+        if req.last_path_id:
+            session.record(req.last_path_id, req.last_outcome, _score(neat), planner.mask.shape)
+        if req.action == "end" and not session.ended:
+            session.ended = "ended by the person"
+        reason = session.end_reason(planner.mask)
+        if not reason:
+            for start in session.picks(neat, planner.mask, planner.face)[: self.s.session.picks_per_request]:
+                try:
+                    result = planner.plan(start, req.method)
+                except PlanError:
+                    session.refused.append(start)
+                    continue
+                candidate = _candidate(req.request_id, frame_ref, result, began)
+                session.answered(candidate.path_id, result.points, _swath_px(planner, result.points, self.s.session.comb_width_m), start)
+                if self.s.hold_field_s > 0:
+                    self._held = candidate.path_id, (time.monotonic() if now is None else now) + self.s.hold_field_s
+                return candidate, _state(session, planner.mask, start)
+            reason = "no start point is left on the hair in view that is not combed and that the arm could comb"
+        session.ended = reason
+        ended = PlanError("session_ended", f"the session has ended: {reason}: {session.summary(planner.mask)}")
+        return _refusal(req.request_id, req.method, frame_ref, ended, began), _state(session, planner.mask)
+
+
+MAX_SESSIONS = 8  # sessions remembered at once (a page reloaded, a terminal client restarted)
+
+
+def _score(neat) -> float:
+    return float(neat.score) if np.isfinite(neat.score) else 0.0
+
+
+def _swath_px(planner: FramePlanner, points: np.ndarray, width_m: float) -> int:
+    """How wide the comb's swath is in pixels along a path: at the median depth under it."""
+    if planner.depth is None:
+        return SWATH_PX_WITHOUT_DEPTH
+    h, w = planner.mask.shape
+    cols, rows = np.clip(np.round(points).astype(int).T, [[0], [0]], [[w - 1], [h - 1]])
+    z = planner.depth.depth_m[rows, cols]
+    z = z[z > 0]
+    return int(round(planner.depth.k[0, 0] * width_m / float(np.median(z)))) if len(z) else SWATH_PX_WITHOUT_DEPTH
+
+
+SWATH_PX_WITHOUT_DEPTH = 30  # a 5 cm comb at ~0.9 m from the Kinect
+
+
+def _state(session: CombingSession, hair: np.ndarray | None, start: tuple[float, float] | None = None) -> SessionState:
+    summary = ""
+    if session.ended:
+        summary = session.ended if hair is None else f"{session.ended}: {session.summary(hair)}"
+    return SessionState(session_id=session.session_id, strokes_done=session.strokes_done, refused=len(session.refused),
+                        neatness=np.asarray(session.neatness, np.float32),
+                        combed=0.0 if hair is None else session.combed_share(hair),
+                        next_x=-1.0 if start is None else start[0], next_y=-1.0 if start is None else start[1],
+                        ended=bool(session.ended), summary=summary)
+
+
+def _refusal(request_id: str, method: str, frame_ref: dict, exc: FrameUnavailable | PlanError, began: float) -> PathCandidate:
+    return PathCandidate(**frame_ref, request_id=request_id, path_id="", ok=False, reason=str(exc), method=method,
+                         params={"error": exc.reason}, points=np.zeros((0, 2), np.float32),
+                         compute_ms=(time.perf_counter() - began) * 1e3)
+
+
+def _candidate(request_id: str, frame_ref: dict, result, began: float) -> PathCandidate:
+    return PathCandidate(**frame_ref, request_id=request_id, path_id=uuid.uuid4().hex[:12], ok=True, method=result.method,
+                         params=_scalars(result.params), points=result.points.astype(np.float32),
+                         stop_reason=result.stop_reason, compute_ms=(time.perf_counter() - began) * 1e3)
 
 
 def _scalars(params: dict) -> dict[str, float | str | bool]:

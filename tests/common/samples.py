@@ -51,6 +51,10 @@ def samples() -> dict[str, m.Message]:
                                     mask=mask, after=1 - mask),
         "teach/state": m.TeachState(profile="ada-2", weights="taught", frames=["f1", "f2"], corrected=["f1"], status="trained",
                                     progress=1.0, iou_before=0.8, iou_after=0.9, can_restore=True, comb_ok=False, message="Trained."),
+        "hair/neatness": m.HairNeatness(**frame, score=0.71, cell_px=24, cells=np.array([[-1.0, 0.5], [0.75, 1.0]], np.float32)),
+        "session/request": m.SessionRequest(request_id="r2", session_id="s1", max_strokes=8, last_path_id="p1", last_outcome="done"),
+        "session/state": m.SessionState(session_id="s1", strokes_done=1, refused=2, neatness=np.array([0.6, 0.65], np.float32),
+                                        combed=0.2, next_x=300.0, next_y=120.0),
         "sim/stroke": m.SimStroke(trajectory_id="t1", poses=poses, times_s=np.linspace(0, 1, 5), width_m=0.06, depth_m=0.01),
         "service/stats": m.ServiceStats(service="planner", received={"camera/rgbd": 10.0}, dropped={}, published={"path/candidate": 2.0}),
     }
