@@ -24,6 +24,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("eval-paths", "studies.path_study", "score the path planners on the paper-style simulated set"),
     ("kinematics", "tools.kinematics", "JACO 2 forward kinematics"),
     ("stroke", "tools.stroke_client", "plan a stroke from a start pixel; with --accept run it and wait"),
+    ("session", "tools.session_client", "comb stroke after stroke where the hair is least neat, each stroke accepted"),
     ("certs", "tools.certs", "make the bus's certificate authority and one certificate per role (TLS, access control)"),
     ("head-reference", "tools.head_reference", "save the frame the head estimate counts from (running system)"),
     ("segment", "training.cli", "segment the hair in one image (offline)"),

@@ -88,6 +88,17 @@ def run_stroke(bus: Bus, args: argparse.Namespace, report: dict) -> int:
         path: PathCandidate = bus.request("path/request", request, PathCandidate, timeout=args.timeout)
     except (TimeoutError, HairbotError) as exc:
         return _outcome(args, report, "no_path", str(exc))
+    preview = preview_path(bus, inbox, path, args, report)
+    if isinstance(preview, int):
+        return preview
+    if not args.accept:
+        return _outcome(args, report, "previewed", "run again with --accept to execute it", code=0)
+    return execute(bus, inbox, preview, args, report)
+
+
+def preview_path(bus: Bus, inbox, path: PathCandidate, args: argparse.Namespace, report: dict) -> TrajectoryPreview | int:
+    """The trajectory service's ok preview of `path`, reported and printed; or the exit status,
+    with the outcome in `report`, when there is no path or no runnable preview."""
     report["path"] = {"path_id": path.path_id, "ok": path.ok, "reason": path.reason, "method": path.method,
                       "points": [[round(float(px), 1), round(float(py), 1)] for px, py in path.points],
                       "stop_reason": path.stop_reason, "compute_ms": path.compute_ms}
@@ -111,9 +122,7 @@ def run_stroke(bus: Bus, args: argparse.Namespace, report: dict) -> int:
     _say(args, f"trajectory {preview.trajectory_id}: {preview.duration_s:.1f} s, {len(preview.q)} samples, comb up to "
                f"{preview.peak_comb_speed:.3f} m/s, joints up to {max(preview.peak_joint_speed):.2f} rad/s, "
                f"hash {preview.content_hash[:12]}")
-    if not args.accept:
-        return _outcome(args, report, "previewed", "run again with --accept to execute it", code=0)
-    return _execute(bus, inbox, preview, args, report)
+    return preview
 
 
 _LOST = "lost the router: is it running (`hairbot up` shows it in its table)?"
@@ -136,7 +145,9 @@ def _heartbeats(bus: Bus, trajectory_id: str, done: threading.Event) -> None:
             return
 
 
-def _execute(bus: Bus, inbox, preview: TrajectoryPreview, args: argparse.Namespace, report: dict) -> int:
+def execute(bus: Bus, inbox, preview: TrajectoryPreview, args: argparse.Namespace, report: dict) -> int:
+    """Accept exactly `preview` (its trajectory id and content hash), beat the heart while it runs,
+    and wait for its end: the exit status, with the outcome in `report`. Ctrl-C stops the arm."""
     done = threading.Event()
     beating = threading.Thread(target=_heartbeats, args=(bus, preview.trajectory_id, done), daemon=True, name="heartbeat")
     beating.start()  # the first beat goes out before the accept

@@ -14,14 +14,19 @@ What a session keeps, from what each request says of the previous answer:
 - the camera's neatness score (hair_neatness.py) when it began and after each stroke done.
 
 The pick: among the cells of the latest frame's neatness grid with enough hair, off the face, not
-under a swath and not near a refused start, the least neat first; the start is the hair pixel
-nearest the cell's centre. A pick the frame's own planner cannot trace (the flow runs straight onto
-the face, say) counts as refused and the next is tried.
+under a swath and not near a refused start, the least neat first, at the hair pixel nearest the
+cell's centre. The planner (planning_desk.py) traces the flow up from there by half a stroke and
+starts the stroke at that point, so that the stroke runs through the cell rather than from it and
+starts higher on the head (strokes near the neck are the ones out of reach). A pick whose stroke
+cannot be traced, or is shorter than `min_stroke_share` of the longest (it runs onto the face, or
+off the hair), counts as refused and the next is tried.
 
 The end: after `max_strokes` strokes done; when the arm stopped a stroke (a STOP, a force limit:
 the person or the arm said stop, so the session does not carry on by itself); when
-`target_combed` of the hair in view lies under swaths; when `patience` strokes in a row raised the
-neatness by less than `min_gain`; or when no cell is left to pick.
+`target_combed` of the hair in view lies under swaths; when `patience` strokes in a row improved
+nothing (the neatness rose by less than `min_gain` and the combed share by less than
+`min_new_combed`: the camera's neatness alone barely sees one combing, hair_neatness.py); when the
+arm could not comb `max_refused_in_row` picks in a row; or when no cell is left to pick.
 """
 
 from __future__ import annotations
@@ -39,9 +44,12 @@ class SessionSettings:
     comb_width_m: float = 0.05  # the comb's swath across the hair
     refused_radius_px: float = 20.0  # no start is picked this close to one that was refused
     target_combed: float = 0.9  # this share of the hair in view under swaths ends the session
-    patience: int = 3  # this many strokes in a row gaining less than min_gain end it
-    min_gain: float = 0.002  # in neatness score (0..1)
+    patience: int = 3  # this many strokes in a row that improve nothing end it: gaining less than
+    min_gain: float = 0.002  # in neatness score (0..1), and adding less than
+    min_new_combed: float = 0.02  # of the hair in view to what is combed
+    min_stroke_share: float = 0.5  # a pick whose stroke is shorter than this share of the longest is passed over
     picks_per_request: int = 40  # start points one request may try before it says none is left
+    max_refused_in_row: int = 12  # the arm could not comb this many picks in a row: the rest is out of its reach
 
 
 @dataclass
@@ -52,7 +60,9 @@ class CombingSession:
     swaths: np.ndarray | None = None  # (H, W) bool: combed so far
     refused: list[tuple[float, float]] = field(default_factory=list)
     neatness: list[float] = field(default_factory=list)
+    combed: list[float] = field(default_factory=lambda: [0.0])  # the combed share at the start, then after each stroke done
     strokes_done: int = 0
+    refused_in_row: int = 0
     ended: str = ""  # why it ended; empty while it runs
     _answered: dict[str, tuple[np.ndarray, int, tuple[float, float]]] = field(default_factory=dict)
 
@@ -61,27 +71,32 @@ class CombingSession:
         if not self.neatness:
             self.neatness.append(score)
 
-    def answered(self, path_id: str, points: np.ndarray, width_px: int, start: tuple[float, float]) -> None:
-        """A path this session was given: its pixels (N, 2), its swath's width and its start."""
-        self._answered[path_id] = (np.asarray(points, dtype=np.float64), max(1, int(width_px)), start)
+    def answered(self, path_id: str, points: np.ndarray, width_px: int, pick: tuple[float, float]) -> None:
+        """A path this session was given: its pixels (N, 2), its swath's width and the pick it was
+        planned for (refused there if the arm cannot comb it)."""
+        self._answered[path_id] = (np.asarray(points, dtype=np.float64), max(1, int(width_px)), pick)
 
-    def record(self, path_id: str, outcome: str, score: float, shape: tuple[int, int]) -> None:
+    def record(self, path_id: str, outcome: str, score: float, hair: np.ndarray) -> None:
         """How the stroke of an earlier answer ended ("done", "stopped", "refused", "skipped"), with
-        the neatness now; an unknown path id (not this session's, or told twice) changes nothing."""
+        the neatness and the hair mask (H, W) now; an unknown path id (not this session's, or told
+        twice) changes nothing."""
         if path_id not in self._answered:
             return
-        points, width_px, start = self._answered.pop(path_id)
+        points, width_px, pick = self._answered.pop(path_id)
         if outcome == "done":
-            if self.swaths is None or self.swaths.shape != shape:
-                self.swaths = np.zeros(shape, bool)
+            if self.swaths is None or self.swaths.shape != hair.shape:
+                self.swaths = np.zeros(hair.shape, bool)
             drawn = self.swaths.view(np.uint8)
             cv2.polylines(drawn, [np.round(points).astype(np.int32)], False, 1, width_px)
             self.strokes_done += 1
             self.neatness.append(score)
+            self.combed.append(self.combed_share(hair))
+            self.refused_in_row = 0
         elif outcome == "stopped":
             self.ended = "the arm stopped a stroke, so the session stopped too; start a new one to go on"
         elif outcome in ("refused", "skipped"):
-            self.refused.append(start)
+            self.refused.append(pick)
+            self.refused_in_row += outcome == "refused"
 
     def combed_share(self, hair: np.ndarray) -> float:
         """The share of the hair pixels (`hair`, (H, W) bool) that lie under the swaths."""
@@ -95,12 +110,15 @@ class CombingSession:
             return self.ended
         if self.strokes_done >= self.max_strokes:
             return f"{self.strokes_done} strokes done, as many as the session was to have"
+        if self.refused_in_row >= self.settings.max_refused_in_row:
+            return f"the arm could not comb the last {self.refused_in_row} strokes picked: the rest of the hair in view is out of its reach"
         combed = self.combed_share(hair)
         if combed >= self.settings.target_combed:
             return f"{100 * combed:.0f} % of the hair in view is combed"
-        gains = np.diff(self.neatness)[-self.settings.patience:]
-        if len(gains) >= self.settings.patience and np.all(gains < self.settings.min_gain):
-            return f"the last {self.settings.patience} strokes made the hair look no neater"
+        n = self.settings.patience
+        gains, spread = np.diff(self.neatness)[-n:], np.diff(self.combed)[-n:]
+        if len(gains) >= n and np.all(gains < self.settings.min_gain) and np.all(spread < self.settings.min_new_combed):
+            return f"the last {n} strokes made the hair look no neater and combed little that was not combed before"
         return ""
 
     def picks(self, neat: Neatness, hair: np.ndarray, face: np.ndarray | None) -> list[tuple[float, float]]:

@@ -139,6 +139,12 @@ class FramePlanner:
             return None
         return points[: max(int(np.searchsorted(along, self.max_stroke_m, side="right")), 2)]
 
+    def length_m(self, points: np.ndarray) -> float:
+        """How long a path of pixels (N, 2) is on the hair's surface, m; NaN without depth under it."""
+        if self._surface is None or self.depth is None:
+            return float("nan")
+        return float(cumulative_arc_length_m(points, self._surface, self.depth.k, self.mask)[-1])
+
     def _before_face(self, points: np.ndarray, start: tuple[float, float]) -> int:
         """How many leading points of the path (N, 2) px come before it first touches the face,
         each step between them sampled every pixel (a step can be longer than a sliver of face

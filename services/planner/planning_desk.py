@@ -36,7 +36,7 @@ from common.messages import HairMask, HairNeatness, PathCandidate, PathRequest, 
 from services.planner.combing_session import CombingSession, SessionSettings
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.hair_neatness import hair_neatness
-from services.planner.plan_result import PlanError
+from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
 
 
@@ -187,19 +187,19 @@ class PlanningDesk:
         neat = hair_neatness(planner.orientation, planner.mask)
         session.begin(_score(neat))
         if req.last_path_id:
-            session.record(req.last_path_id, req.last_outcome, _score(neat), planner.mask.shape)
+            session.record(req.last_path_id, req.last_outcome, _score(neat), planner.mask)
         if req.action == "end" and not session.ended:
             session.ended = "ended by the person"
         reason = session.end_reason(planner.mask)
         if not reason:
-            for start in session.picks(neat, planner.mask, planner.face)[: self.s.session.picks_per_request]:
+            for pick in session.picks(neat, planner.mask, planner.face)[: self.s.session.picks_per_request]:
                 try:
-                    result = planner.plan(start, req.method)
+                    start, result = self._session_stroke(planner, pick, req.method)
                 except PlanError:
-                    session.refused.append(start)
+                    session.refused.append(pick)
                     continue
                 candidate = _candidate(req.request_id, frame_ref, result, began)
-                session.answered(candidate.path_id, result.points, _swath_px(planner, result.points, self.s.session.comb_width_m), start)
+                session.answered(candidate.path_id, result.points, _swath_px(planner, result.points, self.s.session.comb_width_m), pick)
                 if self.s.hold_field_s > 0:
                     self._held = candidate.path_id, (time.monotonic() if now is None else now) + self.s.hold_field_s
                 return candidate, _state(session, planner.mask, start)
@@ -207,6 +207,23 @@ class PlanningDesk:
         session.ended = reason
         ended = PlanError("session_ended", f"the session has ended: {reason}: {session.summary(planner.mask)}")
         return _refusal(req.request_id, req.method, frame_ref, ended, began), _state(session, planner.mask)
+
+
+    def _session_stroke(self, planner: FramePlanner, pick: tuple[float, float], method: str) -> tuple[tuple[float, float], PlanResult]:
+        """(start, path) of a session's stroke through `pick`: from half a stroke up the flow
+        (combing_session.py); PlanError when none, or when it is too short to be worth one."""
+        start = pick
+        if method != "mesh":  # the mesh path only goes down
+            try:
+                upstream = planner.plan(pick, method, flip=True).points
+                start = float(upstream[len(upstream) // 2][0]), float(upstream[len(upstream) // 2][1])
+            except PlanError:
+                pass
+        result = planner.plan(start, method)
+        least = self.s.session.min_stroke_share * self.s.max_stroke_m
+        if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes
+            raise PlanError("short_stroke", f"the stroke from {start} is {100 * length:.0f} cm long, under {100 * least:.0f} cm")
+        return start, result
 
 
 MAX_SESSIONS = 8  # sessions remembered at once (a page reloaded, a terminal client restarted)

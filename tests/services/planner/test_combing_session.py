@@ -31,9 +31,9 @@ def test_combed_cells_refused_starts_and_the_face_are_not_picked():
     session = CombingSession("s", 10, SessionSettings(refused_radius_px=10))
     cells = [[np.nan, 0.2, 0.5, np.nan], [np.nan, 0.3, 0.8, np.nan], [np.nan, 0.7, 0.7, np.nan], [np.nan, 0.9, 0.9, np.nan]]
     session.answered("a", np.array([[30.0, 0.0], [40.0, 40.0]]), 8, (36.0, 12.0))
-    session.record("a", "done", 0.5, HAIR.shape)  # its swath covers the 0.2 and 0.3 cells' centres
+    session.record("a", "done", 0.5, HAIR)  # its swath covers the 0.2 and 0.3 cells' centres
     session.answered("b", np.zeros((2, 2)), 8, (60.0, 12.0))
-    session.record("b", "refused", 0.5, HAIR.shape)
+    session.record("b", "refused", 0.5, HAIR)
     face = np.zeros_like(HAIR)
     face[48:72, 24:48] = True  # the first 0.7 cell: the other one is next (0.8 after it)
     picks = session.picks(neat(cells), HAIR, face)
@@ -46,16 +46,16 @@ def test_a_path_is_told_once_and_only_its_own_session_counts_it():
     session = CombingSession("s", 10)
     session.begin(0.4)
     session.answered("a", np.array([[30.0, 0.0], [40.0, 40.0]]), 8, (36.0, 12.0))
-    session.record("a", "done", 0.5, HAIR.shape)
-    session.record("a", "done", 0.6, HAIR.shape)
-    session.record("not-mine", "done", 0.7, HAIR.shape)
+    session.record("a", "done", 0.5, HAIR)
+    session.record("a", "done", 0.6, HAIR)
+    session.record("not-mine", "done", 0.7, HAIR)
     assert session.strokes_done == 1 and session.neatness == [0.4, 0.5]
 
 
 def test_it_ends_after_its_strokes_when_combed_when_no_neater_and_when_the_arm_stopped():
     def done(session: CombingSession, k: int, score: float, points=((30.0, 0.0), (30.0, 5.0))) -> None:
         session.answered(f"p{k}", np.array(points), 4, points[0])
-        session.record(f"p{k}", "done", score, HAIR.shape)
+        session.record(f"p{k}", "done", score, HAIR)
 
     few = CombingSession("s", 2)
     few.begin(0.1)
@@ -70,18 +70,30 @@ def test_it_ends_after_its_strokes_when_combed_when_no_neater_and_when_the_arm_s
         assert flat.end_reason(HAIR) == ""
         done(flat, k, score)
     assert "no neater" in flat.end_reason(HAIR)
+    spreading = CombingSession("s", 10, SessionSettings(patience=2, min_gain=0.01))
+    spreading.begin(0.5)
+    for k, x in enumerate((30.0, 45.0, 60.0)):  # the camera sees no gain, but each combs new hair
+        done(spreading, k, 0.5, points=((x, 0.0), (x, 95.0)))
+    assert spreading.end_reason(HAIR) == ""
 
     wide = CombingSession("s", 10, SessionSettings(target_combed=0.5))
     wide.begin(0.5)
     done(wide, 0, 0.6, points=((48.0, 0.0), (48.0, 95.0)))
     assert wide.end_reason(HAIR) == ""  # 8 px of a 48 px wide head of hair: 0.17 combed
     wide.answered("w", np.array([[48.0, 0.0], [48.0, 95.0]]), 30, (48.0, 0.0))
-    wide.record("w", "done", 0.7, HAIR.shape)
+    wide.record("w", "done", 0.7, HAIR)
     assert wide.combed_share(HAIR) > 0.6 and "is combed" in wide.end_reason(HAIR)
+
+    unreachable = CombingSession("s", 10, SessionSettings(max_refused_in_row=2))
+    for k in range(2):
+        assert unreachable.end_reason(HAIR) == ""
+        unreachable.answered(f"r{k}", np.zeros((2, 2)), 4, (10.0 * k, 0.0))
+        unreachable.record(f"r{k}", "refused", 0.5, HAIR)
+    assert "out of its reach" in unreachable.end_reason(HAIR)
 
     stopped = CombingSession("s", 10)
     stopped.answered("x", np.zeros((2, 2)), 4, (0.0, 0.0))
-    stopped.record("x", "stopped", 0.5, HAIR.shape)
+    stopped.record("x", "stopped", 0.5, HAIR)
     assert "the arm stopped" in stopped.end_reason(HAIR)
 
 
