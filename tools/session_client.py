@@ -25,6 +25,7 @@ import argparse
 import json
 import select
 import sys
+import time
 import uuid
 
 from common.bus import Bus, BusSettings, open_bus
@@ -34,6 +35,7 @@ from common.messages import METHODS, PathCandidate, SessionRequest, SessionState
 from tools.stroke_client import execute, preview_path
 
 DEFAULT_PAUSE_S = 3.0
+STATE_WAIT_S = 1.0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -117,9 +119,9 @@ def run_session(bus: Bus, args: argparse.Namespace, report: dict, choose) -> int
                 path = ask()
             except (TimeoutError, HairbotError) as exc:
                 return _end(args, report, "no_path", str(exc), 1)
-            _progress(args, states, session_id, report)
+            ended = not path.ok and path.params.get("error") == "session_ended"
+            _progress(args, states, session_id, report, ended)
             if not path.ok:
-                ended = path.params.get("error") == "session_ended"
                 return _end(args, report, "ended" if ended else "no_path", path.reason, 0 if ended else 1)
             stroke: dict = {}
             report["strokes"].append(stroke)
@@ -136,7 +138,7 @@ def run_session(bus: Bus, args: argparse.Namespace, report: dict, choose) -> int
                 last_outcome = "skipped"
                 if choice == "end":
                     ask("end")
-                    _progress(args, states, session_id, report)
+                    _progress(args, states, session_id, report, ended=True)
                     return _end(args, report, "ended", "ended at your word", 0)
                 continue
             code = execute(bus, inbox, preview, args, stroke)
@@ -144,7 +146,7 @@ def run_session(bus: Bus, args: argparse.Namespace, report: dict, choose) -> int
             last_outcome = "done" if done else "stopped"
             if not done:  # tell the planner, which ends the session: the arm or the person said stop
                 ask()
-                _progress(args, states, session_id, report)
+                _progress(args, states, session_id, report, ended=True)
                 return _end(args, report, "stopped", stroke["outcome"]["reason"], code)
     except KeyboardInterrupt:  # outside a stroke (execute stops the arm on its own Ctrl-C)
         last_outcome = "skipped"
@@ -155,12 +157,18 @@ def run_session(bus: Bus, args: argparse.Namespace, report: dict, choose) -> int
         return _end(args, report, "interrupted", "Ctrl-C", 130)
 
 
-def _progress(args: argparse.Namespace, states, session_id: str, report: dict) -> None:
-    """Print the newest state of this session that has arrived (it is sent before the answer)."""
+def _progress(args: argparse.Namespace, states, session_id: str, report: dict, ended: bool = False) -> None:
+    """Print the newest state of this session that has arrived (it is sent just before the answer,
+    on another key, so it may come just after: with `ended`, wait up to a second for the last one)."""
     newest: SessionState | None = None
-    for state in states.drain("session/state"):
-        if state.session_id == session_id:
-            newest = state
+    deadline = time.monotonic() + (STATE_WAIT_S if ended else 0.0)
+    while True:
+        for state in states.drain("session/state"):
+            if state.session_id == session_id:
+                newest = state
+        if (newest is not None and newest.ended) or not ended or time.monotonic() > deadline:
+            break
+        time.sleep(0.02)
     if newest is None:
         return
     report["state"] = {"strokes_done": newest.strokes_done, "refused": newest.refused,
