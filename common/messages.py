@@ -312,6 +312,16 @@ class SimStroke(Message):
 
 
 @dataclass(kw_only=True)
+class SimTruth(Message):
+    """The simulated hair's ground-truth neatness (sim_world/neatness.py), for benchmarks: when the
+    simulated camera starts, and after each stroke it has combed into its world."""
+
+    strokes: int = spec(lo=0, hi=1_000_000, doc="strokes combed into the world so far")
+    misalignment_deg: float = spec(lo=0, hi=180, doc="mean angle of the strands to the groomed flow")
+    aligned_fraction: float = spec(lo=0, hi=1, doc="share of the strands' chords within 30 degrees of it")
+
+
+@dataclass(kw_only=True)
 class ServiceStats(Message):
     """Once a second from every service: what it received, dropped and published."""
 

@@ -53,7 +53,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           "How neat the visible hair looks, per cell and overall, for the latest frame the planner has a field of (<= 5 Hz)."),
     Topic("session/request", m.SessionRequest, QoS.COMMAND, ("ui_bridge", "hairbot session"), ("planner",),
           "A combing session's next stroke, or its end; also a query, answered with a path/candidate."),
-    Topic("session/state", m.SessionState, QoS.COMMAND, ("planner",), ("hairbot session",),
+    Topic("session/state", m.SessionState, QoS.COMMAND, ("planner",), ("ui_bridge", "hairbot session"),
           "A combing session's strokes, neatness and coverage so far, and its end with a summary."),
     Topic("arm/trajectory", m.TrajectoryPreview, QoS.COMMAND, ("trajectory",), ("arm_jaco", "ui_bridge", "planner"),
           "The preview of what the arm would do; nothing moves until a Decision names its id and hash.", signed=True),
@@ -77,6 +77,8 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
           "Teaching's progress and outcome; on change and once a second."),
     Topic("sim/stroke", m.SimStroke, QoS.COMMAND, ("arm_jaco",), ("camera_kinect",),
           "Strokes the simulated arm executed, so the simulated hair moves (sim backends only)."),
+    Topic("sim/truth", m.SimTruth, QoS.COMMAND, ("camera_kinect",), ("hairbot bench",),
+          "The simulated hair's ground-truth neatness, at the start and after each stroke combed into it (sim only)."),
     Topic("service/stats", m.ServiceStats, QoS.COMMAND, ("every service",), ("hairbot up",),
           "Per-service counters once a second."),
 )}

@@ -52,6 +52,7 @@ def run(ctx: ServiceContext) -> None:
     override = load_calibration(s.calibration) if s.calibration and s.source == "sim" else None
     pub = ctx.bus.publisher("camera/rgbd")
     strokes = ctx.bus.inbox("sim/stroke") if s.source == "sim" else None
+    truth = ctx.bus.publisher("sim/truth") if s.source == "sim" else None
     period, start = 1.0 / s.rate_hz, time.monotonic()
     n = 0
     try:
@@ -60,6 +61,8 @@ def run(ctx: ServiceContext) -> None:
                 for stroke in strokes.drain("sim/stroke"):
                     source.apply_stroke(stroke.poses, stroke.times_s, stroke.width_m, stroke.depth_m)
                     ctx.log.info("combing the simulated hair along stroke %s (%d poses)", stroke.trajectory_id, len(stroke.poses))
+                for measured in source.take_truth():
+                    truth.put(measured)
             capture = source.read(time.time())
             if capture is None:
                 ctx.log.info("source ended after %d frames", n)

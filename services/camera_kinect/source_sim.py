@@ -11,6 +11,7 @@ import threading
 import numpy as np
 
 from common.config import Config
+from common.messages import SimTruth
 from services.camera_kinect.sources import Capture
 from sim_world.settings import SimSettings, build_world
 
@@ -28,6 +29,21 @@ class SimSource:
         self.view, self.rate_hz = sim.view, rate_hz
         self._lock, self._pending, self._worker = threading.Lock(), [], None
         self.world.layers(self.view)  # the slow part (rasterising strands), once, before the stream starts
+        self.strokes = 0
+        self._truth: list[SimTruth] = []  # measured in the background (0.5 s each), taken by the frame loop
+        threading.Thread(target=self._measure, args=(self.world, 0), name="sim-truth", daemon=True).start()
+
+    def _measure(self, world, strokes: int) -> None:
+        n = world.neatness()
+        truth = SimTruth(strokes=strokes, misalignment_deg=n["misalignment_deg"], aligned_fraction=n["aligned_fraction"])
+        with self._lock:
+            self._truth.append(truth)
+
+    def take_truth(self) -> list[SimTruth]:
+        """The ground-truth neatness measured since the last call (at the start, after strokes)."""
+        with self._lock:
+            out, self._truth = self._truth, []
+        return out
 
     def read(self, t: float) -> Capture:
         rgb, depth_mm = self.world.sense(self.view, t)  # without the ground truth the camera does not send
@@ -53,6 +69,8 @@ class SimSource:
                 world.apply_stroke(*stroke)
             world.layers(self.view)  # re-rasterise the hair here, not in the frame loop
             self.world = world
+            self.strokes += len(strokes)
+            self._measure(world, self.strokes)
 
     def close(self) -> None:
         pass

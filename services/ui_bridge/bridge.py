@@ -123,6 +123,8 @@ class Bridge:
             while len(self._teach_shapes) > TEACH_FRAMES_KEPT:
                 self._teach_shapes.pop(next(iter(self._teach_shapes)))
             self._offer_all("teach_frame", frame_message(msg))
+        elif topic == "session/state":
+            self.session.on_session_state(msg)
         elif topic == "arm/event":
             self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}
             self.session.on_arm_event(msg)
@@ -193,6 +195,18 @@ class Bridge:
                 self._send(self.session.accept(str(msg["trajectory_id"]), str(msg["content_hash"]), client.id, now))
         elif kind == "try_another":
             self._send(self.session.try_another())
+        elif kind == "comb_start":
+            accept_each = msg["accept_each"]
+            if not isinstance(accept_each, bool):
+                raise TypeError("accept_each must be true or false")
+            blocked = health(self.alive).blocked["pick"] or health(self.alive).blocked["accept"] or self._teach_blocks()
+            self._send(self.session.start_combing(self.settings, accept_each, client.id, now, blocked=blocked))
+        elif kind == "comb_pause":
+            self._send(self.session.pause_combing())
+        elif kind == "comb_resume":
+            self._send(self.session.resume_combing(now))
+        elif kind == "comb_end":
+            self._send(self.session.end_combing())
         elif kind == "settings":
             self._change_settings(client, msg["values"])
         elif kind == "teach":
@@ -241,7 +255,8 @@ class Bridge:
 
     def tick(self) -> None:
         """Every heartbeat period (0.1 s): heartbeat, lapse and timeouts."""
-        client = self.clients.get(self.session.accepted_by) if self.session.accepted_by is not None else None
+        watched = self.session.watched_client
+        client = self.clients.get(watched) if watched is not None else None
         self._send(self.session.tick(self._clock(), client.ping_age() if client is not None else None))
         self._sync_session()
 

@@ -56,6 +56,7 @@ def samples() -> dict[str, m.Message]:
         "session/state": m.SessionState(session_id="s1", strokes_done=1, refused=2, neatness=np.array([0.6, 0.65], np.float32),
                                         combed=0.2, next_x=300.0, next_y=120.0),
         "sim/stroke": m.SimStroke(trajectory_id="t1", poses=poses, times_s=np.linspace(0, 1, 5), width_m=0.06, depth_m=0.01),
+        "sim/truth": m.SimTruth(strokes=3, misalignment_deg=27.5, aligned_fraction=0.59),
         "service/stats": m.ServiceStats(service="planner", received={"camera/rgbd": 10.0}, dropped={}, published={"path/candidate": 2.0}),
     }
     assert set(out) == set(TOPICS), "add a sample for every topic"

@@ -32,7 +32,8 @@ view.onDrawn = () => {
     if (m.verdict_ready && m.t_verdict === undefined) m.t_verdict = now - m.t_click;
   }
 };
-const scanner = new Scanner(view, () => [$("stop"), $("view"), $("accept"), $("another")].filter(usable));
+const scanner = new Scanner(view, () => [$("stop"), $("view"), $("accept"), $("another"), $("comb-start"), $("comb-pause"),
+                                         $("comb-end")].filter(usable));
 window.hairbot.scanner = scanner;
 
 function usable(el) {
@@ -127,6 +128,7 @@ function render() {
   $("another").disabled = !(live && (session.phase === "review" || session.phase === "planning"));
   setText("blocked", [pickBlocked, session && session.phase === "review" ? acceptBlocked : ""].filter(Boolean).join(" "));
   setText("stop-extra", services ? services.stop_note : "");
+  renderCombing(live, pickBlocked || acceptBlocked);
   const p = session && session.preview;
   setText("p-duration", p ? `${p.duration_s.toFixed(1)} s` : "-");
   setText("p-speed", p ? `${p.peak_comb_speed.toFixed(3)} m/s (${(p.peak_comb_speed * 100).toFixed(1)} cm/s)` : "-");
@@ -138,6 +140,28 @@ function render() {
   const stroke = session && session.running && arm && arm.known && arm.trajectory_id === session.stroke_id;
   view.setPlan(session && session.path, p && (p.comb_px || session.path), p && p.duration_s, stroke ? arm.comb_px : null,
                session && session.request);
+}
+
+let combingShown = false;
+function renderCombing(live, blocked) {
+  const comb = session && session.combing;
+  $("comb-start").disabled = !(live && !comb && !session.running && !blocked);
+  $("comb-each").disabled = !!comb;
+  if (comb) $("comb-each").checked = comb.accept_each;   // what the bridge holds, not what was clicked
+  else if (combingShown) $("comb-each").checked = false;   // the accept was for that session only
+  combingShown = !!comb;
+  $("comb-pause").disabled = !(live && comb && comb.accept_each);
+  $("comb-pause").textContent = comb && comb.paused ? "Resume" : "Pause";
+  $("comb-end").disabled = !(live && comb && !session.running);
+  $("another").textContent = comb ? "Skip this stroke" : "Try another point";
+  let words = (session && session.combing_summary) || "";
+  if (comb) {
+    const n = comb.neatness;
+    words = `${comb.strokes_done} stroke${comb.strokes_done === 1 ? "" : "s"} done, ${Math.round(comb.combed * 100)} % of the hair in view combed`
+      + (n.length ? `, neatness ${n[0].toFixed(3)} to ${n[n.length - 1].toFixed(3)}` : "")
+      + (comb.accept_each ? (comb.paused ? "; paused" : "; each stroke accepted for this session") : "; each stroke waits for Accept");
+  }
+  setText("comb-progress", words);
 }
 
 function renderArm() {
@@ -251,6 +275,12 @@ $("accept").addEventListener("click", () => {
   if (p) send({type: "accept", trajectory_id: p.trajectory_id, content_hash: p.content_hash});
 });
 $("another").addEventListener("click", () => send({type: "try_another"}));
+$("comb-start").addEventListener("click", () => send({type: "comb_start", accept_each: $("comb-each").checked}));
+$("comb-pause").addEventListener("click", () => {
+  const comb = session && session.combing;
+  if (comb) send({type: comb.paused ? "comb_resume" : "comb_pause"});
+});
+$("comb-end").addEventListener("click", () => send({type: "comb_end"}));
 window.addEventListener("keydown", (e) => {
   if (e.key === "Escape") { stop(); e.preventDefault(); e.stopPropagation(); return; }
   if (scanner.on && (e.key === " " || e.key === "Enter") && e.target !== $("scanning")) {

@@ -48,7 +48,8 @@ class BusWatch:
     def __enter__(self):
         self._cm = open_bus(self.settings, "browser_test", alive=False)
         bus = self._cm.__enter__()
-        self._inbox = bus.inbox("hair/mask", "arm/state", "arm/event", "path/request", "arm/stop")
+        self._inbox = bus.inbox("hair/mask", "arm/state", "arm/event", "path/request", "arm/stop", "arm/decision",
+                                "arm/trajectory", "session/request")
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
         return self
@@ -233,3 +234,48 @@ def test_without_a_head_reference_the_page_says_the_head_is_not_tracked(page, sy
     from playwright.sync_api import expect
 
     expect(page.locator("#arm-head")).to_have_text("not tracked (no head reference)", timeout=10_000)
+
+
+def test_comb_my_hair_pauses_runs_exactly_the_previews_shown_and_esc_ends_it(page, system):
+    """The session-wide accept: the stroke shown runs after the pause unless Pause is pressed; every
+    accept names the preview the trajectory service published; Esc stops the arm and the session."""
+    from playwright.sync_api import expect
+
+    _, watch = system
+    _fast_strokes(page)
+    since = time.monotonic()
+    page.get_by_label("Accept each stroke of this session").check()
+    page.get_by_role("button", name="Comb my hair").click()
+    wait_notice(page, "runs by itself", timeout=120)  # the planner's picks the arm cannot comb come first
+    page.get_by_role("button", name="Pause").click()
+    wait_notice(page, "Paused", timeout=2)
+    shot(page, "ui_combing_paused")
+    page.wait_for_timeout(5000)  # past the 3 s pause
+    assert not [e for e in watch.of("arm/event", since) if e.event == "started"], "a paused session's stroke ran"
+    assert watch.of("arm/decision", since) == []
+    each = page.get_by_label("Accept each stroke of this session")
+    expect(each).to_be_disabled()
+    expect(each).to_be_checked()  # as the bridge holds it, for this session only
+    page.get_by_role("button", name="Resume").click()
+    deadline = time.monotonic() + 20
+    while not [e for e in watch.of("arm/event", since) if e.event == "started"]:
+        assert time.monotonic() < deadline, f"the resumed session's stroke did not start; the page says {page.locator('#notice').inner_text()!r}"
+        time.sleep(0.1)
+    text = wait_notice(page, "choosing the next one", "stopped", timeout=90)
+    shot(page, "ui_combing_stroke_done")
+    if "choosing the next one" in text:
+        expect(page.locator("#comb-progress")).to_contain_text("1 stroke done", timeout=10_000)
+    page.keyboard.press("Escape")
+    wait_notice(page, "STOP sent", "stopped", timeout=3)
+    expect(page.get_by_role("button", name="Comb my hair")).to_be_enabled(timeout=10_000)
+    expect(page.get_by_label("Accept each stroke of this session")).not_to_be_checked()
+    time.sleep(1.0)
+    previews = {m.trajectory_id: m for m in watch.of("arm/trajectory", since)}
+    decisions = [d for d in watch.of("arm/decision", since) if d.accept]
+    assert decisions, "no stroke was accepted"
+    for d in decisions:
+        assert d.content_hash == previews[d.trajectory_id].content_hash
+    started = [e.trajectory_id for e in watch.of("arm/event", since) if e.event == "started"]
+    assert set(started) <= {d.trajectory_id for d in decisions}
+    ends = [r for r in watch.of("session/request", since) if r.action == "end"]
+    assert ends, "the planner was not told the session ended"
