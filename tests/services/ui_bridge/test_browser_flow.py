@@ -7,6 +7,7 @@ Skipped, with the reason, while the segmenter has no weights or a service is sti
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 from pathlib import Path
@@ -264,7 +265,7 @@ def test_comb_my_hair_pauses_runs_exactly_the_previews_shown_and_esc_ends_it(pag
     text = wait_notice(page, "choosing the next one", "stopped", timeout=90)
     shot(page, "ui_combing_stroke_done")
     if "choosing the next one" in text:
-        expect(page.locator("#comb-progress")).to_contain_text("1 stroke done", timeout=10_000)
+        expect(page.locator("#comb-progress")).to_contain_text(re.compile(r"[1-9]\d* strokes? done"), timeout=10_000)  # or more by now
     page.keyboard.press("Escape")
     wait_notice(page, "STOP sent", "stopped", timeout=3)
     expect(page.get_by_role("button", name="Comb my hair")).to_be_enabled(timeout=10_000)

@@ -94,12 +94,12 @@ def test_names_targets_and_contrast(page):
 
 def test_focus_order_and_a_visible_focus_ring(page):
     order = []
-    for _ in range(5):
+    for _ in range(7):
         page.keyboard.press("Tab")
         order.append(page.evaluate("document.activeElement.getAttribute('aria-label') || document.activeElement.textContent.trim() || document.activeElement.id"))
         outline = page.evaluate("getComputedStyle(document.activeElement).outlineStyle")
         assert outline != "none", f"no focus ring on {order[-1]}"
-    assert order[:2] == ["STOP", "camera view"]
+    assert order[:4] == ["STOP", "camera view", "comb-each", "Comb my hair"]  # Pause and End session: disabled, no session
     assert "force_limit_n" in order  # Accept and Try another point are disabled with no preview: skipped
 
 
