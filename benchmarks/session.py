@@ -49,9 +49,14 @@ class Truth:
             self._changed.notify_all()
 
     def after(self, strokes: int, timeout_s: float = TRUTH_WAIT_S) -> SimTruth | None:
+        """The truth once at least `strokes` strokes are combed in (strokes that end together are
+        combed in together); None if none comes in time."""
+        def reached() -> list[int]:
+            return [n for n in self.by_strokes if n >= strokes]
+
         with self._changed:
-            self._changed.wait_for(lambda: strokes in self.by_strokes, timeout_s)
-            return self.by_strokes.get(strokes)
+            self._changed.wait_for(reached, timeout_s)
+            return self.by_strokes[min(reached())] if reached() else None
 
 
 def _session(settings: BusSettings, max_strokes: int) -> dict:

@@ -46,6 +46,9 @@ def open_source(s: Settings, config: Config) -> FrameSource:
     return KinectSource(calibration, s.kinect_index, s.rate_hz, s.kinect_depth)
 
 
+TRUTH_REPEAT_S = 1.0  # the newest sim/truth is sent again this often
+
+
 def run(ctx: ServiceContext) -> None:
     s: Settings = ctx.settings
     source = open_source(s, ctx.config)
@@ -53,6 +56,7 @@ def run(ctx: ServiceContext) -> None:
     pub = ctx.bus.publisher("camera/rgbd")
     strokes = ctx.bus.inbox("sim/stroke") if s.source == "sim" else None
     truth = ctx.bus.publisher("sim/truth") if s.source == "sim" else None
+    latest_truth, truth_sent = None, 0.0
     period, start = 1.0 / s.rate_hz, time.monotonic()
     n = 0
     try:
@@ -61,8 +65,12 @@ def run(ctx: ServiceContext) -> None:
                 for stroke in strokes.drain("sim/stroke"):
                     source.apply_stroke(stroke.poses, stroke.times_s, stroke.width_m, stroke.depth_m)
                     ctx.log.info("combing the simulated hair along stroke %s (%d poses)", stroke.trajectory_id, len(stroke.poses))
-                for measured in source.take_truth():
-                    truth.put(measured)
+                for latest_truth in source.take_truth():
+                    truth.put(latest_truth)
+                    truth_sent = time.monotonic()
+                if latest_truth is not None and time.monotonic() - truth_sent >= TRUTH_REPEAT_S:  # for late subscribers
+                    truth.put(latest_truth)
+                    truth_sent = time.monotonic()
             capture = source.read(time.time())
             if capture is None:
                 ctx.log.info("source ended after %d frames", n)

@@ -14,8 +14,10 @@ What a session keeps, from what each request says of the previous answer:
 - the camera's neatness score (hair_neatness.py) when it began and after each stroke done.
 
 The pick: among the cells of the latest frame's neatness grid with enough hair, off the face, not
-under a swath and not near a refused start, the least neat first, at the hair pixel nearest the
-cell's centre. The planner (planning_desk.py) traces the flow up from there by half a stroke and
+under a swath and not near a refused start, the least neat first, at the pixel nearest the cell's
+centre that lies `edge_margin_px` inside the hair (a start at the hair's edge puts half the comb
+over skin, and the first `hairbot bench session` had 8-24 of its picks refused per style, clicks
+20 px inside the hair 0-13). The planner (planning_desk.py) traces the flow up from there by half a stroke and
 starts the stroke at that point, so that the stroke runs through the cell rather than from it and
 starts higher on the head (strokes near the neck are the ones out of reach). A pick whose stroke
 cannot be traced, or is shorter than `min_stroke_share` of the longest (it runs onto the face, or
@@ -43,6 +45,7 @@ from services.planner.hair_neatness import Neatness
 class SessionSettings:
     comb_width_m: float = 0.05  # the comb's swath across the hair
     refused_radius_px: float = 20.0  # no start is picked this close to one that was refused
+    edge_margin_px: int = 20  # starts at least this far inside the hair (about half the comb's width at 0.7 m)
     target_combed: float = 0.9  # this share of the hair in view under swaths ends the session
     patience: int = 3  # this many strokes in a row that improve nothing end it: gaining less than
     min_gain: float = 0.002  # in neatness score (0..1), and adding less than
@@ -127,7 +130,9 @@ class CombingSession:
         cells = neat.cells
         rows, cols = np.nonzero(~np.isnan(cells))
         order = np.lexsort((rows, cells[rows, cols]))  # least neat first; the higher cell among equals
-        ys, xs = np.nonzero(hair & (True if face is None else ~face))
+        margin = self.settings.edge_margin_px  # the comb is as wide as a few cells: keep it on the hair
+        inner = cv2.erode(hair.astype(np.uint8), np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)).astype(bool)
+        ys, xs = np.nonzero(inner & (True if face is None else ~face))
         if len(xs) == 0:
             return []
         out = []

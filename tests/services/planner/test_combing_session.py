@@ -22,13 +22,21 @@ def neat(cells: list[list[float]]) -> Neatness:
 
 def test_the_least_neat_cell_is_picked_first_at_the_hair_nearest_its_centre():
     cells = [[np.nan, 0.9, 0.5, np.nan], [np.nan, 0.3, 0.8, np.nan], [np.nan, 0.7, 0.7, np.nan], [np.nan, 0.9, 0.9, np.nan]]
-    picks = CombingSession("s", 10).picks(neat(cells), HAIR, None)
+    picks = CombingSession("s", 10, SessionSettings(edge_margin_px=0)).picks(neat(cells), HAIR, None)
     assert picks[:3] == [(36.0, 36.0), (60.0, 12.0), (36.0, 60.0)]  # 0.3, then 0.5, then the higher of the 0.7s
     assert len(picks) == 8
 
 
+def test_picks_keep_the_comb_on_the_hair():
+    """Starts lie at least edge_margin_px inside the hair: at the nearest such pixel to each cell's centre."""
+    cells = [[np.nan, 0.3, 0.5, np.nan]] * 4
+    picks = CombingSession("s", 10, SessionSettings(edge_margin_px=15)).picks(neat(cells), HAIR, None)
+    assert picks and all(39 <= x <= 56 for x, _ in picks)  # the hair is columns 24-71
+    assert picks[0] == (39.0, 12.0) and picks[4] == (56.0, 12.0)  # the 0.3 cells first (centre x 36), then the 0.5 ones (60)
+
+
 def test_combed_cells_refused_starts_and_the_face_are_not_picked():
-    session = CombingSession("s", 10, SessionSettings(refused_radius_px=10))
+    session = CombingSession("s", 10, SessionSettings(refused_radius_px=10, edge_margin_px=0))
     cells = [[np.nan, 0.2, 0.5, np.nan], [np.nan, 0.3, 0.8, np.nan], [np.nan, 0.7, 0.7, np.nan], [np.nan, 0.9, 0.9, np.nan]]
     session.answered("a", np.array([[30.0, 0.0], [40.0, 40.0]]), 8, (36.0, 12.0))
     session.record("a", "done", 0.5, HAIR)  # its swath covers the 0.2 and 0.3 cells' centres
