@@ -32,7 +32,7 @@ from common.messages import SimTruth
 STYLES = ("medium-wavy", "short-straight", "long-wavy", "medium-curly")
 DEFAULT_MAX_STROKES = 12
 WARMUP_S = 10.0
-TRUTH_WAIT_S = 30.0  # the sim combs in the background, then measures (0.5 s)
+TRUTH_WAIT_S = 240.0  # the sim combs each batch of strokes into a copy of its world in the background: ~50 s on 2 loaded cores
 
 
 class Truth:
