@@ -135,15 +135,18 @@ class CombingSession:
         ys, xs = np.nonzero(inner & (True if face is None else ~face))
         if len(xs) == 0:
             return []
+        # Each cell's pixel nearest its centre, for all cells at once: sort by (cell, distance).
+        c, width = neat.cell_px, cells.shape[1]
+        cell = (ys // c) * width + xs // c
+        distance = (xs - (xs // c) * c - c / 2) ** 2 + (ys - (ys // c) * c - c / 2) ** 2
+        ranked = np.lexsort((distance, cell))
+        ids, first = np.unique(cell[ranked], return_index=True)
+        nearest = dict(zip(ids.tolist(), ranked[first].tolist()))
         out = []
-        c = neat.cell_px
         for k in order:
-            r, q = rows[k], cols[k]
-            inside = (ys >= r * c) & (ys < (r + 1) * c) & (xs >= q * c) & (xs < (q + 1) * c)
-            if not inside.any():
+            j = nearest.get(int(rows[k] * width + cols[k]))
+            if j is None:
                 continue
-            cy, cx = r * c + c / 2, q * c + c / 2
-            j = np.flatnonzero(inside)[np.argmin((xs[inside] - cx) ** 2 + (ys[inside] - cy) ** 2)]
             x, y = float(xs[j]), float(ys[j])
             if self.swaths is not None and self.swaths.shape == hair.shape and self.swaths[int(y), int(x)]:
                 continue

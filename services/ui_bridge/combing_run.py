@@ -39,8 +39,7 @@ class CombingRun:
 
     def snapshot(self) -> dict:
         s = self.state
-        return {"accept_each": self.accept_each, "paused": self.paused, "pause_s": self.pause_s,
-                "counting_down": self.countdown_until is not None and not self.paused,
+        return {"accept_each": self.accept_each, "paused": self.paused,
                 "strokes_done": 0 if s is None else s.strokes_done, "refused": 0 if s is None else s.refused,
                 "neatness": [] if s is None else [round(float(v), 3) for v in s.neatness],
                 "combed": 0.0 if s is None else round(s.combed, 3)}

@@ -243,10 +243,13 @@ class StrokeSession:
             self._to_pick(f"The arm cannot comb along that path ({p.reason}). Pick another start point.", "error", keep_path=True)
             return
         if trajectory_hash(p.trajectory_id, p.dt, p.q, p.comb_poses) != p.content_hash:
+            damaged = "The motion preview arrived damaged (its content hash does not match)."
             if run is not None:
                 run.told(p.path_id, "skipped")
                 run.next_due = now
-            self._to_pick("The motion preview arrived damaged (its content hash does not match). Pick the point again.", "error")
+                self._to_pick(f"{damaged} Choosing another stroke ...", "error")
+                return
+            self._to_pick(f"{damaged} Pick the point again.", "error")
             return
         self.preview, self.phase, self._since = p, "review", now
         self.preview_px = project_to_pixels(p.comb_poses[:, :3, 3], view.K, view.T_base_cam) if view is not None and len(p.comb_poses) else None
