@@ -1,7 +1,8 @@
 """Combing dynamics: a comb stroke drags the strands its teeth catch, and the hair follows.
 
 The comb's tool frame: z = teeth pointing into the hair, y = stroke direction, origin = comb
-centre at the tips of the teeth; x spans the comb's width. Each step the comb sweeps a slab of its
+centre at the tips of the teeth; x spans the comb's width. The comb is symmetric: poses whose y
+axis points against their motion are turned so the face moving forward leads. Each step the comb sweeps a slab of its
 width from the tips out to its back (`tooth_m`, plus BODY_M swept by the comb's back and the
 hand). Strand vertices in it are carried to the tooth line, pressed into the teeth if the back met
 them, and slide part way down the teeth towards the tips, as strands under tension do. The strand
@@ -37,21 +38,42 @@ class StrokeResult:
 
 
 def resample_poses(poses: np.ndarray, step_m: float = STEP_M) -> np.ndarray:
-    """Comb poses (N, 4, 4) resampled so consecutive origins are at most step_m apart."""
-    out = [poses[0]]
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
-        n = max(1, int(np.ceil(np.linalg.norm(b[:3, 3] - a[:3, 3]) / step_m)))
-        for u in np.arange(1, n + 1) / n:
-            T = np.eye(4)
-            T[:3, 3] = (1 - u) * a[:3, 3] + u * b[:3, 3]
-            y = (1 - u) * a[:3, 1] + u * b[:3, 1]
-            z = (1 - u) * a[:3, 2] + u * b[:3, 2]
-            x = np.cross(y, z)
-            x /= np.linalg.norm(x)
-            z = np.cross(x, y / np.linalg.norm(y))
-            T[:3, 0], T[:3, 1], T[:3, 2] = x, np.cross(z, x), z
-            out.append(T)
-    return np.array(out)
+    """Comb poses (N, 4, 4) resampled at equal spacing of at most step_m along the path of their
+    origins, so the dynamics take the same steps however densely the stroke was sampled (an arm
+    logs a pose every control cycle, a plan one every few millimetres; rests add nothing)."""
+    origins = poses[:, :3, 3]
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(origins, axis=0), axis=1))])
+    if arc[-1] <= 0.0:
+        return np.array(poses[:1], dtype=np.float64)
+    s = np.linspace(0.0, arc[-1], int(np.ceil(arc[-1] / step_m)) + 1)
+    i = np.clip(np.searchsorted(arc, s, side="right") - 1, 0, len(poses) - 2)
+    u = ((s - arc[i]) / np.maximum(arc[i + 1] - arc[i], 1e-15))[:, None]
+    a, b = poses[i], poses[i + 1]
+    y = (1 - u) * a[:, :3, 1] + u * b[:, :3, 1]
+    z = (1 - u) * a[:, :3, 2] + u * b[:, :3, 2]
+    x = np.cross(y, z)
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    z = np.cross(x, y / np.linalg.norm(y, axis=1, keepdims=True))
+    out = np.tile(np.eye(4), (len(s), 1, 1))
+    out[:, :3, 3] = (1 - u) * a[:, :3, 3] + u * b[:, :3, 3]
+    out[:, :3, 0], out[:, :3, 1], out[:, :3, 2] = x, np.cross(z, x), z
+    return out
+
+
+def leading_face(poses: np.ndarray) -> np.ndarray:
+    """The poses turned by pi about their teeth (x, y negated) wherever the comb moves against its
+    y axis: a comb is symmetric, so the face that leads is the one moving forward. Poses that move
+    mostly along their teeth (an approach) keep the turn of the pose before them."""
+    out = np.array(poses, dtype=np.float64)
+    flip = False
+    for k in range(1, len(out)):
+        step = out[k, :3, 3] - out[k - 1, :3, 3]
+        along = float(step @ out[k, :3, 1])
+        if abs(along) > 0.5 * np.linalg.norm(step):
+            flip = along < 0.0
+        if flip:
+            out[k, :3, :2] *= -1.0
+    return out
 
 
 def _place(anchor: np.ndarray, free: np.ndarray, length: np.ndarray) -> np.ndarray:
@@ -81,7 +103,7 @@ def comb(head: Head, strands: Strands, poses_head: np.ndarray, width_m: float, t
     """Apply one stroke of comb poses (N, 4, 4, head frame) to `strands` in place."""
     if width_m <= 0 or tooth_m <= 0:
         raise ValueError(f"comb width and tooth depth must be positive, got {width_m}, {tooth_m}")
-    poses = resample_poses(poses_head)
+    poses = leading_face(resample_poses(poses_head))
     # Only strands that come near the stroke can be caught.
     reach = width_m / 2 + tooth_m + BODY_M + 0.01
     lo, hi = poses[:, :3, 3].min(0) - reach, poses[:, :3, 3].max(0) + reach

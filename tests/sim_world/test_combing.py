@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from sim_world.combing import resample_poses
+from sim_world.combing import leading_face, resample_poses
 from sim_world.strokes import surface_stroke, to_base
 from sim_world.style import HairStyle
 from sim_world.world import World
@@ -74,3 +74,36 @@ def test_bad_stroke_arguments_are_rejected():
         world.apply_stroke(np.eye(4)[None].repeat(3, 0), np.zeros(2), 0.05, 0.03)
     with pytest.raises(ValueError):
         world.apply_stroke(np.eye(4)[None].repeat(2, 0), np.zeros(2), 0.0, 0.03)
+
+
+def test_a_comb_turned_by_pi_combs_the_same():
+    """The planner may run the comb with either face leading; the hair only feels its motion."""
+    turned, plain = _teased_world(), _teased_world()
+    for y in np.linspace(-0.06, 0.06, 3):
+        poses = surface_stroke(plain.head, plain.style, np.array([-0.06, y, 0.10]), 0.18, 0.003)
+        back = poses.copy()
+        back[:, :3, :2] *= -1.0
+        plain.apply_stroke(*to_base(poses, plain.head_pose(0.0)), 0.05, 0.03)
+        turned.apply_stroke(*to_base(back, turned.head_pose(0.0)), 0.05, 0.03)
+    assert np.allclose(turned.strands.points, plain.strands.points, atol=1e-9)
+
+
+def test_leading_face_turns_only_poses_moving_backwards():
+    a, b, c = np.eye(4), np.eye(4), np.eye(4)
+    b[:3, 3], c[:3, 3] = [0.0, -0.01, 0.0], [0.0, -0.01, -0.02]  # back along y, then along the teeth
+    faced = leading_face(np.array([a, b, c]))
+    assert np.allclose(faced[1, :3, 1], [0, -1, 0]) and np.allclose(faced[2, :3, 1], [0, -1, 0])
+    assert np.allclose(faced[1, :3, 2], [0, 0, 1])  # the teeth are unchanged
+
+
+def test_a_densely_logged_stroke_combs_as_a_sparse_one():
+    """An arm logs a pose every few milliseconds: the hair must not feel the sampling rate."""
+    dense, sparse = _teased_world(), _teased_world()
+    poses = surface_stroke(sparse.head, sparse.style, np.array([-0.06, 0.0, 0.10]), 0.18, 0.003)
+    sparse.apply_stroke(*to_base(poses, sparse.head_pose(0.0)), 0.05, 0.03)
+    fine = resample_poses(poses, 0.0002)
+    dense.apply_stroke(*to_base(fine, dense.head_pose(0.0)), 0.05, 0.03)
+    moved = np.linalg.norm(sparse.strands.points - _teased_world().strands.points, axis=-1).max(1) > 0.001
+    gap = np.linalg.norm(dense.strands.points - sparse.strands.points, axis=-1)[moved]
+    assert moved.sum() > 50 and np.median(gap) < 0.001  # it was 4.5 mm when each logged pose was a step
+    assert abs(dense.neatness()["misalignment_deg"] - sparse.neatness()["misalignment_deg"]) < 0.05
