@@ -25,6 +25,7 @@ BENCHES: dict[str, tuple[str, str]] = {
     "strokes": ("benchmarks.strokes", "bench_command"),
     "session": ("benchmarks.session", "bench_command"),
     "restart": ("benchmarks.restart", "bench_command"),
+    "region": ("benchmarks.region", "bench_command"),
 }
 
 
@@ -34,7 +35,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     p.add_argument("--seconds", type=float, default=5.0, help="length of each timed run")
     p.add_argument("--runs", type=int, default=None, help="strokes: how many strokes to run (default 6); session: the session's most strokes (default 12); restart: kills of each process (default 2)")
-    p.add_argument("--clicks", type=int, default=None, help="ui: clicks on the hair (default 24; more give a steadier p95)")
+    p.add_argument("--clicks", type=int, default=None, help="ui: clicks on the hair (default 24; more give a steadier p95); region: clicks inside and outside the region per view (default 20)")
     p.add_argument("--head-tracking", action="store_true",
                    help="system, strokes: the camera mounted, a head reference taken, follow_head on")
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="system, strokes: a setting for `hairbot up` (repeatable), e.g. segmenter.weights=TAUGHT.pt")

@@ -147,6 +147,58 @@ class HairNeatness(FromFrame):
                              doc="per cell, 0..1; -1 where the cell has too little hair")
 
 
+MAX_PROBES = 400  # start points of one probe sweep (a 20 px grid over a head-sized hair region: ~100)
+MAX_PROBE_POINTS = 64 * MAX_PROBES
+
+
+@dataclass(kw_only=True)
+class PathProbes(FromFrame):
+    """Start points spread over the hair of one frame, each with the path the planner traced from it,
+    for the trajectory service to try (path/region answers which of them the arm can comb)."""
+
+    probe_id: str = _id()
+    cell_px: int = spec(lo=1, hi=MAX_W, doc="the grid's spacing: each start stands for the cell_px square around it")
+    starts: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * MAX_PROBES, doc="(x, y) pixels")
+    lengths: np.ndarray = spec(dtype="int32", shape=(None,), max_elems=MAX_PROBES, lo=2, hi=4096,
+                               doc="points of each start's path, in order, in `points`")
+    points: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * MAX_PROBE_POINTS,
+                              doc="the paths' (x, y) pixels, one after the other")
+
+    def check(self) -> None:
+        if len(self.lengths) != len(self.starts) or int(self.lengths.sum()) != len(self.points):
+            raise MessageError("PathProbes: one length per start, and they must add up to the points")
+
+    def paths(self) -> list[np.ndarray]:
+        """Each start's path (K, 2)."""
+        return np.split(np.asarray(self.points, np.float64), np.cumsum(self.lengths)[:-1]) if len(self.lengths) else []
+
+
+REGION_UNKNOWN, REGION_OK, REGION_REFUSED = 0, 1, 2
+
+
+@dataclass(kw_only=True)
+class PathRegion(FromFrame):
+    """Where a stroke can start: the trajectory service's full plan of each probe of a path/probes
+    sweep, from the arm's joints at the time, with every check a preview gets."""
+
+    probe_id: str = _id()
+    cell_px: int = spec(lo=1, hi=MAX_W, doc="each start stands for the cell_px square around it")
+    starts: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * MAX_PROBES, doc="(x, y) pixels")
+    state: np.ndarray = spec(dtype="uint8", shape=(None,), max_elems=MAX_PROBES, lo=0, hi=2,
+                             doc="per start: 0 not tried yet, 1 the arm can comb the stroke from it, 2 it cannot")
+    why: np.ndarray = spec(dtype="int16", shape=(None,), max_elems=MAX_PROBES, lo=-1, hi=MAX_PROBES,
+                           doc="per refused start, its reason's index in `reasons`; -1 otherwise")
+    reasons: list[str] = spec(list, max_len=300, doc="why starts were refused, in plain words")
+    complete: bool = spec(False, doc="every start has been tried")
+    plan_ms: float = spec(0.0, lo=0, hi=1e7, doc="the CPU time the sweep's plans took so far, ms")
+
+    def check(self) -> None:
+        if not len(self.starts) == len(self.state) == len(self.why):
+            raise MessageError("PathRegion: one state and one reason index per start")
+        if len(self.why) and int(self.why.max(initial=-1)) >= len(self.reasons):
+            raise MessageError("PathRegion: a reason index past the reasons")
+
+
 SESSION_ACTIONS = ("next", "end")
 STROKE_OUTCOMES = ("", "done", "stopped", "refused", "skipped")
 

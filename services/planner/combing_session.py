@@ -39,6 +39,7 @@ import cv2
 import numpy as np
 
 from services.planner.hair_neatness import Neatness
+from services.planner.start_grid import cell_starts
 
 
 @dataclass(frozen=True)
@@ -132,22 +133,12 @@ class CombingSession:
         order = np.lexsort((rows, cells[rows, cols]))  # least neat first; the higher cell among equals
         margin = self.settings.edge_margin_px  # the comb is as wide as a few cells: keep it on the hair
         inner = cv2.erode(hair.astype(np.uint8), np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)).astype(bool)
-        ys, xs = np.nonzero(inner & (True if face is None else ~face))
-        if len(xs) == 0:
-            return []
-        # Each cell's pixel nearest its centre, for all cells at once: sort by (cell, distance).
-        c, width = neat.cell_px, cells.shape[1]
-        cell = (ys // c) * width + xs // c
-        distance = (xs - (xs // c) * c - c / 2) ** 2 + (ys - (ys // c) * c - c / 2) ** 2
-        ranked = np.lexsort((distance, cell))
-        ids, first = np.unique(cell[ranked], return_index=True)
-        nearest = dict(zip(ids.tolist(), ranked[first].tolist()))
+        nearest = cell_starts(inner & (True if face is None else ~face), neat.cell_px)
         out = []
         for k in order:
-            j = nearest.get(int(rows[k] * width + cols[k]))
-            if j is None:
+            if (start := nearest.get((int(rows[k]), int(cols[k])))) is None:
                 continue
-            x, y = float(xs[j]), float(ys[j])
+            x, y = start
             if self.swaths is not None and self.swaths.shape == hair.shape and self.swaths[int(y), int(x)]:
                 continue
             if any((x - rx) ** 2 + (y - ry) ** 2 < self.settings.refused_radius_px**2 for rx, ry in self.refused):

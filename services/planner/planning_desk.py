@@ -32,12 +32,32 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
-from common.messages import HairMask, HairNeatness, PathCandidate, PathRequest, RgbdFrame, SessionRequest, SessionState
+from common.messages import (
+    REGION_REFUSED,
+    HairMask,
+    HairNeatness,
+    PathCandidate,
+    PathProbes,
+    PathRegion,
+    PathRequest,
+    RgbdFrame,
+    SessionRequest,
+    SessionState,
+)
 from services.planner.combing_session import CombingSession, SessionSettings
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.hair_neatness import hair_neatness
 from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
+from services.planner.start_grid import probe_paths
+
+
+@dataclass(frozen=True)
+class RegionSettings:
+    cell_px: int = 20  # one probe per cell this wide
+    every_s: float = 2.0  # a new sweep at most this often, once the last one's region is complete
+    timeout_s: float = 60.0  # a sweep whose region is not complete by then is replaced
+    max_age_s: float = 30.0  # a region this old no longer answers clicks
 
 
 @dataclass(frozen=True)
@@ -49,6 +69,8 @@ class DeskSettings:
     reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
     hold_field_s: float = 0.3  # after a path is sent, no refresh until its trajectory answer, at most this long
     session: SessionSettings = SessionSettings()  # combing sessions (combing_session.py)
+    region: RegionSettings = RegionSettings()  # the can-start region's probes (start_grid.py)
+
 
 
 Ready = tuple[RgbdFrame, int, FramePlanner]  # a frame, its mask's frame seq, the planner of both
@@ -64,6 +86,8 @@ class PlanningDesk:
         self._last_refresh = 0.0
         self._held: tuple[str, float] | None = None  # (path_id, until): see the module docstring
         self._sessions: dict[str, CombingSession] = {}  # by session id, the most recently asked last
+        self.region: tuple[PathRegion, float] | None = None  # the newest region and when it came (monotonic s)
+        self._sweep: tuple[str, float] | None = None  # (probe id, sent at) of the sweep out for a region
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -138,6 +162,46 @@ class PlanningDesk:
         if self._held is not None and self._held[0] == path_id:
             self._held = None
 
+    def probes(self, now: float | None = None) -> PathProbes | None:
+        """A new sweep of the can-start region on the frame whose field is ready, when one is due:
+        none is out, or the one out has had `timeout_s`, and `every_s` has passed since it went."""
+        now = time.monotonic() if now is None else now
+        if self._planner is None or self._planner[2].depth is None:
+            return None
+        if self._sweep is not None:
+            out, sent = self._sweep  # an empty id: that sweep's region is complete
+            if now - sent < (self.s.region.timeout_s if out else self.s.region.every_s):
+                return None
+        frame, _, planner = self._planner
+        starts, paths = probe_paths(planner, self.s.region.cell_px)
+        probe_id = uuid.uuid4().hex[:12]
+        self._sweep = (probe_id, now)
+        points = np.concatenate(paths) if paths else np.zeros((0, 2))
+        return PathProbes(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, probe_id=probe_id, cell_px=self.s.region.cell_px,
+                          starts=starts.astype(np.float32), lengths=np.array([len(p) for p in paths], np.int32),
+                          points=points.astype(np.float32))
+
+    def add_region(self, region: PathRegion, now: float | None = None) -> None:
+        """The trajectory service's region for a sweep; once complete, the next sweep may go
+        `every_s` after the last one went."""
+        now = time.monotonic() if now is None else now
+        self.region = (region, now)
+        if region.complete and self._sweep is not None and self._sweep[0] == region.probe_id:
+            self._sweep = ("", self._sweep[1])
+
+    def refused_here(self, x: float, y: float, now: float | None = None) -> str:
+        """Why the newest region (no older than `max_age_s`) says no stroke can start at pixel
+        (x, y); empty when it says yes, has not tried the cell, or is too old to say."""
+        now = time.monotonic() if now is None else now
+        if self.region is None or now - self.region[1] > self.s.region.max_age_s:
+            return ""
+        region = self.region[0]
+        cells = np.floor(np.asarray(region.starts, np.float64) / region.cell_px)
+        hit = np.nonzero((cells == np.floor(np.array([x, y]) / region.cell_px)).all(axis=1))[0]
+        if len(hit) == 0 or region.state[hit[0]] != REGION_REFUSED:
+            return ""
+        return region.reasons[region.why[hit[0]]]
+
     def answer(self, req: PathRequest, now: float | None = None) -> PathCandidate:
         """A candidate for `req`: a path, or ok=False with the reason in plain words. An ok one holds
         refreshes until `release(path_id)`, at most `hold_field_s` from `now`."""
@@ -154,6 +218,9 @@ class PlanningDesk:
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
             frame, planner = self._planner_near(frame)
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
+            if req.method == "image" and not req.flip and (why := self.refused_here(req.x, req.y)):
+                raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {why}; start inside the "
+                                "region marked on the camera view")
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
             result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
         except (FrameUnavailable, PlanError) as exc:
@@ -208,7 +275,6 @@ class PlanningDesk:
         ended = PlanError("session_ended", f"the session has ended: {reason}: {session.summary(planner.mask)}")
         return _refusal(req.request_id, req.method, frame_ref, ended, began), _state(session, planner.mask)
 
-
     def _session_stroke(self, planner: FramePlanner, pick: tuple[float, float], method: str) -> tuple[tuple[float, float], PlanResult]:
         """(start, path) of a session's stroke through `pick`: from half a stroke up the flow
         (combing_session.py); PlanError when none, or when it is too short to be worth one."""
@@ -219,6 +285,8 @@ class PlanningDesk:
                 start = float(upstream[len(upstream) // 2][0]), float(upstream[len(upstream) // 2][1])
             except PlanError:
                 pass
+        if method == "image" and (why := self.refused_here(*start)):
+            raise PlanError("cannot_start_here", f"the can-start region says no: {why}")
         result = planner.plan(start, method)
         least = self.s.session.min_stroke_share * self.s.max_stroke_m
         if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes

@@ -1,5 +1,6 @@
 """trajectory: turns a path candidate into comb poses and a timed joint trajectory, the preview
-the user accepts or rejects (arm/trajectory)."""
+the user accepts or rejects (arm/trajectory), and in its idle time tries the planner's probes for
+the can-start region (path/probes -> path/region)."""
 
 from __future__ import annotations
 
@@ -22,14 +23,24 @@ class Settings:
 def run(ctx: ServiceContext) -> None:
     desk = PreviewDesk(ctx.config.section("safety", SafetySettings), history_s=ctx.settings.history_s)
     inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "head/estimate", "arm/state", "ui/settings",
-                          "arm/decision")
-    out = ctx.bus.publisher("arm/trajectory")
+                          "arm/decision", "path/probes")
+    out, regions = ctx.bus.publisher("arm/trajectory"), ctx.bus.publisher("path/region")
+    probing = False
     while ctx.running():
-        got = inbox.get(timeout=0.1)
-        if got is None:
+        got = inbox.get(timeout=0.0 if probing else 0.1)
+        if got is None:  # idle: the can-start region's next probe (a click waits for at most one plan)
+            probing = desk.probe_step()
+            if (region := desk.region_due(time.monotonic())) is not None:
+                regions.put(region)
+                if region.complete:
+                    ctx.log.info("can-start region of frame %d: %d of %d starts ok, %.0f ms of plans", region.frame_seq,
+                                 int((region.state == 1).sum()), len(region.state), region.plan_ms)
             continue
         msg = got.message
-        if got.topic == "camera/rgbd":
+        if got.topic == "path/probes":
+            if why := desk.add_probes(msg):
+                ctx.log.info("probes %s not tried: %s", msg.probe_id, why)
+        elif got.topic == "camera/rgbd":
             desk.add_frame(msg)
         elif got.topic == "hair/mask":
             desk.add_mask(msg)

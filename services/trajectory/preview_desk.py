@@ -25,6 +25,8 @@ from common.messages import (
     HairMask,
     HeadEstimate,
     PathCandidate,
+    PathProbes,
+    PathRegion,
     RgbdFrame,
     TrajectoryPreview,
     UserSettings,
@@ -35,6 +37,7 @@ from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.expected_force import expected_force
 from services.trajectory.ready import ReadyCache
+from services.trajectory.region_sweep import RegionSweep
 from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke, timed_within
 
 
@@ -48,6 +51,8 @@ class PreviewDesk:
         self.ready = ReadyCache()
         self.last_profile: PlanProfile | None = None  # where the last preview's planning time went
         self.head: tuple[HeadEstimate, float] | None = None  # the latest head/estimate and when it came (s)
+        self.sweep: RegionSweep | None = None  # the can-start region being swept
+        self._region_sent: float | None = None  # when its region last went out; None: complete and sent
 
     def add_head(self, estimate: HeadEstimate, now_s: float) -> None:
         self.head = (estimate, now_s)
@@ -120,13 +125,14 @@ class PreviewDesk:
     def _plan(self, c: PathCandidate, head_centre: np.ndarray) -> StrokePlan:
         if not c.ok or len(c.points) < 2:
             raise ValueError(f"no path to follow: {c.reason or 'the path has fewer than 2 points'}")
+        frame = self.history.frame(c.frame_seq)
+        return self._plan_path(np.asarray(c.points, np.float64), frame, self.history.mask_for(frame), head_centre)
+
+    def _plan_path(self, points: np.ndarray, frame: RgbdFrame, mask: HairMask, head_centre: np.ndarray) -> StrokePlan:
         if self.arm is None:
             raise ValueError("the arm has not reported its joints yet: is arm_jaco running?")
         if self.arm.status in ("moving", "stopping"):
             raise ValueError("the arm is still moving: wait for the current stroke to end")
-        frame = self.history.frame(c.frame_seq)
-        mask = self.history.mask_for(frame)
-        points = np.asarray(c.points, np.float64)
         if points_before(mask.face != 0, points) < len(points):  # a path from anywhere: the planner ends its own before it
             raise ValueError("the path goes over the person's face: start higher on the hair, away from the face")
         if not mask.plane_ok:
@@ -136,6 +142,47 @@ class PreviewDesk:
         settings, limits = self._settings(head_centre)
         return plan_stroke(points, frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
+
+
+    def add_probes(self, probes: PathProbes) -> str:
+        """Begin a sweep of the can-start region (region_sweep.py), replacing the one before; empty,
+        or why it cannot begin (its frame or mask is no longer here)."""
+        try:
+            frame = self.history.frame(probes.frame_seq)
+            self.sweep = RegionSweep(probes, frame, self.history.mask_for(frame))
+        except FrameUnavailable as exc:
+            return str(exc)
+        self._region_sent = -1.0
+        return ""
+
+    def probe_step(self, now_s: float | None = None) -> bool:
+        """Plan the sweep's next probe, as a click's path is planned, unless the sweep is complete,
+        the arm is moving or has not reported, or there is no head to plan around; True if it did."""
+        if self.sweep is None or (index := self.sweep.next()) is None:
+            return False
+        if self.arm is None or self.arm.status in ("moving", "stopping"):
+            return False
+        centre, _ = self.head_centre(now_s)
+        if centre is None:
+            return False
+        began = time.process_time()
+        try:
+            plan = self._plan_path(self.sweep.paths[index], self.sweep.frame, self.sweep.mask, centre)
+            reason = "" if plan.ok else _plain_words(plan, counted=False)
+        except (MissingDepthError, ValueError) as exc:
+            reason = str(exc)
+        self.sweep.record(index, reason, (time.process_time() - began) * 1e3)
+        return True
+
+    def region_due(self, now_s: float, every_s: float = 0.5) -> PathRegion | None:
+        """The sweep's region, at most every `every_s` while it goes on and once when complete."""
+        if self.sweep is None or self._region_sent is None:
+            return None
+        complete = self.sweep.next() is None
+        if not complete and now_s - self._region_sent < every_s:
+            return None
+        self._region_sent = None if complete else now_s  # None: the complete one went
+        return self.sweep.region()
 
 
 # What each IK failure and limit violation means to the person watching (IKFailure / ViolationKind values).
@@ -150,13 +197,17 @@ _LIMIT_WORDS = {"workspace": "the arm would leave its safe box around the head",
                 "comb_speed": "the comb would move too fast", "joint_range": "a joint would pass its limit"}
 
 
-def _plain_words(plan: StrokePlan) -> str:
+def _plain_words(plan: StrokePlan, counted: bool = True) -> str:
+    """Why the plan cannot run; `counted`: with how many comb poses fail and where (a preview's
+    words), else the same words for every plan that fails the same way (the region's)."""
     failures = plan.ik.failures
     if failures:
         kinds: dict[str, int] = {}
         for r in failures:
             kinds[r.failure.value] = kinds.get(r.failure.value, 0) + 1
         worst = max(kinds, key=kinds.get)
+        if not counted:
+            return f"the comb poses are {_IK_WORDS.get(worst, worst)}"
         return (f"{len(failures)} of {len(plan.ik.reports)} comb poses are {_IK_WORDS.get(worst, worst)} "
                 f"(first at pose {failures[0].index}); try a start point nearer the top of the head")
     kinds = sorted({v.kind.value for v in plan.violations})

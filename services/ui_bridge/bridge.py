@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from common.errors import MessageError
-from common.messages import ArmState, HairMask, HeadEstimate, RgbdFrame, UserSettings
+from common.messages import REGION_OK, ArmState, HairMask, HeadEstimate, PathRegion, RgbdFrame, UserSettings
 from common.wire import Message
 from services.ui_bridge.comb_projection import comb_pixel, project_to_pixels
 from services.ui_bridge.mask_overlay import compose_view_bgr, encode_jpeg
@@ -40,6 +40,7 @@ ARM_UPDATE_PERIOD_S = 0.05  # arm/state comes at 100 Hz; 20 Hz is smooth on the 
 ARM_STALE_S = 1.0
 HEAD_STALE_S = 1.0  # head/estimate comes with each hair mask (~25 Hz)
 TEACH_STALE_S = 3.0  # teach/state comes once a second
+REGION_STALE_S = 60.0  # path/region comes as each sweep goes (a sweep takes seconds); older, it no longer describes the head
 SETTINGS_SETTLE_S = 1.5  # the arm applies a change within one settings message; longer than this, it heard other ones
 TEACH_FRAMES_KEPT = 64  # taught frames a page may send corrections of (as many as teach/state lists)
 
@@ -93,6 +94,8 @@ class Bridge:
         self._differs_since: float | None = None  # since when the arm applies another force limit than the page's
         self._teach_shapes: dict[str, tuple[int, int]] = {}  # taught frames sent to pages: their masks' size
         self._teach_count = 0
+        self._region: PathRegion | None = None
+        self._region_at = -math.inf
 
     # --- bus side (from the bus thread, via call_soon_threadsafe) ------------------------------
 
@@ -125,6 +128,9 @@ class Bridge:
             self._offer_all("teach_frame", frame_message(msg))
         elif topic == "session/state":
             self.session.on_session_state(msg)
+        elif topic == "path/region":
+            self._region, self._region_at = msg, now
+            self._offer_all("region", self._region_message())
         elif topic == "arm/event":
             self._last_event = {"event": msg.event, "reason": msg.reason, "trajectory_id": msg.trajectory_id}
             self.session.on_arm_event(msg)
@@ -146,6 +152,7 @@ class Bridge:
         client.offer("settings", self._settings_message())
         client.offer("arm", self._arm_message())
         client.offer("teach", state_message(self._teach_state()))
+        client.offer("region", self._region_message())
         return client
 
     def disconnect(self, client: PageClient) -> None:
@@ -266,6 +273,9 @@ class Bridge:
             self._offer_all("arm", self._arm_message())
         if self._teach is not None and self._teach_state() is None:
             self._offer_all("teach", state_message(None))
+        if self._region is not None and self._clock() - self._region_at > REGION_STALE_S:
+            self._region = None
+            self._offer_all("region", self._region_message())
 
     async def next_frame(self, have_seq: int) -> tuple[int, bytes] | None:
         """The newest view as a packet, if its frame differs from `have_seq`; composed at most once
@@ -324,6 +334,16 @@ class Bridge:
         px = project_to_pixels(np.asarray(h.centre_m)[None], f.K, f.T_base_cam) if f is not None and h.ok else []
         return {"ok": h.ok, "reason": h.reason, "off_mm": off,
                 "px": [round(float(px[0, 0]), 1), round(float(px[0, 1]), 1)] if len(px) else None}
+
+    def _region_message(self) -> dict:
+        """The can-start region for the page: the cells where a stroke can start, and how many were tried."""
+        r = self._region
+        if r is None:
+            return {"type": "region", "known": False}
+        ok = np.asarray(r.starts)[np.asarray(r.state) == REGION_OK]
+        cells = np.unique(np.floor(ok / r.cell_px).astype(int), axis=0) * r.cell_px
+        return {"type": "region", "known": True, "frame_seq": r.frame_seq, "cell_px": r.cell_px, "ok": cells.tolist(),
+                "tried": int((np.asarray(r.state) != 0).sum()), "probes": len(r.state), "complete": r.complete}
 
     def _arm_message(self) -> dict:
         a, age = self._arm, self._clock() - self._arm_at

@@ -24,7 +24,7 @@ from services.ui_bridge.stroke_session import SessionTiming
 from services.ui_bridge.web_server import WebServer
 
 INPUTS = ("camera/rgbd", "hair/mask", "head/estimate", "path/candidate", "arm/trajectory", "arm/state", "arm/event",
-          "teach/state", "teach/frame", "session/state")
+          "teach/state", "teach/frame", "session/state", "path/region")
 OUTPUTS = ("path/request", "session/request", "arm/decision", "arm/stop", "ui/heartbeat", "ui/settings", "teach/request")
 
 

@@ -14,7 +14,7 @@ import time
 from collections.abc import Awaitable, Callable
 from typing import Protocol
 
-SEND_ORDER = ("session", "services", "settings", "arm", "teach", "teach_note", "teach_frame", "pong")  # what the person must see first goes first
+SEND_ORDER = ("session", "services", "settings", "arm", "region", "teach", "teach_note", "teach_frame", "pong")  # what the person must see first goes first
 
 
 class Socket(Protocol):

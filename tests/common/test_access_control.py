@@ -26,7 +26,8 @@ def test_the_rules_follow_the_topic_table():
     acl = acl_config("lab/jaco1")
     assert acl["default_permission"] == "deny"
     puts = {r["id"]: r["key_exprs"] for r in acl["rules"] if r["messages"] == ["put"]}
-    assert set(puts["trajectory puts"]) == {"lab/jaco1/arm/trajectory", "lab/jaco1/service/stats", "lab/jaco1/arm/stop"}
+    assert set(puts["trajectory puts"]) == {"lab/jaco1/arm/trajectory", "lab/jaco1/path/region", "lab/jaco1/service/stats",
+                                            "lab/jaco1/arm/stop"}
     assert "app puts" in puts and puts["app puts"] == ["lab/jaco1/arm/stop"]
 
 

@@ -93,6 +93,7 @@ function onText(msg) {
   if (msg.type === "session") session = msg;
   else if (msg.type === "services") services = msg;
   else if (msg.type === "arm") arm = msg;
+  else if (msg.type === "region") { showRegion(msg); return; }
   else if (msg.type === "settings") showSettings(msg);
   else if (msg.type === "teach") { teach.onState(msg); return; }
   else if (msg.type === "teach_note") { teach.onNote(msg); return; }
@@ -208,6 +209,15 @@ function renderServices() {
 
 const UNITS = {force_limit_n: (v) => `${v.toFixed(1)} N`, comb_speed_m_s: (v) => `${v.toFixed(2)} m/s (${Math.round(v * 100)} cm/s)`,
                straightness: (v) => v.toFixed(1)};
+
+function showRegion(msg) {
+  view.setRegion(msg.known ? msg : null);
+  if (!msg.known) { setText("region-note", "Where a stroke can start: not known yet."); return; }
+  const how = msg.complete ? "" : ` (checking: ${msg.tried} of ${msg.probes} spots tried)`;
+  setText("region-note", msg.ok.length
+    ? `Green squares with a dashed edge: a stroke can start there${how}.`
+    : `No spot in view gives a stroke the arm can comb${how}.`);
+}
 
 function showSettings(msg) {
   for (const [name, lim] of Object.entries(msg.limits)) {

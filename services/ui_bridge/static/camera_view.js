@@ -6,6 +6,8 @@
 const PATH_INK = "#ffb000";   // amber path over a dark outline: visible on every hair colour
 const OUTLINE = "#000000";
 const HEAD_INK = "#40c8ff";   // the head estimate: not the path's amber, not the cursor's white
+const REGION_FILL = "rgba(60, 220, 120, 0.22)";  // the can-start region: light, so the hair stays visible
+const REGION_EDGE = "#3cdc78";
 const CURSOR_STEP = 8;        // pixels per arrow key press; Shift moves 4x as far
 
 export class CameraView {
@@ -21,6 +23,7 @@ export class CameraView {
     this.previewSince = 0;
     this.armComb = null;        // [x, y] where the arm's comb is while it runs the stroke
     this.head = null;           // [x, y] the head estimate's centre, when the head is tracked
+    this.region = null;         // {cell_px, ok: [[x, y], ...]} the cells where a stroke can start
     this.request = null;        // {x, y} the picked start
     this.cursor = null;         // keyboard cursor, image pixels
     this.scanLine = null;       // {axis: "y" | "x", value, fixed} drawn by switch scanning
@@ -49,6 +52,11 @@ export class CameraView {
   setHead(px) {
     if (JSON.stringify(px) === JSON.stringify(this.head)) return;
     this.head = px;
+    this.dirty = true;
+  }
+
+  setRegion(region) {
+    this.region = region;
     this.dirty = true;
   }
 
@@ -115,6 +123,7 @@ export class CameraView {
     const ctx = this.ctx;
     if (this.bitmap) ctx.drawImage(this.bitmap, 0, 0);
     else { ctx.fillStyle = "#000"; ctx.fillRect(0, 0, this.canvas.width, this.canvas.height); }
+    if (this.region) this.regionCells(this.region);
     if (this.path) this.polyline(this.path, PATH_INK, 4);
     if (this.comb && this.comb.length > 1) {
       if (this.armComb) {  // running: the comb where the arm has it, heading along the nearest stretch
@@ -130,6 +139,25 @@ export class CameraView {
     if (this.cursor && (this.canvas.matches(":focus-visible") || this.keyed)) this.crosshair(this.cursor.x, this.cursor.y);
     if (this.scanLine) this.scanGuide(this.scanLine);
     if (this.onDrawn) this.onDrawn();
+  }
+
+  regionCells({cell_px: c, ok}) {
+    // Filled lightly, with a dashed edge: the region reads without relying on colour alone.
+    const ctx = this.ctx;
+    ctx.fillStyle = REGION_FILL;
+    for (const [x, y] of ok) ctx.fillRect(x, y, c, c);
+    ctx.save();
+    ctx.strokeStyle = REGION_EDGE; ctx.lineWidth = 1; ctx.setLineDash([3, 3]);
+    const inside = new Set(ok.map(([x, y]) => `${x},${y}`));
+    ctx.beginPath();
+    for (const [x, y] of ok) {  // only the region's outline: the sides no neighbour shares
+      if (!inside.has(`${x},${y - c}`)) { ctx.moveTo(x, y); ctx.lineTo(x + c, y); }
+      if (!inside.has(`${x},${y + c}`)) { ctx.moveTo(x, y + c); ctx.lineTo(x + c, y + c); }
+      if (!inside.has(`${x - c},${y}`)) { ctx.moveTo(x, y); ctx.lineTo(x, y + c); }
+      if (!inside.has(`${x + c},${y}`)) { ctx.moveTo(x + c, y); ctx.lineTo(x + c, y + c); }
+    }
+    ctx.stroke();
+    ctx.restore();
   }
 
   polyline(points, ink, width) {
