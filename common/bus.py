@@ -219,6 +219,11 @@ class Inbox:
                     query.reply_err(f"malformed {self._topics[name].message.__name__}: {exc}".encode())
                     query.drop()
 
+    def commands_waiting(self) -> bool:
+        """Whether a STOP or COMMAND message is waiting (streams keep coming: they never make a consumer busy)."""
+        with self._cond:
+            return any(self._queues[n] and self._topics[n].qos is not QoS.STREAM for n in self._order)
+
     def drain(self, name: str) -> list[Message]:
         """Every valid message waiting on one topic, oldest first (for control loops that poll)."""
         out = []

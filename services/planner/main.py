@@ -56,7 +56,7 @@ def run(ctx: ServiceContext) -> None:
                 building = None
             if building is None and (job := desk.refresh_job()) is not None:  # rate-limited
                 building = fields.submit(job)
-            if got is None and (probes := desk.probes()) is not None:  # idle: a new sweep of the can-start region
+            if not inbox.commands_waiting() and (probes := desk.probes()) is not None:  # a new sweep of the can-start region
                 out.probes.put(probes)
 
 

@@ -27,14 +27,15 @@ def run(ctx: ServiceContext) -> None:
     out, regions = ctx.bus.publisher("arm/trajectory"), ctx.bus.publisher("path/region")
     probing = False
     while ctx.running():
-        got = inbox.get(timeout=0.0 if probing else 0.1)
-        if got is None:  # idle: the can-start region's next probe (a click waits for at most one plan)
+        if not inbox.commands_waiting():  # the can-start region's next probe: a path waits for at most one plan
             probing = desk.probe_step()
             if (region := desk.region_due(time.monotonic())) is not None:
                 regions.put(region)
                 if region.complete:
                     ctx.log.info("can-start region of frame %d: %d of %d starts ok, %.0f ms of plans", region.frame_seq,
                                  int((region.state == 1).sum()), len(region.state), region.plan_ms)
+        got = inbox.get(timeout=0.0 if probing else 0.1)
+        if got is None:
             continue
         msg = got.message
         if got.topic == "path/probes":

@@ -314,3 +314,24 @@ def test_the_page_says_when_the_arm_applies_other_settings_than_its_own(tmp_path
         assert b._arm_message()["settings_warning"] == ""
         assert page is not None
     run(body)
+
+
+def test_every_page_gets_the_can_start_region_and_loses_it_when_stale(tmp_path):
+    from common.messages import PathRegion
+
+    async def body():
+        b, _, clock = make(tmp_path)
+        page = b.connect(FakeSocket())
+        assert json.loads(page._slots["region"]) == {"type": "region", "known": False}
+        region = PathRegion(frame_stamp_ns=1, frame_seq=5, probe_id="q", cell_px=20,
+                            starts=np.array([[105, 47], [125, 41], [150, 90]], np.float32), state=np.array([1, 2, 1], np.uint8),
+                            why=np.array([-1, 0, -1], np.int16), reasons=["the comb poses are past a joint's limit"], complete=False)
+        b.on_bus("path/region", region)
+        shown = json.loads(page._slots["region"])
+        assert shown["known"] and shown["ok"] == [[100, 40], [140, 80]], "the ok cells' corners; the refused one is not drawn"
+        assert (shown["tried"], shown["probes"], shown["complete"], shown["cell_px"]) == (3, 3, False, 20)
+        assert json.loads(b.connect(FakeSocket())._slots["region"])["ok"] == shown["ok"], "a page that opens later gets it"
+        clock.t += 61.0
+        b.every_second()
+        assert json.loads(page._slots["region"]) == {"type": "region", "known": False}
+    run(body)

@@ -1,0 +1,93 @@
+"""The planner's side of the can-start region: its probes (start_grid.py) and how a region answers clicks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from common.messages import REGION_OK, REGION_REFUSED, REGION_UNKNOWN, PathProbes, PathRegion, PathRequest, SessionRequest
+from services.planner.planning_desk import DeskSettings, PlanningDesk, RegionSettings
+from services.planner.start_grid import cell_starts
+
+from .test_planning_desk import T0, frame, mask_of, scene  # noqa: F401  (scene: a fixture)
+
+
+def test_each_cell_starts_at_its_usable_pixel_nearest_its_centre():
+    usable = np.zeros((40, 60), bool)
+    usable[5:15, 2:8] = True  # cell (0, 0) of 20 px: its centre (10, 10) is outside, the nearest is x=7
+    usable[25:30, 45:50] = True  # cell (1, 2)
+    starts = cell_starts(usable, 20)
+    assert set(starts) == {(0, 0), (1, 2)}
+    assert starts[(0, 0)] == (7.0, 10.0)
+    assert starts[(1, 2)] == (49.0, 29.0)
+    assert cell_starts(np.zeros((40, 60), bool), 20) == {}
+
+
+@pytest.fixture()
+def desk(scene):  # noqa: F811
+    d = PlanningDesk(DeskSettings(field_hz=1000.0, region=RegionSettings(cell_px=40, every_s=2.0, timeout_s=60.0)))
+    d.add_frame(frame(scene, 20, T0))
+    d.add_mask(mask_of(scene, 20, T0))
+    assert d.refresh()
+    return d
+
+
+def _probes(desk: PlanningDesk, now: float) -> PathProbes:
+    probes = desk.probes(now)
+    assert probes is not None
+    return PathProbes.decode(probes.encode())  # what the trajectory service gets
+
+
+def test_probes_cover_the_hair_with_the_paths_a_click_gets(desk, scene):  # noqa: F811
+    probes = _probes(desk, 100.0)
+    mask = scene[1]
+    assert (probes.frame_seq, probes.cell_px) == (20, 40)
+    cells = {(int(y) // 40, int(x) // 40) for x, y in probes.starts}
+    hair_cells = {(r, c) for r in range(12) for c in range(16) if mask[r * 40:(r + 1) * 40, c * 40:(c + 1) * 40].mean() >= 0.25}
+    assert len(cells) == len(probes.starts) and len(cells) >= 0.8 * len(hair_cells), "one probe per cell, most hair cells probed"
+    for (x, y), path in zip(probes.starts, probes.paths()):
+        click = desk.answer(PathRequest(request_id="c", x=float(x), y=float(y)))
+        assert click.ok and np.allclose(click.points, path), "the probe's path is the click's"
+
+
+def test_a_new_sweep_goes_once_the_last_is_complete_or_timed_out(desk):
+    first = _probes(desk, 100.0)
+    assert desk.probes(101.0) is None, "the first is out"
+    partial = _region(first, [REGION_OK] + [REGION_UNKNOWN] * (len(first.starts) - 1), complete=False)
+    desk.add_region(partial, 103.0)
+    assert desk.probes(103.0) is None, "still out: not complete"
+    desk.add_region(_region(first, [REGION_OK] * len(first.starts)), 104.0)
+    assert desk.probes(101.5) is None, "complete, but every_s has not passed since it went"
+    second = _probes(desk, 102.5)
+    assert second.probe_id != first.probe_id
+    assert desk.probes(150.0) is None and desk.probes(163.0) is not None, "a sweep never answered is replaced after timeout_s"
+
+
+def _region(probes: PathProbes, state: list[int], complete: bool = True, reason: str = "the comb poses are past a joint's limit") -> PathRegion:
+    state = np.array(state, np.uint8)
+    why = np.where(state == REGION_REFUSED, 0, -1).astype(np.int16)
+    return PathRegion(frame_stamp_ns=probes.frame_stamp_ns, frame_seq=probes.frame_seq, probe_id=probes.probe_id,
+                      cell_px=probes.cell_px, starts=probes.starts, state=state, why=why, reasons=[reason], complete=complete)
+
+
+def test_a_click_in_a_refused_cell_is_answered_at_once_with_why(desk):
+    probes = _probes(desk, 100.0)
+    state = [REGION_REFUSED if k % 2 else REGION_OK for k in range(len(probes.starts))]
+    desk.add_region(_region(probes, state), now=None)
+    (rx, ry), (ox, oy) = probes.starts[1], probes.starts[0]
+    refused = desk.answer(PathRequest(request_id="no", x=float(rx) + 3, y=float(ry) - 3))
+    assert not refused.ok and refused.params["error"] == "cannot_start_here"
+    assert "past a joint's limit" in refused.reason and "region marked on the camera view" in refused.reason
+    assert desk.answer(PathRequest(request_id="yes", x=float(ox), y=float(oy))).ok, "an ok cell is planned as before"
+    flipped = desk.answer(PathRequest(request_id="flip", x=float(rx), y=float(ry), flip=True))
+    assert flipped.ok, "the region speaks for the default direction only"
+    desk.s = DeskSettings(field_hz=1000.0, region=RegionSettings(cell_px=40, max_age_s=0.0))
+    assert desk.answer(PathRequest(request_id="old", x=float(rx), y=float(ry))).ok, "a region past max_age_s says nothing"
+
+
+def test_a_session_passes_over_starts_the_region_refused(desk):
+    probes = _probes(desk, 100.0)
+    desk.add_region(_region(probes, [REGION_REFUSED] * len(probes.starts)), now=None)
+    candidate, state = desk.next_stroke(SessionRequest(request_id="s", session_id="s1"))
+    assert not candidate.ok and candidate.params["error"] == "session_ended" and state.ended
+    assert state.refused > 0, "every pick was passed over, none sent to the trajectory service"
