@@ -32,7 +32,7 @@ REGION_WAIT_S = 240.0
 
 
 class Watch:
-    """The newest path/region, the first complete one, and the hair masks by frame."""
+    """The newest path/region, the first complete one whose frame's mask came too, and the hair masks by frame."""
 
     def __init__(self, bus) -> None:
         self.region: PathRegion | None = None
@@ -43,7 +43,7 @@ class Watch:
 
     def _region(self, msg: PathRegion) -> None:
         self.region = msg
-        if msg.complete and self.complete is None:
+        if msg.complete and self.complete is None and msg.frame_seq in self.masks:  # the first we can measure
             self.complete = msg
 
     def _mask(self, msg: HairMask) -> None:
@@ -77,10 +77,10 @@ def run_view(settings: BusSettings, clicks: int, rng: np.random.Generator) -> di
     with open_bus(settings, "bench_region", alive=False) as bus:
         watch = Watch(bus)
         deadline = time.monotonic() + REGION_WAIT_S
-        while (watch.complete is None or watch.complete.frame_seq not in watch.masks) and time.monotonic() < deadline:
+        while watch.complete is None and time.monotonic() < deadline:
             time.sleep(0.5)
         first = watch.complete
-        if first is None or first.frame_seq not in watch.masks:
+        if first is None:
             raise RuntimeError(f"no complete path/region with its hair mask within {REGION_WAIT_S:.0f} s")
         mask = watch.masks[first.frame_seq]
         hair = (mask.mask != 0) & (mask.face == 0)
