@@ -5,8 +5,8 @@ For each view (the default left and right), a fresh `hairbot up` on the simulate
 person sways, as by default): wait for the first complete `path/region` (the trajectory service's
 full plan of every probe of the planner's sweep), and the hair mask of its frame. Then:
 - coverage: the share of the visible hair (the mask, off the face) inside the region's cells;
-- inside: `--clicks` hair pixels drawn at random from inside the region (the newest region at each
-  click), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
+- inside: `--clicks` hair pixels drawn at random from inside the region (the newest complete region
+  at each click), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
   the region assumed): the share that gives a preview the arm accepts (ok) is the issue's
   ">= 90 %";
 - outside: as many pixels from the probed cells the region refused: the share the planner answers
@@ -32,7 +32,8 @@ REGION_WAIT_S = 240.0
 
 
 class Watch:
-    """The newest path/region, the first complete one whose frame's mask came too, and the hair masks by frame."""
+    """The first and the newest complete path/region whose frame's mask came too (what a page shows
+    between sweeps), and the hair masks by frame."""
 
     def __init__(self, bus) -> None:
         self.region: PathRegion | None = None
@@ -42,9 +43,9 @@ class Watch:
         bus.subscribe_raw(bus.key("hair/mask"), lambda s: self._mask(HairMask.decode(s.payload.to_bytes())))
 
     def _region(self, msg: PathRegion) -> None:
-        self.region = msg
-        if msg.complete and self.complete is None and msg.frame_seq in self.masks:  # the first we can measure
-            self.complete = msg
+        if msg.complete and msg.frame_seq in self.masks:  # one we can measure
+            self.region = msg
+            self.complete = self.complete or msg
 
     def _mask(self, msg: HairMask) -> None:
         self.masks[msg.frame_seq] = msg
@@ -91,7 +92,7 @@ def run_view(settings: BusSettings, clicks: int, rng: np.random.Generator) -> di
         results: dict[str, list[dict]] = {"inside": [], "outside": []}
         for side, state in (("inside", REGION_OK), ("outside", REGION_REFUSED)):
             for _ in range(clicks):
-                region = watch.region if watch.region is not None else first
+                region = watch.region
                 m = watch.masks.get(region.frame_seq, mask)
                 pool = np.argwhere(cells_of(region, state, hair.shape) & (m.mask != 0) & (m.face == 0))
                 if len(pool) == 0:
