@@ -185,7 +185,10 @@ class PathRegion(FromFrame):
     cell_px: int = spec(lo=1, hi=MAX_W, doc="each start stands for the cell_px square around it")
     starts: np.ndarray = spec(dtype="float32", shape=(None, 2), max_elems=2 * MAX_PROBES, doc="(x, y) pixels")
     state: np.ndarray = spec(dtype="uint8", shape=(None,), max_elems=MAX_PROBES, lo=0, hi=2,
-                             doc="per start: 0 not tried yet, 1 the arm can comb the stroke from it, 2 it cannot")
+                             doc="per start: 1 the arm can comb the stroke from it, 2 it cannot, 0 not known; until a start "
+                             "is tried in this sweep, what the sweep before found for its cell")
+    tried: np.ndarray = spec(dtype="uint8", shape=(None,), max_elems=MAX_PROBES, lo=0, hi=1,
+                             doc="per start: 1 tried in this sweep, on this frame")
     why: np.ndarray = spec(dtype="int16", shape=(None,), max_elems=MAX_PROBES, lo=-1, hi=MAX_PROBES,
                            doc="per refused start, its reason's index in `reasons`; -1 otherwise")
     reasons: list[str] = spec(list, max_len=300, doc="why starts were refused, in plain words")
@@ -193,8 +196,8 @@ class PathRegion(FromFrame):
     plan_ms: float = spec(0.0, lo=0, hi=1e7, doc="the CPU time the sweep's plans took so far, ms")
 
     def check(self) -> None:
-        if not len(self.starts) == len(self.state) == len(self.why):
-            raise MessageError("PathRegion: one state and one reason index per start")
+        if not len(self.starts) == len(self.state) == len(self.why) == len(self.tried):
+            raise MessageError("PathRegion: one state, reason index and tried flag per start")
         if len(self.why) and int(self.why.max(initial=-1)) >= len(self.reasons):
             raise MessageError("PathRegion: a reason index past the reasons")
 

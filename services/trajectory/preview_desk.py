@@ -149,7 +149,7 @@ class PreviewDesk:
         or why it cannot begin (its frame or mask is no longer here)."""
         try:
             frame = self.history.frame(probes.frame_seq)
-            self.sweep = RegionSweep(probes, frame, self.history.mask_for(frame))
+            self.sweep = RegionSweep(probes, frame, self.history.mask_for(frame), before=self.sweep)
         except FrameUnavailable as exc:
             return str(exc)
         self._region_sent = -1.0

@@ -343,7 +343,7 @@ class Bridge:
         ok = np.asarray(r.starts)[np.asarray(r.state) == REGION_OK]
         cells = np.unique(np.floor(ok / r.cell_px).astype(int), axis=0) * r.cell_px
         return {"type": "region", "known": True, "frame_seq": r.frame_seq, "cell_px": r.cell_px, "ok": cells.tolist(),
-                "tried": int((np.asarray(r.state) != 0).sum()), "probes": len(r.state), "complete": r.complete}
+                "tried": int(np.sum(r.tried)), "probes": len(r.state), "complete": r.complete}
 
     def _arm_message(self) -> dict:
         a, age = self._arm, self._clock() - self._arm_at

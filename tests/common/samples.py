@@ -56,7 +56,7 @@ def samples() -> dict[str, m.Message]:
                                     lengths=np.array([2, 3], np.int32),
                                     points=np.array([[300, 100], [301, 110], [320, 100], [321, 110], [322, 120]], np.float32)),
         "path/region": m.PathRegion(**frame, probe_id="q1", cell_px=20, starts=np.array([[300, 100], [320, 100]], np.float32),
-                                    state=np.array([1, 2], np.uint8), why=np.array([-1, 0], np.int16),
+                                    state=np.array([1, 2], np.uint8), why=np.array([-1, 0], np.int16), tried=np.array([1, 1], np.uint8),
                                     reasons=["the comb poses are past a joint's limit"], complete=True, plan_ms=180.0),
         "session/request": m.SessionRequest(request_id="r2", session_id="s1", max_strokes=8, last_path_id="p1", last_outcome="done"),
         "session/state": m.SessionState(session_id="s1", strokes_done=1, refused=2, neatness=np.array([0.6, 0.65], np.float32),

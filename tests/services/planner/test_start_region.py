@@ -67,7 +67,8 @@ def _region(probes: PathProbes, state: list[int], complete: bool = True, reason:
     state = np.array(state, np.uint8)
     why = np.where(state == REGION_REFUSED, 0, -1).astype(np.int16)
     return PathRegion(frame_stamp_ns=probes.frame_stamp_ns, frame_seq=probes.frame_seq, probe_id=probes.probe_id,
-                      cell_px=probes.cell_px, starts=probes.starts, state=state, why=why, reasons=[reason], complete=complete)
+                      cell_px=probes.cell_px, starts=probes.starts, state=state, why=why, tried=np.ones(len(state), np.uint8),
+                      reasons=[reason], complete=complete)
 
 
 def test_a_click_in_a_refused_cell_is_answered_at_once_with_why(desk):

@@ -11,7 +11,7 @@ from .test_preview_desk import candidates, desk_for, scene  # noqa: F401  (scene
 
 
 def _probes(scene, count: int = 8) -> tuple[PathProbes, list[PathCandidate]]:  # noqa: F811
-    paths = list(candidates(scene))[:count]
+    paths = list(candidates(scene))[::2][:count]  # one direction: a start per cell
     points = np.concatenate([c.points for c in paths])
     probes = PathProbes(frame_stamp_ns=10, frame_seq=3, probe_id="q1", cell_px=20,
                         starts=np.array([c.points[0] for c in paths], np.float32),
@@ -51,3 +51,20 @@ def test_the_sweep_waits_while_the_arm_moves_and_for_its_frame(scene):  # noqa: 
     assert region is not None and list(region.state) == [REGION_UNKNOWN] * 2 and not region.complete
     gone = PathProbes(**{**probes.__dict__, "frame_seq": 1})
     assert "no longer held" in desk_for(scene).add_probes(gone)
+
+
+def test_a_new_sweep_shows_what_the_one_before_found_until_it_tries_each_cell(scene):  # noqa: F811
+    probes, _ = _probes(scene, 4)
+    desk = desk_for(scene)
+    desk.add_probes(probes)
+    while desk.probe_step():
+        pass
+    done = desk.sweep.region()
+    again = PathProbes(**{**probes.__dict__, "probe_id": "q2"})
+    desk.add_probes(again)
+    carried = desk.region_due(now_s=0.0)
+    assert carried.probe_id == "q2" and not carried.complete and not carried.tried.any()
+    assert list(carried.state) == list(done.state), "the region does not blink empty between sweeps"
+    assert [carried.reasons[w] if w >= 0 else "" for w in carried.why] == [done.reasons[w] if w >= 0 else "" for w in done.why]
+    desk.probe_step()
+    assert list(desk.sweep.region().tried) == [1, 0, 0, 0]

@@ -325,7 +325,7 @@ def test_every_page_gets_the_can_start_region_and_loses_it_when_stale(tmp_path):
         assert json.loads(page._slots["region"]) == {"type": "region", "known": False}
         region = PathRegion(frame_stamp_ns=1, frame_seq=5, probe_id="q", cell_px=20,
                             starts=np.array([[105, 47], [125, 41], [150, 90]], np.float32), state=np.array([1, 2, 1], np.uint8),
-                            why=np.array([-1, 0, -1], np.int16), reasons=["the comb poses are past a joint's limit"], complete=False)
+                            why=np.array([-1, 0, -1], np.int16), tried=np.array([1, 1, 1], np.uint8), reasons=["the comb poses are past a joint's limit"], complete=False)
         b.on_bus("path/region", region)
         shown = json.loads(page._slots["region"])
         assert shown["known"] and shown["ok"] == [[100, 40], [140, 80]], "the ok cells' corners; the refused one is not drawn"
