@@ -5,8 +5,8 @@ For each view (the default left and right), a fresh `hairbot up` on the simulate
 person sways, as by default): wait for the first complete `path/region` (the trajectory service's
 full plan of every probe of the planner's sweep), and the hair mask of its frame. Then:
 - coverage: the share of the visible hair (the mask, off the face) inside the region's cells;
-- inside: `--clicks` hair pixels drawn at random from inside the region (the newest complete region
-  at each click), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
+- inside: `--clicks` hair pixels of the newest mask drawn at random from inside the region (the
+  newest complete one at each click, as the page draws it over the live view), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
   the region assumed): the share that gives a preview the arm accepts (ok) is the issue's
   ">= 90 %";
 - outside: as many pixels from the probed cells the region refused: the share the planner answers
@@ -39,6 +39,7 @@ class Watch:
         self.region: PathRegion | None = None
         self.complete: PathRegion | None = None
         self.masks: dict[int, HairMask] = {}
+        self.newest: HairMask | None = None
         bus.subscribe_raw(bus.key("path/region"), lambda s: self._region(PathRegion.decode(s.payload.to_bytes())))
         bus.subscribe_raw(bus.key("hair/mask"), lambda s: self._mask(HairMask.decode(s.payload.to_bytes())))
 
@@ -49,6 +50,7 @@ class Watch:
 
     def _mask(self, msg: HairMask) -> None:
         self.masks[msg.frame_seq] = msg
+        self.newest = msg
         while len(self.masks) > 400:
             self.masks.pop(next(iter(self.masks)))
 
@@ -92,8 +94,7 @@ def run_view(settings: BusSettings, clicks: int, rng: np.random.Generator) -> di
         results: dict[str, list[dict]] = {"inside": [], "outside": []}
         for side, state in (("inside", REGION_OK), ("outside", REGION_REFUSED)):
             for _ in range(clicks):
-                region = watch.region
-                m = watch.masks.get(region.frame_seq, mask)
+                region, m = watch.region, watch.newest  # the region over the live view, as the page draws it
                 pool = np.argwhere(cells_of(region, state, hair.shape) & (m.mask != 0) & (m.face == 0))
                 if len(pool) == 0:
                     break

@@ -25,18 +25,18 @@ def run(ctx: ServiceContext) -> None:
     inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "head/estimate", "arm/state", "ui/settings",
                           "arm/decision", "path/probes")
     out, regions = ctx.bus.publisher("arm/trajectory"), ctx.bus.publisher("path/region")
-    probing = False
+    wait = 0.1
     while ctx.running():
-        if not inbox.commands_waiting():  # the can-start region's next probe: a path waits for at most one plan
-            probing = desk.probe_step()
+        got = inbox.get(timeout=wait)
+        if got is None:  # nothing waits, not even a stream: the can-start region's next probe (a path waits for one plan at most)
+            wait = 0.0 if desk.probe_step() else 0.1  # none while the arm moves: wait for messages
             if (region := desk.region_due(time.monotonic())) is not None:
                 regions.put(region)
                 if region.complete:
                     ctx.log.info("can-start region of frame %d: %d of %d starts ok, %.0f ms of plans", region.frame_seq,
                                  int((region.state == 1).sum()), len(region.state), region.plan_ms)
-        got = inbox.get(timeout=0.0 if probing else 0.1)
-        if got is None:
             continue
+        wait = 0.0 if desk.probing() else 0.1  # frames, masks and arm states are all taken before each probe
         msg = got.message
         if got.topic == "path/probes":
             if why := desk.add_probes(msg):

@@ -155,6 +155,10 @@ class PreviewDesk:
         self._region_sent = -1.0
         return ""
 
+    def probing(self) -> bool:
+        """Whether a sweep has probes left to try."""
+        return self.sweep is not None and self.sweep.next() is not None
+
     def probe_step(self, now_s: float | None = None) -> bool:
         """Plan the sweep's next probe, as a click's path is planned, unless the sweep is complete,
         the arm is moving or has not reported, or there is no head to plan around; True if it did."""
