@@ -88,6 +88,7 @@ class PlanningDesk:
         self._sessions: dict[str, CombingSession] = {}  # by session id, the most recently asked last
         self.region: tuple[PathRegion, float] | None = None  # the newest region and when it came (monotonic s)
         self._sweep: tuple[str, float] | None = None  # (probe id, sent at) of the sweep out for a region
+        self._sweeps = 0  # sweeps sent: each puts its starts elsewhere in their cells
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -173,7 +174,8 @@ class PlanningDesk:
             if now - sent < (self.s.region.timeout_s if out else self.s.region.every_s):
                 return None
         frame, _, planner = self._planner
-        starts, paths = probe_paths(planner, self.s.region.cell_px)
+        starts, paths = probe_paths(planner, self.s.region.cell_px, self._sweeps)
+        self._sweeps += 1
         probe_id = uuid.uuid4().hex[:12]
         self._sweep = (probe_id, now)
         points = np.concatenate(paths) if paths else np.zeros((0, 2))

@@ -6,8 +6,9 @@ out as path/region while the sweep goes on.
 A probe is one full plan (40-330 ms on the default scene, most under 100 ms), so a sweep of a
 head's ~60 cells takes seconds: the region is the answer for the sweep's frame, and the planner
 sends a new sweep soon after one is complete. Until a new sweep has tried a cell, its region says
-what the sweep before found there (`tried` tells them apart), so the region never blinks empty
-between sweeps. Nothing here plans; the service's desk does.
+what the sweep before showed there (`tried` tells them apart), so the region never blinks empty
+between sweeps; and a cell is shown as a yes or a no only when its last two tries agree (the class
+says why). Nothing here plans; the service's desk does.
 """
 
 from __future__ import annotations
@@ -18,26 +19,45 @@ from common.messages import REGION_OK, REGION_REFUSED, REGION_UNKNOWN, HairMask,
 
 
 class RegionSweep:
-    """One sweep's probes with the frame and mask they were traced on, and what each gave so far."""
+    """One sweep's probes with the frame and mask they were traced on, and what each gave so far.
+
+    A cell counts as a yes or a no only when its last two tries agree (this sweep's and the one
+    before, each from its own start in the cell and its own frame: the planner moves the starts
+    between sweeps): a cell whose answer flips with the head's sway or the start's place is left
+    unknown, so the region drawn is the part a click can trust, and a click there is planned as any.
+    """
 
     def __init__(self, probes: PathProbes, frame: RgbdFrame, mask: HairMask, before: RegionSweep | None = None) -> None:
         self.probes, self.frame, self.mask = probes, frame, mask
         self.paths = probes.paths()
-        self.state = np.full(len(self.paths), REGION_UNKNOWN, np.uint8)
-        self.why = np.full(len(self.paths), -1, np.int16)
-        self.tried = np.zeros(len(self.paths), bool)
+        n = len(self.paths)
+        self.state, self.why = np.full(n, REGION_UNKNOWN, np.uint8), np.full(n, -1, np.int16)
+        self.tried = np.zeros(n, bool)
+        self.found: list[str | None] = [None] * n  # this sweep's tries: "" yes, else why not
         self.reasons: list[str] = []
         self.plan_ms = 0.0
-        if before is not None and before.probes.cell_px == probes.cell_px:
-            known = {cell: k for k, cell in enumerate(before.cells()) if before.state[k] != REGION_UNKNOWN}
-            for k, cell in enumerate(self.cells()):
-                if (j := known.get(cell)) is not None:
-                    self._set(k, before.reasons[before.why[j]] if before.state[j] == REGION_REFUSED else "")
+        same_grid = before is not None and before.probes.cell_px == probes.cell_px
+        self._last = before.last_found() if same_grid else {}  # each cell's try before this sweep's
+        shown = before.shown() if same_grid else {}
+        for k, cell in enumerate(self.cells()):  # until tried, a cell shows what it showed
+            if cell in shown:
+                self._show(k, *shown[cell])
 
     def cells(self) -> list[tuple[int, int]]:
         """Each start's cell (row, column)."""
         c = self.probes.cell_px
         return [(int(y) // c, int(x) // c) for x, y in np.asarray(self.probes.starts)]
+
+    def last_found(self) -> dict[tuple[int, int], str]:
+        """Each cell's latest try: "" yes, else why not."""
+        out = dict(self._last)
+        out.update({cell: f for cell, f in zip(self.cells(), self.found) if f is not None})
+        return out
+
+    def shown(self) -> dict[tuple[int, int], tuple[int, str]]:
+        """Each cell's state and reason as the region shows them now."""
+        return {cell: (int(self.state[k]), self.reasons[self.why[k]] if self.why[k] >= 0 else "")
+                for k, cell in enumerate(self.cells())}
 
     def next(self) -> int | None:
         """The first probe not tried yet, or None when the sweep is complete."""
@@ -46,17 +66,19 @@ class RegionSweep:
 
     def record(self, index: int, reason: str, plan_ms: float) -> None:
         """What probe `index` gave: empty `reason` when the arm can comb it, else why not."""
-        self._set(index, reason)
-        self.tried[index] = True
+        self.found[index], self.tried[index] = reason, True
         self.plan_ms += plan_ms
-
-    def _set(self, index: int, reason: str) -> None:
-        if reason:
-            if reason not in self.reasons:
-                self.reasons.append(reason)
-            self.state[index], self.why[index] = REGION_REFUSED, self.reasons.index(reason)
+        last = self._last.get(self.cells()[index])
+        if last is not None and (last == "") != (reason == ""):
+            self._show(index, REGION_UNKNOWN, "")  # the tries disagree
         else:
-            self.state[index], self.why[index] = REGION_OK, -1
+            self._show(index, REGION_REFUSED if reason else REGION_OK, reason)
+
+    def _show(self, index: int, state: int, reason: str) -> None:
+        if state == REGION_REFUSED and reason not in self.reasons:
+            self.reasons.append(reason)
+        self.state[index] = state
+        self.why[index] = self.reasons.index(reason) if state == REGION_REFUSED else -1
 
     def region(self) -> PathRegion:
         p = self.probes

@@ -60,6 +60,9 @@ def test_a_new_sweep_goes_once_the_last_is_complete_or_timed_out(desk):
     assert desk.probes(101.5) is None, "complete, but every_s has not passed since it went"
     second = _probes(desk, 102.5)
     assert second.probe_id != first.probe_id
+    cells = lambda p: {(int(y) // 40, int(x) // 40) for x, y in p.starts}  # noqa: E731
+    moved = np.abs(second.starts - first.starts).max(axis=1) if len(second.starts) == len(first.starts) else None
+    assert cells(second) == cells(first) and moved is not None and np.median(moved) >= 5, "the same cells, other starts in them"
     assert desk.probes(150.0) is None and desk.probes(163.0) is not None, "a sweep never answered is replaced after timeout_s"
 
 
