@@ -2,8 +2,9 @@
 the hair does it cover?
 
 For each view (the default left and right), a fresh `hairbot up` on the simulated default (the
-person sways, as by default): wait for the first complete `path/region` (the trajectory service's
-full plan of every probe of the planner's sweep), and the hair mask of its frame. Then:
+person sways, as by default): wait for the second complete `path/region` (the trajectory service's
+full plan of every probe of the planner's sweep; from the second on, a cell is a yes or a no only
+when two tries agree), and the hair mask of its frame. Then:
 - coverage: the share of the visible hair (the mask, off the face) inside the region's cells;
 - inside: `--clicks` hair pixels of the newest mask drawn at random from inside the region (the
   newest complete one at each click, as the page draws it over the live view), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
@@ -29,24 +30,28 @@ from common.messages import REGION_OK, REGION_REFUSED, HairMask, PathRegion
 VIEWS = ("left", "right")
 DEFAULT_CLICKS = 20
 REGION_WAIT_S = 240.0
+SETTLED_SWEEPS = 2  # a cell is a yes or a no once two tries agree (region_sweep.py): measured from the second sweep
 
 
 class Watch:
-    """The first and the newest complete path/region whose frame's mask came too (what a page shows
-    between sweeps), and the hair masks by frame."""
+    """The second (`complete`) and the newest complete path/region whose frame's mask came too (what
+    a page shows between sweeps), and the hair masks by frame."""
 
     def __init__(self, bus) -> None:
         self.region: PathRegion | None = None
         self.complete: PathRegion | None = None
         self.masks: dict[int, HairMask] = {}
         self.newest: HairMask | None = None
+        self.sweeps = 0
         bus.subscribe_raw(bus.key("path/region"), lambda s: self._region(PathRegion.decode(s.payload.to_bytes())))
         bus.subscribe_raw(bus.key("hair/mask"), lambda s: self._mask(HairMask.decode(s.payload.to_bytes())))
 
     def _region(self, msg: PathRegion) -> None:
         if msg.complete and msg.frame_seq in self.masks:  # one we can measure
             self.region = msg
-            self.complete = self.complete or msg
+            self.sweeps += 1
+            if self.sweeps == SETTLED_SWEEPS:
+                self.complete = msg
 
     def _mask(self, msg: HairMask) -> None:
         self.masks[msg.frame_seq] = msg

@@ -9,7 +9,6 @@ import numpy as np
 from services.planner.frame_planner import FramePlanner
 from services.planner.plan_result import PlanError
 
-
 PROBE_OFFSETS = ((0.0, 0.0), (-0.25, -0.25), (0.25, 0.25), (-0.25, 0.25), (0.25, -0.25))  # in cells, per sweep
 
 
