@@ -69,7 +69,7 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
     inbox: list[tuple[float, HeadEstimate]] = []  # estimates on their way to the driver
     next_frame, seq, errors = 0.0, 0, []
     reacted = clear = passed = None  # when the driver reacted, the comb was clear, the head passed head_moved_m
-    peak_after, deepest, allowance = 0.0, -np.inf, None
+    peak_after, deepest, allowance, deepest_when = 0.0, -np.inf, None, ("", 0.0)
     now = 0.0
     for _ in range(int((preview.duration_s + 20.0) / DT)):
         now += DT
@@ -100,7 +100,9 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
             skull = safety.limits(0.05, world.head_pose(now)[:3, 3]).skull  # the head where it truly is
             allowance = skull.allowance_m
             tool_pose = jm.forward_kinematics(np.asarray(state.q), driver.settings.tool)
-            deepest = max(deepest, float(skull.comb_intrusion(tool_pose[None])[0]))
+            intrusion = float(skull.comb_intrusion(tool_pose[None])[0])
+            if intrusion > deepest:
+                deepest, deepest_when = intrusion, (state.status + (" giving way" if driver._give_way is not None else ""), now)
         ends = [e for e in cycle.events if e.event in ("done", "stopped", "rejected", "fault")]
         if ends:
             if shift is None or now < shift.start_s:
@@ -112,10 +114,21 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
                     "out_of_hair_after_s": None if clear is None else round(clear - shift.start_s, 3),
                     "peak_force_after_shift_n": round(peak_after, 2),
                     "deepest_skull_intrusion_mm": round(deepest * 1000, 1), "allowance_mm": round(allowance * 1000, 1),
+                    "deepest_while": deepest_when[0], "deepest_after_shift_s": round(deepest_when[1] - shift.start_s, 3),
+                    "tilt_deg": round(float(np.degrees(tilt_of(plan))), 1),
                     "estimate_error_while_moving_mm": round(float(np.nanmax(errors)) * 1000, 1) if errors else None,
                     "shift_at_s": round(shift.start_s, 2), "ran_s": round(now, 2),
                     "duration_s": round(preview.duration_s, 2)}
     return {"outcome": "timeout"}
+
+
+def tilt_of(plan) -> float:
+    """How far (rad) the plan's comb leans its teeth off the line it approached the hair along (the
+    hair plane's normal): 0 unless a tilted frame (`PlannerSettings.tilts_rad`) won."""
+    poses = plan.comb.poses
+    approach = poses[plan.comb.stroke.start, :3, 3] - poses[0, :3, 3]
+    approach /= max(float(np.linalg.norm(approach)), 1e-12)
+    return float(np.arccos(np.clip(abs(poses[0, :3, 2] @ approach), 0.0, 1.0)))
 
 
 def study(styles: list[str], views: list[str], clicks: int, shifts: list[tuple[float, float, float]], over_s: float,

@@ -8,7 +8,7 @@ Choosing the arm configuration ("branch"): a 6-joint arm reaches most poses in s
 (elbow, wrist), and the comb is symmetric about its teeth, so each stroke can also be combed with
 the frame turned by pi (`comb_poses.turned_half`); and the comb's pose need not be exact, so when
 no start reaches the ideal pose, the same again with the comb tilted about the stroke's direction
-(`PlannerSettings.tilts_rad`, `comb_poses.tilted`; none by default yet). IK seeded from the arm's current state picks
+(`PlannerSettings.tilts_rad`, `comb_poses.tilted`, `safe_tilts`). IK seeded from the arm's current state picks
 the branch nearest to it; it is kept if the whole path is reachable and the Jacobian's smallest
 singular value stays above `min_singular_value` along it (away from the wrist singularity, where
 joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the first poses of the
@@ -76,12 +76,12 @@ class PlannerSettings:
     fallback_seeds: int = 32
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
     # Tilts about the stroke's direction the comb may take (`comb_poses.tilted`), tried once the
-    # ideal pose has failed from every start (`branches`). Off by default: set to +-15 degrees, it took
-    # the default scene's ok plans from 12 to 17 of 32 clicks and their median duration from 25.6 to
-    # 23.6 s, the median plan time no longer (studies.click_study --clicks 8 --styles medium-wavy
-    # --views left,right, 25 Dec), but with it the head-shift study's comb went 7.1 mm into the moved
-    # head's skull (allowance 3 mm; tests/studies/test_head_shift_study.py): to understand first.
-    tilts_rad: tuple[float, ...] = ()
+    # ideal pose has failed from every start (`branches`), and only those that bring the comb no
+    # nearer the skull than the ideal pose (`safe_tilts`: unchecked, a 15 degree tilt took the
+    # head-shift study's comb 7.1 mm into the moved head's skull). The can-start region's probes of
+    # the default scene's still left and right views (78 and 77 cells): ok 15 -> 20 and 20 -> 46
+    # with +-15 and +-30 degrees (a throwaway script over `start_grid.probe_paths`, 25 Dec).
+    tilts_rad: tuple[float, ...] = (0.26, -0.26, 0.52, -0.52)
 
 
 def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
@@ -258,6 +258,22 @@ def closest_unreachable(
     return attempts[best][0], finished[best]
 
 
+TILT_DEPTH_SLACK_M = 0.001  # a tilted comb may reach this much deeper towards the skull than the untilted one
+
+
+def safe_tilts(comb: CombPoses, tilts_rad: tuple[float, ...], safety: SafetyLimits) -> tuple[float, ...]:
+    """The tilts whose comb comes no nearer the skull along the stroke than the untilted comb does
+    (within TILT_DEPTH_SLACK_M). Tilting about the stroke lowers one end of the teeth's row: both
+    pass the skull keep-out as planned, but the tilted comb's margin to a head that moves into it
+    was smaller (the head-shift study: 5.6-7.1 mm into the moved head's skull with a 15 degree
+    tilt, against at most -2.0 mm untilted), so a tilt may not spend that margin."""
+    if not tilts_rad or safety.skull is None:
+        return tilts_rad
+    stroke = comb.poses[comb.stroke]
+    deepest = float(np.max(safety.skull.comb_intrusion(stroke)))
+    return tuple(a for a in tilts_rad if float(np.max(safety.skull.comb_intrusion(tilted(stroke, a)))) <= deepest + TILT_DEPTH_SLACK_M)
+
+
 def plan_stroke(
     pixels: np.ndarray,
     depth_mm: np.ndarray,
@@ -335,7 +351,8 @@ def plan_poses(
         if best is None or len(plan.violations) < len(best.violations):
             best = plan
 
-    for targets, ik, origin in branches(comb.poses, q_current, settings, ready_seeds, profile, unreachable,
+    tolerant = replace(settings, tilts_rad=safe_tilts(comb, settings.tilts_rad, safety))
+    for targets, ik, origin in branches(comb.poses, q_current, tolerant, ready_seeds, profile, unreachable,
                                         ready.wins(outward, q_current)):
         profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)

@@ -146,3 +146,27 @@ def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration(
     alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY)
     assert "remembered" not in " ".join(alone.profile.ik_log)
     np.testing.assert_allclose(second.ik.q, alone.ik.q, atol=1e-5)  # here the same branch either way
+
+
+def test_only_tilts_that_keep_the_comb_as_far_from_the_skull_are_tried():
+    """A comb on the side of the head whose teeth point along the hair plane's normal, not the
+    scalp's: tilting it towards the scalp's normal lifts its low end, the other way lowers it."""
+    from common.jaco.limits import SkullKeepOut
+    from services.trajectory.comb_poses import CombPoses, tilted
+    from services.trajectory.stroke_plan import safe_tilts
+
+    centre = np.zeros(3)
+    skull = SkullKeepOut(centre)
+    safety = SafetyLimits(workspace_min=-np.ones(3), workspace_max=np.ones(3), skull=skull)
+    # Over the head's left side (+y), high up: the scalp's normal leans up, the teeth point along -y.
+    poses = np.tile(np.eye(4), (5, 1, 1))
+    R = np.column_stack([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, -1.0, 0.0]])  # x +x, y (stroke) -z, z (teeth) -y
+    for k, height in enumerate(np.linspace(0.07, 0.05, 5)):
+        poses[k, :3, :3] = R
+        poses[k, :3, 3] = [0.0, 0.072, height]
+    comb = CombPoses(poses, slice(0, 5), poses[:, :3, 3], np.zeros(5, bool))
+    kept = safe_tilts(comb, (0.26, -0.26), safety)
+    assert len(kept) == 1, "one way lifts the comb's low end off the scalp, the other lowers it"
+    deepest = lambda p: float(np.max(skull.comb_intrusion(p)))  # noqa: E731
+    assert deepest(tilted(poses, kept[0])) <= deepest(poses) + 0.001 < deepest(tilted(poses, -kept[0]))
+    assert safe_tilts(comb, (0.26,), SafetyLimits(workspace_min=-np.ones(3), workspace_max=np.ones(3))) == (0.26,)
