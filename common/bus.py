@@ -164,8 +164,8 @@ class Inbox:
         self._order: list[str] = []
         self._counters, self._bad_log = counters, bad_log
 
-    def _add(self, t: Topic) -> Callable[[zenoh.Sample], None]:
-        self._queues[t.name] = collections.deque(maxlen=1 if t.qos is QoS.STREAM else COMMAND_QUEUE)
+    def _add(self, t: Topic, keep: int = 1) -> Callable[[zenoh.Sample], None]:
+        self._queues[t.name] = collections.deque(maxlen=keep if t.qos is QoS.STREAM else COMMAND_QUEUE)
         self._topics[t.name] = t
         rank = {QoS.STOP: 0, QoS.COMMAND: 1, QoS.STREAM: 2}
         self._order = sorted(self._queues, key=lambda n: rank[self._topics[n].qos])
@@ -348,9 +348,10 @@ class Bus:
     def publisher(self, name: str) -> Publisher:
         return Publisher(self, topic(name))
 
-    def inbox(self, *names: str) -> Inbox:
+    def inbox(self, *names: str, keep: dict[str, int] | None = None) -> Inbox:
         """With certificates, messages of signed topics not signed by one of the topic's publishers
-        are dropped (common/signing.py); the certificates of those publishers are loaded here."""
+        are dropped (common/signing.py); the certificates of those publishers are loaded here.
+        `keep`: streams of which to hold the newest N rather than the newest one."""
         check = None
         if self.settings.certs_dir and any(topic(n).signed for n in names):
             from common.access_control import publishers
@@ -366,7 +367,7 @@ class Bus:
                     verifier.signer_of(message, signers[t.name])
         inbox = Inbox(self.counters, self.bad_log, check)
         for name in names:
-            self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name))))
+            self._keep.append(self.session.declare_subscriber(self.key(name), inbox._add(topic(name), (keep or {}).get(name, 1))))
         return inbox
 
     def serve_queries(self, name: str, inbox: Inbox) -> None:

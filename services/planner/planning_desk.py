@@ -33,6 +33,7 @@ import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
 from common.messages import (
+    REGION_OK,
     REGION_REFUSED,
     HairMask,
     HairNeatness,
@@ -191,18 +192,24 @@ class PlanningDesk:
         if region.complete and self._sweep is not None and self._sweep[0] == region.probe_id:
             self._sweep = ("", self._sweep[1])
 
-    def refused_here(self, x: float, y: float, now: float | None = None) -> str:
-        """Why the newest region (no older than `max_age_s`) says no stroke can start at pixel
-        (x, y); empty when it says yes, has not tried the cell, or is too old to say."""
+    def region_start(self, x: float, y: float, now: float | None = None) -> tuple[float, float]:
+        """Where a stroke picked at pixel (x, y) starts, by the newest region (no older than
+        `max_age_s`): at the start it checked in that cell when it said yes there (a pixel beside
+        it may run a path the arm cannot comb: next to the checked one, the tries of `hairbot bench
+        region` gave previews the arm accepts far less often); at (x, y) itself where it has not
+        tried the cell, its tries disagree, or it is too old. PlanError "cannot_start_here" where
+        it said no, with why."""
         now = time.monotonic() if now is None else now
         if self.region is None or now - self.region[1] > self.s.region.max_age_s:
-            return ""
+            return x, y
         region = self.region[0]
         cells = np.floor(np.asarray(region.starts, np.float64) / region.cell_px)
         hit = np.nonzero((cells == np.floor(np.array([x, y]) / region.cell_px)).all(axis=1))[0]
-        if len(hit) == 0 or region.state[hit[0]] != REGION_REFUSED:
-            return ""
-        return region.reasons[region.why[hit[0]]]
+        if len(hit) == 0 or region.state[hit[0]] not in (REGION_OK, REGION_REFUSED):
+            return x, y
+        if region.state[hit[0]] == REGION_REFUSED:
+            raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {region.reasons[region.why[hit[0]]]}")
+        return float(region.starts[hit[0]][0]), float(region.starts[hit[0]][1])
 
     def answer(self, req: PathRequest, now: float | None = None) -> PathCandidate:
         """A candidate for `req`: a path, or ok=False with the reason in plain words. An ok one holds
@@ -220,13 +227,18 @@ class PlanningDesk:
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
             frame, planner = self._planner_near(frame)
             frame_ref = dict(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq)
-            if req.method == "image" and not req.flip and (why := self.refused_here(req.x, req.y)):
-                raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {why}; start inside the "
-                                "region marked on the camera view")
+            start = (req.x, req.y)
+            if req.method == "image" and not req.flip:  # what the region speaks for
+                try:
+                    start = self.region_start(req.x, req.y)
+                except PlanError as exc:
+                    raise PlanError(exc.reason, f"{exc}; start inside the region marked on the camera view") from None
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
-            result = planner.plan((req.x, req.y), req.method, flip=req.flip, path_params=params)
+            result = planner.plan(start, req.method, flip=req.flip, path_params=params)
         except (FrameUnavailable, PlanError) as exc:
             return _refusal(req.request_id, req.method, frame_ref, exc, began)
+        if start != (req.x, req.y):
+            result = replace(result, params={**result.params, "picked_x": req.x, "picked_y": req.y})
         return _candidate(req.request_id, frame_ref, result, began)
 
     def neatness(self) -> HairNeatness | None:
@@ -287,8 +299,8 @@ class PlanningDesk:
                 start = float(upstream[len(upstream) // 2][0]), float(upstream[len(upstream) // 2][1])
             except PlanError:
                 pass
-        if method == "image" and (why := self.refused_here(*start)):
-            raise PlanError("cannot_start_here", f"the can-start region says no: {why}")
+        if method == "image":
+            start = self.region_start(*start)
         result = planner.plan(start, method)
         least = self.s.session.min_stroke_share * self.s.max_stroke_m
         if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes

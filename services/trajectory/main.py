@@ -12,6 +12,10 @@ from common.runtime import ServiceContext, queued_ns
 from common.wire import spec
 from services.trajectory.preview_desk import PreviewDesk
 
+# Every mask of the last ~0.5 s (15-25 Hz) waits while a probe is planned (0.05-0.5 s): a path names
+# the frame the planner used, and its plan needs that frame's mask (face region, hair plane).
+MASKS_KEPT = 12
+
 
 @dataclass(kw_only=True)
 class Settings:
@@ -23,7 +27,7 @@ class Settings:
 def run(ctx: ServiceContext) -> None:
     desk = PreviewDesk(ctx.config.section("safety", SafetySettings), history_s=ctx.settings.history_s)
     inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "head/estimate", "arm/state", "ui/settings",
-                          "arm/decision", "path/probes")
+                          "arm/decision", "path/probes", keep={"hair/mask": MASKS_KEPT})
     out, regions = ctx.bus.publisher("arm/trajectory"), ctx.bus.publisher("path/region")
     wait = 0.1
     while ctx.running():

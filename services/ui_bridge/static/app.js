@@ -215,7 +215,7 @@ function showRegion(msg) {
   if (!msg.known) { setText("region-note", "Where a stroke can start: not known yet."); return; }
   const how = msg.complete ? "" : ` (checking: ${msg.tried} of ${msg.probes} spots tried)`;
   setText("region-note", msg.ok.length
-    ? `Green squares with a dashed edge: a stroke can start there${how}.`
+    ? `Green squares with a dashed edge: a stroke can start there; a click in one starts at the spot checked in it${how}.`
     : `No spot in view gives a stroke the arm can comb${how}.`);
 }
 

@@ -74,7 +74,7 @@ def _region(probes: PathProbes, state: list[int], complete: bool = True, reason:
                       reasons=[reason], complete=complete)
 
 
-def test_a_click_in_a_refused_cell_is_answered_at_once_with_why(desk):
+def test_a_click_in_a_refused_cell_is_answered_at_once_with_why_and_one_in_a_yes_cell_starts_where_it_was_checked(desk):
     probes = _probes(desk, 100.0)
     state = [REGION_REFUSED if k % 2 else REGION_OK for k in range(len(probes.starts))]
     desk.add_region(_region(probes, state), now=None)
@@ -82,9 +82,13 @@ def test_a_click_in_a_refused_cell_is_answered_at_once_with_why(desk):
     refused = desk.answer(PathRequest(request_id="no", x=float(rx) + 3, y=float(ry) - 3))
     assert not refused.ok and refused.params["error"] == "cannot_start_here"
     assert "past a joint's limit" in refused.reason and "region marked on the camera view" in refused.reason
-    assert desk.answer(PathRequest(request_id="yes", x=float(ox), y=float(oy))).ok, "an ok cell is planned as before"
+    snapped = desk.answer(PathRequest(request_id="yes", x=float(ox) + 4, y=float(oy) + 4))
+    assert snapped.ok and np.allclose(snapped.points[0], (ox, oy)), "a yes cell starts where it was checked"
+    assert (snapped.params["picked_x"], snapped.params["picked_y"]) == (float(ox) + 4, float(oy) + 4)
     flipped = desk.answer(PathRequest(request_id="flip", x=float(rx), y=float(ry), flip=True))
     assert flipped.ok, "the region speaks for the default direction only"
+    straight = desk.answer(PathRequest(request_id="str", x=float(ox) + 4, y=float(oy) + 4, method="straight"))
+    assert straight.ok and np.allclose(straight.points[0], (ox + 4, oy + 4)) and "picked_x" not in straight.params
     desk.s = DeskSettings(field_hz=1000.0, region=RegionSettings(cell_px=40, max_age_s=0.0))
     assert desk.answer(PathRequest(request_id="old", x=float(rx), y=float(ry))).ok, "a region past max_age_s says nothing"
 
