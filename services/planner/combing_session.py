@@ -23,6 +23,12 @@ starts higher on the head (strokes near the neck are the ones out of reach). A p
 cannot be traced, or is shorter than `min_stroke_share` of the longest (it runs onto the face, or
 off the hair), counts as refused and the next is tried.
 
+Where the can-start region (path/region) said yes to some starts, the session picks among those
+instead (`checked_picks`), as checked and without tracing up the flow: the start whose path would
+comb the least neat hair not yet combed. The first `hairbot bench session` with the region ended
+every style's session after 0-5 strokes, "no start point is left": the picks of least neat cells
+had mostly fallen in cells the region refused.
+
 The end: after `max_strokes` strokes done; when the arm stopped a stroke (a STOP, a force limit:
 the person or the arm said stop, so the session does not carry on by itself); when
 `target_combed` of the hair in view lies under swaths; when `patience` strokes in a row improved
@@ -145,6 +151,34 @@ class CombingSession:
                 continue
             out.append((x, y))
         return out
+
+    def checked_picks(self, neat: Neatness, hair: np.ndarray, starts: np.ndarray, paths: list[np.ndarray]) -> list[tuple[float, float]]:
+        """Of the starts the can-start region said yes to ((N, 2), each with the path traced from it
+        on the region's frame), those whose paths would comb the least neat hair not yet combed,
+        best first: a path's worth is the mean of (1 - neatness) over its points on cells with
+        hair, counting points under the swaths as nothing; one with over half its points under
+        them, or that starts near a refused start, is left out."""
+        scored = []
+        c = neat.cell_px
+        rows, cols = neat.cells.shape
+        for (x, y), path in zip(np.asarray(starts, np.float64), paths):
+            if any((x - rx) ** 2 + (y - ry) ** 2 < self.settings.refused_radius_px**2 for rx, ry in self.refused):
+                continue
+            r, k = (np.asarray(path)[:, 1] // c).astype(int), (np.asarray(path)[:, 0] // c).astype(int)
+            inside = (r >= 0) & (r < rows) & (k >= 0) & (k < cols)
+            if not inside.any():
+                continue
+            mess = 1.0 - neat.cells[r[inside], k[inside]]
+            if self.swaths is not None and self.swaths.shape == hair.shape:
+                h, w = hair.shape
+                px = np.clip(np.round(np.asarray(path)[inside]).astype(int), [0, 0], [w - 1, h - 1])
+                combed = self.swaths[px[:, 1], px[:, 0]]
+                if combed.mean() > 0.5:
+                    continue
+                mess = np.where(combed, 0.0, mess)
+            if np.isfinite(mess).any():
+                scored.append((-float(np.nanmean(mess)), float(y), (float(x), float(y))))
+        return [start for *_, start in sorted(scored)]
 
     def summary(self, hair: np.ndarray) -> str:
         """What the session did, in plain words."""

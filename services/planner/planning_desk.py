@@ -90,6 +90,7 @@ class PlanningDesk:
         self.region: tuple[PathRegion, float] | None = None  # the newest region and when it came (monotonic s)
         self._sweep: tuple[str, float] | None = None  # (probe id, sent at) of the sweep out for a region
         self._sweeps = 0  # sweeps sent: each puts its starts elsewhere in their cells
+        self._probed: dict[str, list[np.ndarray]] = {}  # the paths of the last sweeps sent, by probe id
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -179,6 +180,9 @@ class PlanningDesk:
         self._sweeps += 1
         probe_id = uuid.uuid4().hex[:12]
         self._sweep = (probe_id, now)
+        self._probed[probe_id] = paths
+        while len(self._probed) > PROBES_KEPT:
+            self._probed.pop(next(iter(self._probed)))
         points = np.concatenate(paths) if paths else np.zeros((0, 2))
         return PathProbes(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, probe_id=probe_id, cell_px=self.s.region.cell_px,
                           starts=starts.astype(np.float32), lengths=np.array([len(p) for p in paths], np.int32),
@@ -273,9 +277,11 @@ class PlanningDesk:
             session.ended = "ended by the person"
         reason = session.end_reason(planner.mask)
         if not reason:
-            for pick in session.picks(neat, planner.mask, planner.face)[: self.s.session.picks_per_request]:
+            checked = self._checked_picks(session, neat, planner.mask) if req.method == "image" else []
+            picks = checked or session.picks(neat, planner.mask, planner.face)
+            for pick in picks[: self.s.session.picks_per_request]:
                 try:
-                    start, result = self._session_stroke(planner, pick, req.method)
+                    start, result = self._session_stroke(planner, pick, req.method, trace_up=not checked)
                 except PlanError:
                     session.refused.append(pick)
                     continue
@@ -289,11 +295,25 @@ class PlanningDesk:
         ended = PlanError("session_ended", f"the session has ended: {reason}: {session.summary(planner.mask)}")
         return _refusal(req.request_id, req.method, frame_ref, ended, began), _state(session, planner.mask)
 
-    def _session_stroke(self, planner: FramePlanner, pick: tuple[float, float], method: str) -> tuple[tuple[float, float], PlanResult]:
+    def _checked_picks(self, session: CombingSession, neat, hair: np.ndarray) -> list[tuple[float, float]]:
+        """The session's picks among the starts the newest region said yes to (best first), or none
+        without such a region (too old, or its sweep's paths are no longer kept)."""
+        if self.region is None or time.monotonic() - self.region[1] > self.s.region.max_age_s:
+            return []
+        region = self.region[0]
+        paths = self._probed.get(region.probe_id)
+        if paths is None or len(paths) != len(region.starts):
+            return []
+        yes = np.flatnonzero(region.state == REGION_OK)
+        return session.checked_picks(neat, hair, np.asarray(region.starts)[yes], [paths[k] for k in yes])
+
+    def _session_stroke(self, planner: FramePlanner, pick: tuple[float, float], method: str,
+                        trace_up: bool = True) -> tuple[tuple[float, float], PlanResult]:
         """(start, path) of a session's stroke through `pick`: from half a stroke up the flow
-        (combing_session.py); PlanError when none, or when it is too short to be worth one."""
+        (combing_session.py), or from `pick` itself (`trace_up` false: a start the can-start region
+        checked); PlanError when none, or when it is too short to be worth one."""
         start = pick
-        if method != "mesh":  # the mesh path only goes down
+        if method != "mesh" and trace_up:  # the mesh path only goes down
             try:
                 upstream = planner.plan(pick, method, flip=True).points
                 start = float(upstream[len(upstream) // 2][0]), float(upstream[len(upstream) // 2][1])
@@ -309,6 +329,7 @@ class PlanningDesk:
 
 
 MAX_SESSIONS = 8  # sessions remembered at once (a page reloaded, a terminal client restarted)
+PROBES_KEPT = 4  # sweeps whose paths are kept: a region answers the newest, or one or two before it
 
 
 def _score(neat) -> float:

@@ -26,8 +26,7 @@ class Settings:
 
 def run(ctx: ServiceContext) -> None:
     desk = PreviewDesk(ctx.config.section("safety", SafetySettings), history_s=ctx.settings.history_s)
-    inbox = ctx.bus.inbox("path/candidate", "camera/rgbd", "hair/mask", "head/estimate", "arm/state", "ui/settings",
-                          "arm/decision", "path/probes", keep={"hair/mask": MASKS_KEPT})
+    inbox = ctx.bus.inbox("path/candidate", *STREAMS, "ui/settings", "arm/decision", "path/probes", keep={"hair/mask": MASKS_KEPT})
     out, regions = ctx.bus.publisher("arm/trajectory"), ctx.bus.publisher("path/region")
     wait = 0.1
     while ctx.running():
@@ -42,26 +41,22 @@ def run(ctx: ServiceContext) -> None:
             continue
         wait = 0.0 if desk.probing() else 0.1  # frames, masks and arm states are all taken before each probe
         msg = got.message
-        if got.topic == "path/probes":
+        if got.topic in STREAMS:
+            _take(ctx, desk, got.topic, msg)
+        elif got.topic == "path/probes":
             if why := desk.add_probes(msg):
                 ctx.log.info("probes %s not tried: %s", msg.probe_id, why)
-        elif got.topic == "camera/rgbd":
-            desk.add_frame(msg)
-        elif got.topic == "hair/mask":
-            desk.add_mask(msg)
-            began = time.perf_counter()
-            if desk.prepare(msg, time.monotonic()):  # before the click that needs it
-                ctx.log.info("ready configuration for frame %d's hair plane: %.0f ms", msg.frame_seq, (time.perf_counter() - began) * 1e3)
-        elif got.topic == "head/estimate":
-            desk.add_head(msg, time.monotonic())
-        elif got.topic == "arm/state":
-            desk.arm = msg
         elif got.topic == "ui/settings":
             desk.user = msg
         elif got.topic == "arm/decision":
             if not msg.accept:
                 ctx.log.info("preview %s rejected by %s", msg.trajectory_id, msg.source or "the user")
         elif msg.ok:
+            # Commands are served before streams: the frame and mask the path was planned on may
+            # still wait behind it (they came while a probe was planned).
+            for topic in STREAMS:
+                for waiting in inbox.drain(topic):
+                    _take(ctx, desk, topic, waiting)
             began, queued = time.perf_counter(), queued_ns()
             preview = desk.preview(msg, time.monotonic())
             out.put(preview)
@@ -70,3 +65,21 @@ def run(ctx: ServiceContext) -> None:
                              (time.perf_counter() - began) * 1e3, (queued_ns() - queued) / 1e6, desk.last_profile.summary())
             if not preview.ok:
                 ctx.log.info("path %s: %s", msg.path_id, preview.reason)
+
+
+STREAMS = ("camera/rgbd", "hair/mask", "head/estimate", "arm/state")
+
+
+def _take(ctx: ServiceContext, desk: PreviewDesk, topic: str, msg) -> None:
+    """A stream's message into the desk."""
+    if topic == "camera/rgbd":
+        desk.add_frame(msg)
+    elif topic == "hair/mask":
+        desk.add_mask(msg)
+        began = time.perf_counter()
+        if desk.prepare(msg, time.monotonic()):  # before the click that needs it
+            ctx.log.info("ready configuration for frame %d's hair plane: %.0f ms", msg.frame_seq, (time.perf_counter() - began) * 1e3)
+    elif topic == "head/estimate":
+        desk.add_head(msg, time.monotonic())
+    elif topic == "arm/state":
+        desk.arm = msg

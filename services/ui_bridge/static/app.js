@@ -212,6 +212,7 @@ const UNITS = {force_limit_n: (v) => `${v.toFixed(1)} N`, comb_speed_m_s: (v) =>
 
 function showRegion(msg) {
   view.setRegion(msg.known ? msg : null);
+  metrics.regionCells = msg.known ? msg.ok.length : null;
   if (!msg.known) { setText("region-note", "Where a stroke can start: not known yet."); return; }
   const how = msg.complete ? "" : ` (checking: ${msg.tried} of ${msg.probes} spots tried)`;
   setText("region-note", msg.ok.length

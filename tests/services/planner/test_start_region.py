@@ -99,3 +99,14 @@ def test_a_session_passes_over_starts_the_region_refused(desk):
     candidate, state = desk.next_stroke(SessionRequest(request_id="s", session_id="s1"))
     assert not candidate.ok and candidate.params["error"] == "session_ended" and state.ended
     assert state.refused > 0, "every pick was passed over, none sent to the trajectory service"
+
+
+def test_a_session_picks_among_the_starts_the_region_said_yes_to(desk):
+    probes = _probes(desk, 100.0)
+    yes = {3, len(probes.starts) // 2}
+    desk.add_region(_region(probes, [REGION_OK if k in yes else REGION_REFUSED for k in range(len(probes.starts))]), now=None)
+    first, state = desk.next_stroke(SessionRequest(request_id="s1", session_id="s"))
+    assert first.ok and any(np.allclose(first.points[0], probes.starts[k]) for k in yes), "a checked start, as checked"
+    assert (state.next_x, state.next_y) == (float(first.points[0][0]), float(first.points[0][1]))
+    second, _ = desk.next_stroke(SessionRequest(request_id="s2", session_id="s", last_path_id=first.path_id, last_outcome="done"))
+    assert second.ok and not np.allclose(second.points[0], first.points[0]), "the next one elsewhere: the first is combed"

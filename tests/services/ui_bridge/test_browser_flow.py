@@ -237,6 +237,18 @@ def test_without_a_head_reference_the_page_says_the_head_is_not_tracked(page, sy
     expect(page.locator("#arm-head")).to_have_text("not tracked (no head reference)", timeout=10_000)
 
 
+def test_the_page_draws_where_a_stroke_can_start(page, system):
+    """The planner's probes, the trajectory service's plans of them, path/region, the page."""
+    import re
+
+    from playwright.sync_api import expect
+
+    expect(page.locator("#region-note")).to_have_text(re.compile(r"^(Green squares|No spot)"), timeout=120_000)
+    cells = page.evaluate("window.hairbot.metrics.regionCells")
+    assert isinstance(cells, int) and cells >= 0, "the page holds the region it draws"
+    shot(page, "ui_region")
+
+
 def test_comb_my_hair_pauses_runs_exactly_the_previews_shown_and_esc_ends_it(page, system):
     """The session-wide accept: the stroke shown runs after the pause unless Pause is pressed; every
     accept names the preview the trajectory service published; Esc stops the arm and the session."""
