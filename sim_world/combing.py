@@ -2,7 +2,8 @@
 
 The comb's tool frame: z = teeth pointing into the hair, y = stroke direction, origin = comb
 centre at the tips of the teeth; x spans the comb's width. The comb is symmetric: poses whose y
-axis points against their motion are turned so the face moving forward leads. Each step the comb sweeps a slab of its
+axis points against their motion are turned so the face moving forward leads, and a step along
+the teeth (into or out of the hair) catches nothing: the teeth slide between the strands. Each step the comb sweeps a slab of its
 width from the tips out to its back (`tooth_m`, plus BODY_M swept by the comb's back and the
 hand). Strand vertices in it are carried to the tooth line, pressed into the teeth if the back met
 them, and slide part way down the teeth towards the tips, as strands under tension do. The strand
@@ -26,6 +27,7 @@ CLEARANCE_M = 0.001  # hair stays this far out of the scalp
 COLLISION_PASSES = 2
 SLIDE = 0.7  # fraction of its height above the tips a caught vertex keeps each step
 BODY_M = 0.02  # the comb's back (and the hand) sweep this much hair beyond the teeth
+ALONG_TEETH = 0.7  # a step whose motion is more than this share along the teeth moves no hair
 
 
 @dataclass(frozen=True)
@@ -113,7 +115,10 @@ def comb(head: Head, strands: Strands, poses_head: np.ndarray, width_m: float, t
     catches = 0
     for k in range(1, len(poses)):
         R, o = poses[k][:3, :3], poses[k][:3, 3]
-        step = np.linalg.norm(o - poses[k - 1][:3, 3])
+        move = o - poses[k - 1][:3, 3]
+        step = np.linalg.norm(move)
+        if abs(move @ R[:, 2]) > ALONG_TEETH * step:
+            continue  # the teeth slide between the strands: an approach or a retreat catches nothing
         q = (pts - o) @ R  # vertex coordinates in the comb frame
         caught = (np.abs(q[..., 0]) <= width_m / 2) & (q[..., 2] <= 0.0) & (q[..., 2] >= -tooth_m - BODY_M)
         caught &= (q[..., 1] <= 0.001) & (q[..., 1] >= -(step + 0.002))

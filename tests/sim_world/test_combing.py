@@ -107,3 +107,17 @@ def test_a_densely_logged_stroke_combs_as_a_sparse_one():
     gap = np.linalg.norm(dense.strands.points - sparse.strands.points, axis=-1)[moved]
     assert moved.sum() > 50 and np.median(gap) < 0.001  # it was 4.5 mm when each logged pose was a step
     assert abs(dense.neatness()["misalignment_deg"] - sparse.neatness()["misalignment_deg"]) < 0.05
+
+
+def test_a_comb_moving_along_its_teeth_moves_no_hair():
+    """Into the hair and out again, as an approach and a retreat go: the teeth slide between strands,
+    whichever way the comb was turned when it got there."""
+    world = _teased_world()
+    points = world.strands.points.copy()
+    pose = surface_stroke(world.head, world.style, np.array([-0.06, 0.0, 0.10]), 0.18, 0.003)[5]
+    for face in (1.0, -1.0):
+        line = np.repeat(pose[None], 12, axis=0)
+        line[:, :3, :2] *= face
+        line[:, :3, 3] -= np.linspace(0.03, -0.003, 12)[:, None] * pose[:3, 2]  # from 3 cm out to the tips' depth
+        world.apply_stroke(*to_base(np.concatenate([line, line[::-1]]), world.head_pose(0.0)), 0.05, 0.03)
+    assert np.array_equal(world.strands.points, points)
