@@ -12,7 +12,8 @@ from common.runtime import ServiceContext
 from common.wire import spec
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M
 from services.planner.plan_result import PlanError
-from services.planner.planning_desk import DeskSettings, PlanningDesk, RegionSettings
+from services.planner.planning_desk import DeskSettings, PlanningDesk
+from services.planner.start_region import RegionSettings
 
 
 @dataclass(kw_only=True)

@@ -33,8 +33,6 @@ import numpy as np
 
 from common.frame_history import FrameHistory, FrameUnavailable
 from common.messages import (
-    REGION_OK,
-    REGION_REFUSED,
     HairMask,
     HairNeatness,
     PathCandidate,
@@ -50,15 +48,7 @@ from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PA
 from services.planner.hair_neatness import hair_neatness
 from services.planner.plan_result import PlanError, PlanResult
 from services.planner.row_strips import Scratch
-from services.planner.start_grid import probe_paths
-
-
-@dataclass(frozen=True)
-class RegionSettings:
-    cell_px: int = 20  # one probe per cell this wide
-    every_s: float = 2.0  # a new sweep at most this often, once the last one's region is complete
-    timeout_s: float = 60.0  # a sweep whose region is not complete by then is replaced
-    max_age_s: float = 30.0  # a region this old no longer answers clicks
+from services.planner.start_region import RegionSettings, StartRegion
 
 
 @dataclass(frozen=True)
@@ -70,7 +60,7 @@ class DeskSettings:
     reuse_field_s: float = 0.5  # plan on the frame whose field is ready if it is this close (0: never)
     hold_field_s: float = 0.3  # after a path is sent, no refresh until its trajectory answer, at most this long
     session: SessionSettings = SessionSettings()  # combing sessions (combing_session.py)
-    region: RegionSettings = RegionSettings()  # the can-start region's probes (start_grid.py)
+    region: RegionSettings = RegionSettings()  # the can-start region (start_region.py)
 
 
 
@@ -87,10 +77,7 @@ class PlanningDesk:
         self._last_refresh = 0.0
         self._held: tuple[str, float] | None = None  # (path_id, until): see the module docstring
         self._sessions: dict[str, CombingSession] = {}  # by session id, the most recently asked last
-        self.region: tuple[PathRegion, float] | None = None  # the newest region and when it came (monotonic s)
-        self._sweep: tuple[str, float] | None = None  # (probe id, sent at) of the sweep out for a region
-        self._sweeps = 0  # sweeps sent: each puts its starts elsewhere in their cells
-        self._probed: dict[str, list[np.ndarray]] = {}  # the paths of the last sweeps sent, by probe id
+        self.region = StartRegion(settings.region)  # the can-start region (start_region.py)
 
     def add_frame(self, frame: RgbdFrame) -> None:
         self.history.add_frame(frame)
@@ -166,54 +153,14 @@ class PlanningDesk:
             self._held = None
 
     def probes(self, now: float | None = None) -> PathProbes | None:
-        """A new sweep of the can-start region on the frame whose field is ready, when one is due:
-        none is out, or the one out has had `timeout_s`, and `every_s` has passed since it went."""
-        now = time.monotonic() if now is None else now
+        """A new sweep of the can-start region on the frame whose field is ready, when one is due."""
         if self._planner is None or self._planner[2].depth is None:
             return None
-        if self._sweep is not None:
-            out, sent = self._sweep  # an empty id: that sweep's region is complete
-            if now - sent < (self.s.region.timeout_s if out else self.s.region.every_s):
-                return None
-        frame, _, planner = self._planner
-        starts, paths = probe_paths(planner, self.s.region.cell_px, self._sweeps)
-        self._sweeps += 1
-        probe_id = uuid.uuid4().hex[:12]
-        self._sweep = (probe_id, now)
-        self._probed[probe_id] = paths
-        while len(self._probed) > PROBES_KEPT:
-            self._probed.pop(next(iter(self._probed)))
-        points = np.concatenate(paths) if paths else np.zeros((0, 2))
-        return PathProbes(frame_stamp_ns=frame.stamp_ns, frame_seq=frame.seq, probe_id=probe_id, cell_px=self.s.region.cell_px,
-                          starts=starts.astype(np.float32), lengths=np.array([len(p) for p in paths], np.int32),
-                          points=points.astype(np.float32))
+        frame = self._planner[0]
+        return self.region.probes(frame.stamp_ns, frame.seq, self._planner[2], time.monotonic() if now is None else now)
 
     def add_region(self, region: PathRegion, now: float | None = None) -> None:
-        """The trajectory service's region for a sweep; once complete, the next sweep may go
-        `every_s` after the last one went."""
-        now = time.monotonic() if now is None else now
-        self.region = (region, now)
-        if region.complete and self._sweep is not None and self._sweep[0] == region.probe_id:
-            self._sweep = ("", self._sweep[1])
-
-    def region_start(self, x: float, y: float, now: float | None = None) -> tuple[float, float]:
-        """Where a stroke picked at pixel (x, y) starts, by the newest region (no older than
-        `max_age_s`): at the start it checked in that cell when it said yes there (a pixel beside
-        it may run a path the arm cannot comb: next to the checked one, the tries of `hairbot bench
-        region` gave previews the arm accepts far less often); at (x, y) itself where it has not
-        tried the cell, its tries disagree, or it is too old. PlanError "cannot_start_here" where
-        it said no, with why."""
-        now = time.monotonic() if now is None else now
-        if self.region is None or now - self.region[1] > self.s.region.max_age_s:
-            return x, y
-        region = self.region[0]
-        cells = np.floor(np.asarray(region.starts, np.float64) / region.cell_px)
-        hit = np.nonzero((cells == np.floor(np.array([x, y]) / region.cell_px)).all(axis=1))[0]
-        if len(hit) == 0 or region.state[hit[0]] not in (REGION_OK, REGION_REFUSED):
-            return x, y
-        if region.state[hit[0]] == REGION_REFUSED:
-            raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {region.reasons[region.why[hit[0]]]}")
-        return float(region.starts[hit[0]][0]), float(region.starts[hit[0]][1])
+        self.region.add(region, time.monotonic() if now is None else now)
 
     def answer(self, req: PathRequest, now: float | None = None) -> PathCandidate:
         """A candidate for `req`: a path, or ok=False with the reason in plain words. An ok one holds
@@ -234,7 +181,7 @@ class PlanningDesk:
             start = (req.x, req.y)
             if req.method == "image" and not req.flip:  # what the region speaks for
                 try:
-                    start = self.region_start(req.x, req.y)
+                    start = self.region.start(req.x, req.y)
                 except PlanError as exc:
                     raise PlanError(exc.reason, f"{exc}; start inside the region marked on the camera view") from None
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
@@ -277,7 +224,7 @@ class PlanningDesk:
             session.ended = "ended by the person"
         reason = session.end_reason(planner.mask)
         if not reason:
-            checked = self._checked_picks(session, neat, planner.mask) if req.method == "image" else []
+            checked = session.checked_picks(neat, planner.mask, *self.region.yes()) if req.method == "image" else []
             picks = checked or session.picks(neat, planner.mask, planner.face)
             for pick in picks[: self.s.session.picks_per_request]:
                 try:
@@ -295,18 +242,6 @@ class PlanningDesk:
         ended = PlanError("session_ended", f"the session has ended: {reason}: {session.summary(planner.mask)}")
         return _refusal(req.request_id, req.method, frame_ref, ended, began), _state(session, planner.mask)
 
-    def _checked_picks(self, session: CombingSession, neat, hair: np.ndarray) -> list[tuple[float, float]]:
-        """The session's picks among the starts the newest region said yes to (best first), or none
-        without such a region (too old, or its sweep's paths are no longer kept)."""
-        if self.region is None or time.monotonic() - self.region[1] > self.s.region.max_age_s:
-            return []
-        region = self.region[0]
-        paths = self._probed.get(region.probe_id)
-        if paths is None or len(paths) != len(region.starts):
-            return []
-        yes = np.flatnonzero(region.state == REGION_OK)
-        return session.checked_picks(neat, hair, np.asarray(region.starts)[yes], [paths[k] for k in yes])
-
     def _session_stroke(self, planner: FramePlanner, pick: tuple[float, float], method: str,
                         trace_up: bool = True) -> tuple[tuple[float, float], PlanResult]:
         """(start, path) of a session's stroke through `pick`: from half a stroke up the flow
@@ -320,7 +255,7 @@ class PlanningDesk:
             except PlanError:
                 pass
         if method == "image":
-            start = self.region_start(*start)
+            start = self.region.start(*start)
         result = planner.plan(start, method)
         least = self.s.session.min_stroke_share * self.s.max_stroke_m
         if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes
@@ -329,7 +264,6 @@ class PlanningDesk:
 
 
 MAX_SESSIONS = 8  # sessions remembered at once (a page reloaded, a terminal client restarted)
-PROBES_KEPT = 4  # sweeps whose paths are kept: a region answers the newest, or one or two before it
 
 
 def _score(neat) -> float:

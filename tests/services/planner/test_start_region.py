@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from common.messages import REGION_OK, REGION_REFUSED, REGION_UNKNOWN, PathProbes, PathRegion, PathRequest, SessionRequest
-from services.planner.planning_desk import DeskSettings, PlanningDesk, RegionSettings
+from services.planner.planning_desk import DeskSettings, PlanningDesk
 from services.planner.start_grid import cell_starts
+from services.planner.start_region import RegionSettings
 
 from .test_planning_desk import T0, frame, mask_of, scene  # noqa: F401  (scene: a fixture)
 
@@ -89,7 +90,7 @@ def test_a_click_in_a_refused_cell_is_answered_at_once_with_why_and_one_in_a_yes
     assert flipped.ok, "the region speaks for the default direction only"
     straight = desk.answer(PathRequest(request_id="str", x=float(ox) + 4, y=float(oy) + 4, method="straight"))
     assert straight.ok and np.allclose(straight.points[0], (ox + 4, oy + 4)) and "picked_x" not in straight.params
-    desk.s = DeskSettings(field_hz=1000.0, region=RegionSettings(cell_px=40, max_age_s=0.0))
+    desk.region.s = RegionSettings(cell_px=40, max_age_s=0.0)
     assert desk.answer(PathRequest(request_id="old", x=float(rx), y=float(ry))).ok, "a region past max_age_s says nothing"
 
 
