@@ -60,6 +60,7 @@ class SessionSettings:
     min_stroke_share: float = 0.5  # a pick whose stroke is shorter than this share of the longest is passed over
     picks_per_request: int = 40  # start points one request may try before it says none is left
     max_refused_in_row: int = 12  # the arm could not comb this many picks in a row: the rest is out of its reach
+    band_px: int = 60  # checked starts are taken from the top down, in bands of rows this tall
 
 
 @dataclass
@@ -154,10 +155,12 @@ class CombingSession:
 
     def checked_picks(self, neat: Neatness, hair: np.ndarray, starts: np.ndarray, paths: list[np.ndarray]) -> list[tuple[float, float]]:
         """Of the starts the can-start region said yes to ((N, 2), each with the path traced from it
-        on the region's frame), those whose paths would comb the least neat hair not yet combed,
-        best first: a path's worth is the mean of (1 - neatness) over its points on cells with
-        hair, counting points under the swaths as nothing; one with over half its points under
-        them, or that starts near a refused start, is left out."""
+        on the region's frame), the highest band of `band_px` rows first (hair is combed from the
+        top down: the bench's sessions that went for the least neat hair anywhere made long and
+        curly hair messier than clicks from the top down), and within a band those whose paths
+        would comb the least neat hair not yet combed: a path's worth is the mean of (1 - neatness)
+        over its points on cells with hair, counting points under the swaths as nothing; one with
+        over half its points under them, or that starts near a refused start, is left out."""
         scored = []
         c = neat.cell_px
         rows, cols = neat.cells.shape
@@ -177,7 +180,7 @@ class CombingSession:
                     continue
                 mess = np.where(combed, 0.0, mess)
             if np.isfinite(mess).any():
-                scored.append((-float(np.nanmean(mess)), float(y), (float(x), float(y))))
+                scored.append((float(y) // self.settings.band_px, -float(np.nanmean(mess)), float(y), (float(x), float(y))))
         return [start for *_, start in sorted(scored)]
 
     def summary(self, hair: np.ndarray) -> str:
