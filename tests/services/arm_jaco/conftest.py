@@ -26,9 +26,9 @@ def world():
     return build_world(SimSettings(motion=0.0))  # a still head: forces repeat exactly
 
 
-def slow_move(q_from: np.ndarray = jm.HOME_Q, delta_rad: float = -0.2, comb_speed_m_s: float = 0.05) -> TrajectoryPreview:
-    """Joint 1 turning by delta_rad from q_from at the comb speed limit, or slower (valid under the default [safety])."""
-    return bench_strokes.joint_move(q_from, 0, delta_rad, LIMITS, TOOL, comb_speed_m_s)
+def slow_move(q_from: np.ndarray = jm.HOME_Q, delta_rad: float = -0.2) -> TrajectoryPreview:
+    """Joint 1 turning by delta_rad from q_from at the comb speed limit (valid under the default [safety])."""
+    return bench_strokes.joint_move(q_from, 0, delta_rad, LIMITS, TOOL)
 
 
 def crafted(q: np.ndarray, dt: float = 0.01) -> TrajectoryPreview:

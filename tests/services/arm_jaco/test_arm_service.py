@@ -130,10 +130,9 @@ def test_heartbeat_silence_stops_the_arm(bus):
 class FakePlannerAndTrajectory:
     """Stands in for planner + trajectory: answers path/request, previews a slow move per candidate."""
 
-    def __init__(self, bus_settings, comb_speed_m_s: float = 0.05):
+    def __init__(self, bus_settings):
         self.stop = threading.Event()
         self.previews = []
-        self.comb_speed = comb_speed_m_s
         self.thread = threading.Thread(target=self._run, args=(bus_settings,), daemon=True)
         self.thread.start()
 
@@ -159,7 +158,7 @@ class FakePlannerAndTrajectory:
                     b.reply(got.query, c)
                 # back and forth about HOME: turning one way each time swings the comb round to the face
                 q_from = jm.HOME_Q if q is None else q
-                preview = slow_move(q_from, -0.2 if q_from[0] >= jm.HOME_Q[0] - 1e-6 else 0.2, self.comb_speed)
+                preview = slow_move(q_from, -0.2 if q_from[0] >= jm.HOME_Q[0] - 1e-6 else 0.2)
                 preview.path_id, preview.request_id = c.path_id, c.request_id
                 self.previews.append(preview)
                 previews.put(preview)
@@ -200,7 +199,7 @@ def test_hairbot_stroke_previews_then_runs_exactly_that_trajectory(bus, bus_sett
 
 def test_ctrl_c_in_hairbot_stroke_stops_the_arm(bus, bus_settings, router_env):
     _, watch = bus
-    fake = FakePlannerAndTrajectory(bus_settings, comb_speed_m_s=0.02)  # ~5 s: in full CI runs a 2 s move ended before the Ctrl-C
+    fake = FakePlannerAndTrajectory(bus_settings)
     try:
         proc = stroke(router_env, "--start", "300,120", "--accept")
         deadline = time.monotonic() + 30
