@@ -32,7 +32,7 @@ from common.bus import Bus, BusSettings, open_bus
 from common.config import add_config_arguments, config_from_args
 from common.errors import HairbotError
 from common.messages import METHODS, PathCandidate, SessionRequest, SessionState, TrajectoryPreview
-from tools.stroke_client import execute, preview_path
+from tools.stroke_client import ctrl_c_stops, execute, preview_path
 
 DEFAULT_PAUSE_S = 3.0
 STATE_WAIT_S = 1.0
@@ -52,6 +52,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def cmd_session(args: argparse.Namespace) -> int:
+    ctrl_c_stops()
     if args.pause < 0 or not 1 <= args.max_strokes <= 100:
         print("hairbot session: --pause must be >= 0 and --max-strokes in 1..100", file=sys.stderr)
         return 2

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import threading
 import time
@@ -58,7 +59,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=cmd_stroke)
 
 
+def ctrl_c_stops() -> None:
+    """Ctrl-C (SIGINT) raises KeyboardInterrupt, which stops the arm, even where whoever started
+    this process ignored it: a job started in the background of a shell inherits SIGINT ignored,
+    and Python then leaves it so (found when the Ctrl-C test ran under `nohup ... &`)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def cmd_stroke(args: argparse.Namespace) -> int:
+    ctrl_c_stops()
     report: dict = {}
     try:
         config = config_from_args(args)
