@@ -225,10 +225,12 @@ class PlanningDesk:
         reason = session.end_reason(planner.mask)
         if not reason:
             checked = session.checked_picks(neat, planner.mask, *self.region.yes()) if req.method == "image" else []
-            picks = checked or session.picks(neat, planner.mask, planner.face)
-            for pick in picks[: self.s.session.picks_per_request]:
+            # The region's yes starts first, as checked; then the least neat cells, traced up the flow
+            # (a yes start's stroke may be too short to be worth one on the latest frame).
+            picks = [(p, False) for p in checked] + [(p, True) for p in session.picks(neat, planner.mask, planner.face)]
+            for pick, trace_up in picks[: self.s.session.picks_per_request]:
                 try:
-                    start, result = self._session_stroke(planner, pick, req.method, trace_up=not checked)
+                    start, result = self._session_stroke(planner, pick, req.method, trace_up=trace_up)
                 except PlanError:
                     session.refused.append(pick)
                     continue
