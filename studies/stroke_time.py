@@ -1,10 +1,10 @@
 """Where a stroke's time goes (issue 26: strokes of 12-25 s from Accept to done, asked <= 8 s).
 
 The clicks of `studies.click_study` on the simulated default (a still person), planned as the
-trajectory service plans them. A trajectory rests at every corner (the arm's start, the ready
-pose when it goes through it, the top of the approach, both ends of the stroke), so its pieces are
-the spans between rests: the transit (everything before the approach), the approach, the stroke
-and the retreat. Printed per piece, over the ok plans: the median seconds and share of the
+trajectory service plans them. A trajectory rests at the arm's start, the ready pose when it
+goes through it, and the top of the approach; its pieces are the transit (everything before the
+approach) and then the approach, the stroke and the retreat, timed as one piece and told apart
+here by where the comb passes the stroke's ends. Printed per piece, over the ok plans: the median seconds and share of the
 duration; for the stroke, what its length would take at the comb speed alone, its mean comb
 speed, the largest share of their speed and acceleration limits the joints use along it, and a
 lower bound on its time: the same joint path, time-optimal under those limits (`optimal_time`).
@@ -43,26 +43,29 @@ def rests(dq: np.ndarray) -> np.ndarray:
     return np.unique(keep)
 
 
-def breakdown(trajectory, tool: jm.Tool, joints: jm.JointLimits) -> dict[str, float]:
-    """Seconds per piece, and for the stroke its comb-speed-only time and its joint-bound share."""
-    times, q, dq = trajectory.times, trajectory.q, trajectory.dq
+def breakdown(trajectory, tool: jm.Tool, joints: jm.JointLimits, stroke_ends: np.ndarray) -> dict[str, float]:
+    """Seconds per piece, and for the stroke its comb-speed-only time and its joint-bound share.
+
+    The approach, stroke and retreat are one rest-to-rest piece (the last); it is split where the
+    comb passes nearest the stroke's first and last tips, `stroke_ends` (2, 3), base frame."""
+    times, dq = trajectory.times, trajectory.dq
     corners = rests(dq)
     # Joined pieces share their rest sample; a piece that barely moves can leave two rests adjacent.
     spans = [(a, b) for a, b in zip(corners[:-1], corners[1:]) if b - a > 1]
-    if len(spans) < 3:
+    if not spans:
         return {}
-    approach, stroke, retreat = spans[-3:]
-    out = {"transit": float(times[approach[0]] - times[0]),
-           "approach": float(times[approach[1]] - times[approach[0]]),
-           "stroke": float(times[stroke[1]] - times[stroke[0]]),
-           "retreat": float(times[retreat[1]] - times[retreat[0]])}
-    tips = jm.forward_kinematics(q[stroke[0]:stroke[1] + 1], tool)[:, :3, 3]
-    length = float(np.sum(np.linalg.norm(np.diff(tips, axis=0), axis=1)))
+    first, last = spans[-1]
+    tips = trajectory.comb_poses[:, :3, 3]
+    enter = first + int(np.argmin(np.linalg.norm(tips[first:last + 1] - stroke_ends[0], axis=1)))
+    leave = enter + int(np.argmin(np.linalg.norm(tips[enter:last + 1] - stroke_ends[1], axis=1)))
+    out = {"transit": float(times[first] - times[0]), "approach": float(times[enter] - times[first]),
+           "stroke": float(times[leave] - times[enter]), "retreat": float(times[last] - times[leave])}
+    length = float(np.sum(np.linalg.norm(np.diff(tips[enter:leave + 1], axis=0), axis=1)))
     out["stroke_at_comb_speed"] = length / COMB_SPEED_M_S
     out["stroke_comb_speed_mean"] = length / out["stroke"]
     # How much of the joints' limits the stroke uses at its peak: well under 1 means the timing, not a limit, sets its pace.
-    out["stroke_joint_speed_use"] = float(np.max(np.abs(dq[stroke[0]:stroke[1]]) / joints.velocity))
-    out["stroke_joint_accel_use"] = float(np.max(np.abs(trajectory.ddq[stroke[0]:stroke[1]]) / joints.acceleration))
+    out["stroke_joint_speed_use"] = float(np.max(np.abs(dq[enter:leave]) / joints.velocity))
+    out["stroke_joint_accel_use"] = float(np.max(np.abs(trajectory.ddq[enter:leave]) / joints.acceleration))
     return out
 
 
@@ -119,7 +122,8 @@ def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
                 plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings)
             except (PlanError, MissingDepthError):
                 continue
-            if plan.ok and (parts := breakdown(plan.trajectory, settings.tool, settings.joints)):
+            ends = plan.comb.poses[[plan.comb.stroke.start, plan.comb.stroke.stop - 1], :3, 3]
+            if plan.ok and (parts := breakdown(plan.trajectory, settings.tool, settings.joints, ends)):
                 timing = timed_within(settings, limits).timing
                 spline = path_spline(plan.ik.q[plan.comb.stroke], settings.tool, settings.joints, timing)
                 parts["stroke_optimal"] = optimal_time(spline, settings.tool, settings.joints, timing)

@@ -72,7 +72,11 @@ class TimingSettings:
     comb_speed_m_s: float = 0.05
     speed_zone: SpeedZone | None = None
     control_rate_hz: float = 100.0
-    spline_step_m: float = 0.005  # control-point spacing along the path
+    # Control-point spacing along the path. The B-spline averages the IK waypoints' jitter over
+    # this much: at 5 mm it followed it, and the jerk it took held strokes to 7.5 s (median of
+    # `studies.stroke_time --start ready`, 25 Dec); at 10 mm 5.9 s, the comb within the same
+    # ~2 mm of the waypoints sideways (at 20 mm up to 5 mm).
+    spline_step_m: float = 0.01
     bound_margin: float = 0.98  # use this fraction of each derived path-parameter bound
 
     def __post_init__(self) -> None:

@@ -23,9 +23,9 @@ validated in turn, first with a straight joint move from the current state to th
 first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s)
 and kept in a `ReadyCache` that the caller may share across clicks.
 
-Work is shared where the outcome is known to be the same: each rest-to-rest piece (transit,
-approach, stroke, retreat) is timed once per plan (a branch's approach, stroke and retreat serve
-both of its transits; the move to the ready pose is timed once per cache), and every candidate
+Work is shared where the outcome is known to be the same: each rest-to-rest piece (the transit;
+approach, stroke and retreat as one) is timed once per plan (a branch's approach-stroke-retreat
+serves both of its transits; the move to the ready pose is timed once per cache), and every candidate
 is validated in full by `limits.validate`. Before any timing, each branch's joint path and each
 transit's straight joint line are screened with the validator's per-pose checks
 (`limits.pose_violations`): timing is most of a plan's time, and a joint path that leaves the
@@ -356,25 +356,29 @@ def plan_poses(
                                         ready.wins(outward, q_current)):
         profile.branches += 1
         used = CombPoses(targets, comb.stroke, comb.surface_points, comb.filled)
-        q, stroke = ik.q, comb.stroke
+        q = ik.q
         # Screen before timing (the costliest stage): the timed path follows these waypoints, so
         # a branch whose approach, stroke or retreat fails a per-pose check fails with any transit.
         if blocked := screen(q):
             refused(StrokePlan(used, ik, None, blocked, profile), f"branch {profile.branches}, any transit", blocked,
                     " (in the stroke, untimed)")
             continue
-        # Rest at every corner: the current state, (the ready pose,) the top of the approach, both
-        # ends of the stroke. Straight to the approach first; through the ready pose if that fails.
+        # Rest at the current state, (the ready pose,) and the top of the approach; the approach,
+        # stroke and retreat are one piece, so the comb does not stop where it enters and leaves
+        # the hair: the spline rounds those corners on their inside, above the hair (it lies in
+        # the hull of its control points), and the phase plane slows the comb through them.
+        # Stopping there took 1.2 s more a plan (median of the click study's strokes, 25 Dec).
+        # Straight to the approach first; through the ready pose if that fails.
         for via in vias():
             attempt = f"branch {profile.branches}, " + ("straight" if via is None else "via ready")
             start = q_current if via is None else via
             if blocked := screen(np.array([start, q[0]])):  # e.g. a straight transit through the head
                 refused(StrokePlan(used, ik, None, blocked, profile), attempt, blocked, " (untimed)")
                 continue
-            tail = [piece(q[: stroke.start + 1]), piece(q[stroke]), piece(q[stroke.stop - 1 :])]  # timed once
-            tail_samples = sum(len(part[0]) for part in tail) - len(tail) + 1
+            tail = piece(q)  # timed once
+            tail_samples = len(tail[0])
             lead = [piece(np.array([q_current, q[0]]))] if via is None else [to_ready(via), piece(np.array([via, q[0]]))]
-            trajectory = join_pieces(lead + tail, settings.timing.control_rate_hz)
+            trajectory = join_pieces(lead + [tail], settings.timing.control_rate_hz)
             with profile.stage("validate"):
                 violations = tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current))
             plan = StrokePlan(used, ik, trajectory, violations, profile)

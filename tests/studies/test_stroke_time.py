@@ -1,4 +1,4 @@
-"""studies.stroke_time splits a trajectory at its rests into transit, approach, stroke and retreat."""
+"""studies.stroke_time splits a trajectory into transit, approach, stroke and retreat."""
 
 from __future__ import annotations
 
@@ -16,14 +16,21 @@ def _piece(q_from, q_to):
     return time_piece(np.array([q_from, q_to]), TOOL, jm.JointLimits(), TimingSettings(comb_speed_m_s=0.05))
 
 
-def test_pieces_are_the_spans_between_rests():
+def test_the_transit_ends_at_the_last_rest_and_the_stroke_between_the_passes_by_its_ends():
     a = jm.HOME_Q
     b, c, d, e = (a + np.array(step) for step in ([0.3, 0, 0, 0, 0, 0], [0.3, 0.05, 0, 0, 0, 0],
                                                   [0.3, 0.05, 0.1, 0, 0, 0], [0.3, 0.05, 0.1, 0, 0.05, 0]))
-    parts = [_piece(a, b), _piece(b, c), _piece(c, d), _piece(d, e)]  # transit, approach, stroke, retreat
-    durations = [(len(p[0]) - 1) / 100.0 for p in parts]
-    got = breakdown(join_pieces(parts, 100.0), TOOL, jm.JointLimits())
-    assert [got[k] for k in ("transit", "approach", "stroke", "retreat")] == pytest.approx(durations, abs=0.011)
+    transit = _piece(a, b)
+    tail = time_piece(np.array([b, c, d, e]), TOOL, jm.JointLimits(), TimingSettings(comb_speed_m_s=0.05))
+    trajectory = join_pieces([transit, tail], 100.0)
+    ends = jm.forward_kinematics(np.array([c, d]), TOOL)[:, :3, 3]
+    got = breakdown(trajectory, TOOL, jm.JointLimits(), ends)
+    assert got["transit"] == pytest.approx((len(transit[0]) - 1) / 100.0, abs=0.011)
+    assert sum(got[k] for k in ("approach", "stroke", "retreat")) == pytest.approx((len(tail[0]) - 1) / 100.0, abs=0.011)
+    assert min(got[k] for k in ("approach", "stroke", "retreat")) > 0.3, "each of the three moves took its share"
+    tips = trajectory.comb_poses[:, :3, 3]
+    enter, leave = (int(round((got["transit"] + got["approach"] + extra) * 100)) for extra in (0.0, got["stroke"]))
+    assert np.linalg.norm(tips[enter] - ends[0]) < 0.005 and np.linalg.norm(tips[leave] - ends[1]) < 0.005
     assert 0 < got["stroke_at_comb_speed"] <= got["stroke"] and got["stroke_comb_speed_mean"] <= 0.05 + 1e-6
     assert 0 < got["stroke_joint_speed_use"] <= 1.0 + 1e-6 and 0 < got["stroke_joint_accel_use"] <= 1.0 + 1e-6
 

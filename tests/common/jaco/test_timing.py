@@ -142,7 +142,8 @@ def test_the_fastest_budget_split_is_kept_within_every_limit(monkeypatch):
     import common.jaco.timing as timing
 
     bend = np.array([jm.HOME_Q + [0.0, 0.0, 0.0, 0.6 * np.sin(x), 0.4 * np.cos(x), 0.8 * x] for x in np.linspace(0, 3, 40)])
-    settings = TimingSettings(comb_speed_m_s=0.05)
+    # At 5 mm control points (the default until 25 Dec; at 10 mm this path's splits tie).
+    settings = TimingSettings(comb_speed_m_s=0.05, spline_step_m=0.005)
     monkeypatch.setattr(timing, "PHASE_PLANE_TRIES", ())  # Ruckig's profiles alone
     best = time_piece(bend, TOOL, LIMITS, settings)
     monkeypatch.setattr(timing, "BUDGET_SPLITS", timing.BUDGET_SPLITS[:1])

@@ -41,11 +41,18 @@ def test_a_side_stroke_from_home_is_planned_validated_and_follows_the_hair(from_
     np.testing.assert_allclose(trajectory.q[0], jm.HOME_Q, atol=1e-12)
     # No flips: between two 10 ms samples no joint moves farther than its speed limit allows.
     assert np.all(np.abs(np.diff(trajectory.q, axis=0)) <= jm.JointLimits().velocity * 0.01 + 1e-12)
-    # Every stroke target is met by the sampled comb within 1 mm.
+    # Every stroke target is met by the sampled comb within 1 mm, but for the rounded corners where
+    # the comb enters and leaves the hair without stopping: there it passes within 5 mm, above.
     tips = trajectory.comb_poses[:, :3, 3]
-    targets = plan.comb.poses[plan.comb.stroke, :3, 3]
-    nearest = np.min(np.linalg.norm(targets[:, None] - tips[None], axis=2), axis=1)
-    assert nearest.max() < 1e-3
+    stroke = plan.comb.poses[plan.comb.stroke]
+    targets, outward = stroke[:, :3, 3], -stroke[:, :3, 2]
+    gaps = np.linalg.norm(targets[:, None] - tips[None], axis=2)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(targets, axis=0), axis=1))])
+    inner = (arc > 0.01) & (arc < arc[-1] - 0.01)
+    assert gaps.min(axis=1)[inner].max() < 1e-3 and gaps.min(axis=1).max() < 5e-3
+    above = np.einsum("ij,ij->i", tips[gaps.argmin(axis=1)] - targets, outward)
+    assert above[~inner].min() > -1e-3, "the corners are cut above the hair, never deeper"
+    assert above[:3].min() > 1e-3 and above[-3:].min() > 1e-3, "the comb does not stop at the stroke's ends"
     assert trajectory.peak_comb_speed <= PlannerSettings().timing.comb_speed_m_s * (1 + 1e-9)
 
 
