@@ -116,6 +116,7 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
                     "deepest_skull_intrusion_mm": round(deepest * 1000, 1), "allowance_mm": round(allowance * 1000, 1),
                     "deepest_while": deepest_when[0], "deepest_after_shift_s": round(deepest_when[1] - shift.start_s, 3),
                     "tilt_deg": round(float(np.degrees(tilt_of(plan))), 1),
+                    "yaw_deg": round(float(np.degrees(yaw_of(plan))), 1),
                     "estimate_error_while_moving_mm": round(float(np.nanmax(errors)) * 1000, 1) if errors else None,
                     "shift_at_s": round(shift.start_s, 2), "ran_s": round(now, 2),
                     "duration_s": round(preview.duration_s, 2)}
@@ -129,6 +130,17 @@ def tilt_of(plan) -> float:
     approach = poses[plan.comb.stroke.start, :3, 3] - poses[0, :3, 3]
     approach /= max(float(np.linalg.norm(approach)), 1e-12)
     return float(np.arccos(np.clip(abs(poses[0, :3, 2] @ approach), 0.0, 1.0)))
+
+
+def yaw_of(plan) -> float:
+    """How far (rad) the plan's comb turns its row of teeth off square to the stroke (the median
+    over its poses of the angle between tool y and the tips' direction of travel, either way): a
+    few degrees unless a yawed frame (`PlannerSettings.yaws_rad`) won."""
+    stroke = plan.comb.poses[plan.comb.stroke]
+    travel = np.gradient(stroke[:, :3, 3], axis=0)
+    travel -= np.einsum("ij,ij->i", travel, stroke[:, :3, 2])[:, None] * stroke[:, :3, 2]
+    travel /= np.maximum(np.linalg.norm(travel, axis=1), 1e-12)[:, None]
+    return float(np.median(np.arccos(np.clip(np.abs(np.einsum("ij,ij->i", travel, stroke[:, :3, 1])), 0.0, 1.0))))
 
 
 def study(styles: list[str], views: list[str], clicks: int, shifts: list[tuple[float, float, float]], over_s: float,

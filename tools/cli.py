@@ -21,6 +21,7 @@ COMMAND_MODULES: list[tuple[str, str, str]] = [
     ("bench", "benchmarks.cli", "benchmarks that print a table (or --json)"),
     ("sim", "tools.sim", "the simulated head, hair and Kinect"),
     ("plan", "tools.plan", "plan a combing path on one image (offline)"),
+    ("placement", "studies.placement", "where to put the arm relative to the chair for the most reachable hair"),
     ("eval-paths", "studies.path_study", "score the path planners on the paper-style simulated set"),
     ("kinematics", "tools.kinematics", "JACO 2 forward kinematics"),
     ("stroke", "tools.stroke_client", "plan a stroke from a start pixel; with --accept run it and wait"),

@@ -167,6 +167,16 @@ def tilted(poses: np.ndarray, angle_rad: float) -> np.ndarray:
     return np.asarray(poses, dtype=np.float64) @ turn
 
 
+def yawed(poses: np.ndarray, angle_rad: float) -> np.ndarray:
+    """The same poses turned by `angle_rad` about tool z, the teeth: the comb held at an angle to
+    the stroke, its row of teeth no longer square to the motion. It sweeps the same path with a
+    swath cos(angle) as wide (0.94 at 20 degrees): the other freedom of the comb's task-space
+    region, with `tilted`, and one a hand uses too."""
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    turn = np.array([[c, -s, 0.0, 0.0], [s, c, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+    return np.asarray(poses, dtype=np.float64) @ turn
+
+
 def turned_half(poses: np.ndarray) -> np.ndarray:
     """The same poses turned by pi about tool z: the comb's other face leads, teeth unchanged.
 

@@ -8,7 +8,8 @@ Choosing the arm configuration ("branch"): a 6-joint arm reaches most poses in s
 (elbow, wrist), and the comb is symmetric about its teeth, so each stroke can also be combed with
 the frame turned by pi (`comb_poses.turned_half`); and the comb's pose need not be exact, so when
 no start reaches the ideal pose, the same again with the comb tilted about the stroke's direction
-(`PlannerSettings.tilts_rad`, `comb_poses.tilted`, `safe_tilts`). IK seeded from the arm's current state picks
+(`PlannerSettings.tilts_rad`, `comb_poses.tilted`), and then turned about its teeth
+(`PlannerSettings.yaws_rad`, `comb_poses.yawed`), each only as far as `safe_turns` allows. IK seeded from the arm's current state picks
 the branch nearest to it; it is kept if the whole path is reachable and the Jacobian's smallest
 singular value stays above `min_singular_value` along it (away from the wrist singularity, where
 joints 4 and 6 would have to spin and the stroke would crawl). Otherwise the first poses of the
@@ -54,7 +55,7 @@ from common.jaco import model as jm
 from common.jaco.inverse_kinematics import IKSettings, PathIK, finish_paths, solve_batch, solve_paths
 from common.jaco.limits import SafetyLimits, Violation, ViolationKind, pose_violations, validate
 from common.jaco.timing import TimedTrajectory, TimingSettings, densify, join_pieces, time_piece
-from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, tilted, turned_half
+from services.trajectory.comb_poses import CombPoses, StrokeGeometry, comb_poses, tilted, turned_half, yawed
 from services.trajectory.ready import ReadyCache
 
 # The validator's checks that judge each sample (or pair of neighbouring samples) on its own: a
@@ -77,11 +78,19 @@ class PlannerSettings:
     max_branches: int = 6  # distinct branches tried per comb frame when the current state's fails
     # Tilts about the stroke's direction the comb may take (`comb_poses.tilted`), tried once the
     # ideal pose has failed from every start (`branches`), and only those that bring the comb no
-    # nearer the skull than the ideal pose (`safe_tilts`: unchecked, a 15 degree tilt took the
+    # nearer the skull than the ideal pose (`safe_turns`: unchecked, a 15 degree tilt took the
     # head-shift study's comb 7.1 mm into the moved head's skull). The can-start region's probes of
     # the default scene's still left and right views (78 and 77 cells): ok 15 -> 20 and 20 -> 46
     # with +-15 and +-30 degrees (a throwaway script over `start_grid.probe_paths`, 25 Dec).
     tilts_rad: tuple[float, ...] = (0.26, -0.26, 0.52, -0.52)
+    # Turns of the comb about its teeth (`comb_poses.yawed`), tried once the ideal and tilted poses
+    # have failed, on the same terms. Off: of the default scene's still left view's 63 region
+    # probes, planned from HOME, ok 26 -> 46 with +-20 degrees (a throwaway script over
+    # `start_grid.probe_paths`, 25 Dec), but in the head-shift study one of the strokes only a yaw
+    # reached went 5.7 mm into the moved head's skull (allowance 3 mm; `yaw_deg` in its runs).
+    # Neither a check against the skull moved 2-3 cm nor a give-way that holds the comb's tilt kept
+    # it out: the head moved at 0.1 m/s, twice the give-way's speed. (0.35, -0.35) turns it on.
+    yaws_rad: tuple[float, ...] = ()
 
 
 def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
@@ -182,7 +191,8 @@ def branches(
     profile = profile or PlanProfile()
     # The ideal pose and its half turn through every set of starts first; the tilted ones only if none of those will do.
     groups = [(poses, turned_half(poses))]
-    groups += [tuple(f for a in settings.tilts_rad for f in (tilted(poses, a), turned_half(tilted(poses, a))))] if settings.tilts_rad else []
+    for turn, angles in ((tilted, settings.tilts_rad), (yawed, settings.yaws_rad)):
+        groups += [tuple(f for a in angles for f in (turn(poses, a), turned_half(turn(poses, a))))] if angles else []
     weak: list[tuple[float, np.ndarray, PathIK, str]] = []
     unreachable = [] if unreachable is None else unreachable
 
@@ -258,20 +268,22 @@ def closest_unreachable(
     return attempts[best][0], finished[best]
 
 
-TILT_DEPTH_SLACK_M = 0.001  # a tilted comb may reach this much deeper towards the skull than the untilted one
+TILT_DEPTH_SLACK_M = 0.001  # a turned comb may reach this much deeper towards the skull than the ideal one
 
 
-def safe_tilts(comb: CombPoses, tilts_rad: tuple[float, ...], safety: SafetyLimits) -> tuple[float, ...]:
-    """The tilts whose comb comes no nearer the skull along the stroke than the untilted comb does
-    (within TILT_DEPTH_SLACK_M). Tilting about the stroke lowers one end of the teeth's row: both
-    pass the skull keep-out as planned, but the tilted comb's margin to a head that moves into it
-    was smaller (the head-shift study: 5.6-7.1 mm into the moved head's skull with a 15 degree
-    tilt, against at most -2.0 mm untilted), so a tilt may not spend that margin."""
-    if not tilts_rad or safety.skull is None:
-        return tilts_rad
+def safe_turns(comb: CombPoses, angles_rad: tuple[float, ...], safety: SafetyLimits,
+               turn: Callable[[np.ndarray, float], np.ndarray] = tilted) -> tuple[float, ...]:
+    """The angles by which `turn` (`tilted`, `yawed`) may turn the comb: those that bring it no
+    nearer the skull along the stroke than the ideal pose does (within TILT_DEPTH_SLACK_M).
+    Tilting about the stroke lowers one end of the teeth's row: both pass the skull keep-out as
+    planned, but the tilted comb's margin to a head that moves into it was smaller (the head-shift
+    study: 5.6-7.1 mm into the moved head's skull with a 15 degree tilt, against at most -2.0 mm
+    untilted), so a turn may not spend that margin."""
+    if not angles_rad or safety.skull is None:
+        return angles_rad
     stroke = comb.poses[comb.stroke]
     deepest = float(np.max(safety.skull.comb_intrusion(stroke)))
-    return tuple(a for a in tilts_rad if float(np.max(safety.skull.comb_intrusion(tilted(stroke, a)))) <= deepest + TILT_DEPTH_SLACK_M)
+    return tuple(a for a in angles_rad if float(np.max(safety.skull.comb_intrusion(turn(stroke, a)))) <= deepest + TILT_DEPTH_SLACK_M)
 
 
 def plan_stroke(
@@ -351,7 +363,8 @@ def plan_poses(
         if best is None or len(plan.violations) < len(best.violations):
             best = plan
 
-    tolerant = replace(settings, tilts_rad=safe_tilts(comb, settings.tilts_rad, safety))
+    tolerant = replace(settings, tilts_rad=safe_turns(comb, settings.tilts_rad, safety),
+                       yaws_rad=safe_turns(comb, settings.yaws_rad, safety, yawed))
     for targets, ik, origin in branches(comb.poses, q_current, tolerant, ready_seeds, profile, unreachable,
                                         ready.wins(outward, q_current)):
         profile.branches += 1

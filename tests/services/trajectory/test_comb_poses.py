@@ -180,3 +180,15 @@ def test_a_tilted_comb_keeps_its_path_and_sweep_and_leans_its_teeth_by_the_angle
     cos = np.einsum("ij,ij->i", leaned[:, :3, 2], poses[:, :3, 2])
     np.testing.assert_allclose(cos, np.cos(np.radians(15.0)))  # the teeth lean by 15 degrees
     np.testing.assert_allclose(np.linalg.det(leaned[:, :3, :3]), 1.0)
+
+
+def test_a_yawed_comb_keeps_its_teeth_and_turns_its_row_about_them():
+    from services.trajectory.comb_poses import yawed
+
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    poses[:, :3, 3] = [[0.1, 0.0, 0.5], [0.1, 0.01, 0.5], [0.1, 0.02, 0.5]]
+    turned = yawed(poses, np.radians(20.0))
+    np.testing.assert_allclose(turned[:, :3, 3], poses[:, :3, 3])  # the same path
+    np.testing.assert_allclose(turned[:, :3, 2], poses[:, :3, 2], atol=1e-12)  # the teeth still point the same way
+    assert np.degrees(np.arccos(turned[0, :3, 1] @ poses[0, :3, 1])) == pytest.approx(20.0)
+    np.testing.assert_allclose(yawed(turned, -np.radians(20.0)), poses, atol=1e-12)

@@ -160,7 +160,7 @@ def test_only_tilts_that_keep_the_comb_as_far_from_the_skull_are_tried():
     scalp's: tilting it towards the scalp's normal lifts its low end, the other way lowers it."""
     from common.jaco.limits import SkullKeepOut
     from services.trajectory.comb_poses import CombPoses, tilted
-    from services.trajectory.stroke_plan import safe_tilts
+    from services.trajectory.stroke_plan import safe_turns
 
     centre = np.zeros(3)
     skull = SkullKeepOut(centre)
@@ -172,8 +172,41 @@ def test_only_tilts_that_keep_the_comb_as_far_from_the_skull_are_tried():
         poses[k, :3, :3] = R
         poses[k, :3, 3] = [0.0, 0.072, height]
     comb = CombPoses(poses, slice(0, 5), poses[:, :3, 3], np.zeros(5, bool))
-    kept = safe_tilts(comb, (0.26, -0.26), safety)
+    kept = safe_turns(comb, (0.26, -0.26), safety)
     assert len(kept) == 1, "one way lifts the comb's low end off the scalp, the other lowers it"
     deepest = lambda p: float(np.max(skull.comb_intrusion(p)))  # noqa: E731
     assert deepest(tilted(poses, kept[0])) <= deepest(poses) + 0.001 < deepest(tilted(poses, -kept[0]))
-    assert safe_tilts(comb, (0.26,), SafetyLimits(workspace_min=-np.ones(3), workspace_max=np.ones(3))) == (0.26,)
+    assert safe_turns(comb, (0.26,), SafetyLimits(workspace_min=-np.ones(3), workspace_max=np.ones(3))) == (0.26,)
+
+
+def test_turning_the_comb_about_its_teeth_reaches_strokes_the_ideal_and_tilted_poses_do_not():
+    """The default scene's left view (the person still), its region probes every 60 px, planned
+    from HOME: more pass with the comb free to turn about its teeth (when it is turned on), and those that won that way
+    sweep the path with the teeth as the ideal pose has them."""
+    from dataclasses import replace
+
+    from common.hair_plane import fit_hair_plane, hair_points
+    from common.jaco.safety_settings import SafetySettings
+    from services.planner.frame_planner import DepthView, FramePlanner
+    from services.planner.start_grid import probe_paths
+    from services.trajectory.comb_poses import StrokeGeometry, comb_poses
+    from studies.click_study import render_views
+
+    safety = SafetySettings()
+    limits = safety.limits(0.05)
+    frame = render_views("medium-wavy", 0, tuple(safety.head_centre), ("left",))["left"]
+    plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
+    planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm.astype(np.float32) * 0.001, frame.K))
+    _, paths = probe_paths(planner, 60)
+    fixed = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+    free = replace(fixed, yaws_rad=(0.35, -0.35))  # off by default (PlannerSettings.yaws_rad)
+    plans = [(plan_stroke(p, frame.depth_mm, frame.K, frame.T_base_cam, plane, jm.HOME_Q, limits, fixed),
+              plan_stroke(p, frame.depth_mm, frame.K, frame.T_base_cam, plane, jm.HOME_Q, limits, free)) for p in paths]
+    assert all(b.ok for a, b in plans if a.ok), "the freedom is tried only once the other poses failed"
+    gained = [(p, b) for p, (a, b) in zip(paths, plans) if b.ok and not a.ok]
+    assert len(gained) >= 2, [(a.ok, b.ok) for a, b in plans]
+    for pixels, plan in gained:
+        ideal = comb_poses(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, free.geometry, limits.skull).poses
+        teeth = np.einsum("ij,ij->i", plan.comb.poses[:, :3, 2], ideal[:, :3, 2])
+        row = np.abs(np.einsum("ij,ij->i", plan.comb.poses[:, :3, 1], ideal[:, :3, 1]))
+        assert teeth.min() > 1 - 1e-9 and np.allclose(row, np.cos(0.35), atol=1e-6)
