@@ -10,7 +10,7 @@ head, and every start of the can-start region's grid (`start_grid.probe_paths`: 
 hair off the face, with the path a click there gets) is planned from HOME as the trajectory
 service plans a click, with every check. Per placement and view: the share of the hair (off the
 face) in cells whose stroke the arm can run, the region's coverage measure
-(`hairbot bench region`), and the probes that passed. Ranked by the two views' mean, best
+(`hairbot bench region`), the probes that passed, and why most of the others failed. Ranked by the two views' mean, best
 first; the default placement is marked. Set the best row's head_x/y/z_m in [safety] after
 moving the arm (or the chair) so that the head is there.
 
@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 
@@ -39,7 +40,7 @@ from services.trajectory.comb_poses import StrokeGeometry
 from services.trajectory.depth_lookup import MissingDepthError
 from services.trajectory.ready import ready_configuration
 from services.trajectory.stroke_plan import PlannerSettings, fallback_seeds, plan_stroke
-from studies.click_study import COMB_SPEED_M_S, render_views
+from studies.click_study import COMB_SPEED_M_S, describe, render_views
 
 DEFAULT_CELL_PX = 20  # the can-start region's cell (RegionSettings.cell_px)
 
@@ -53,6 +54,7 @@ class ViewReach:
     coverage: float  # share of the hair pixels off the face that lie in cells whose probe passed
     ok: int
     probed: int
+    refusals: dict[str, int]  # why the others failed (click_study.describe), most frequent first
 
 
 def cell_coverage(usable: np.ndarray, starts: np.ndarray, passed: np.ndarray, cell_px: int) -> float:
@@ -88,15 +90,21 @@ def view_reach(offset_cm: tuple[float, float, float], view: str, style: str = "m
         q_start = ready_configuration(plane.in_base(frame.T_base_cam)[1], jm.HOME_Q, limits, seeds, settings.tool,
                                       settings.ik, settings.timing)
     passed = np.zeros(len(paths), dtype=bool)
-    if plane is not None and q_start is not None:
+    refusals: Counter[str] = Counter()
+    if plane is None or q_start is None:
+        refusals["no hair plane" if plane is None else "no ready pose"] = len(paths)
+    else:
         for k, pixels in enumerate(paths):
             try:
-                passed[k] = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings).ok
+                plan = plan_stroke(pixels, frame.depth_mm, frame.K, frame.T_base_cam, plane, q_start, limits, settings)
             except MissingDepthError:
-                pass
+                refusals["depth"] += 1
+                continue
+            passed[k] = plan.ok
+            refusals.update([] if plan.ok else [describe(plan)])
     usable = planner.mask & ~face
     return ViewReach(tuple(float(v) for v in offset_cm), view, cell_coverage(usable, starts, passed, cell_px),
-                     int(passed.sum()), len(paths))
+                     int(passed.sum()), len(paths), dict(refusals.most_common()))
 
 
 def _task(args: tuple) -> ViewReach:
@@ -124,16 +132,21 @@ def _offsets(text: str) -> list[float]:
     return [float(v) for v in text.split(",") if v.strip()]
 
 
+def _top(refusals: dict[str, int]) -> str:
+    return next((f"{reason} {count}" for reason, count in refusals.items()), "none refused")
+
+
 def table(rows: list[dict]) -> str:
     """The ranked placements as text, with what to set for the best."""
     default = SafetySettings().head_centre
     views = list(rows[0]["views"]) if rows else []
     lines = ["head offset from the default (cm: x farther from the base, y sideways, z up) | "
-             + " | ".join(f"{v}: coverage (ok/probed)" for v in views) + " | mean"]
+             + " | ".join(f"{v}: coverage (ok/probed; most refused for)" for v in views) + " | mean"]
     for row in rows:
         dx, dy, dz = row["offset_cm"]
         mark = "  <- the default" if not any(row["offset_cm"]) else ""
-        cells = " | ".join(f"{row['views'][v]['coverage']:.0%} ({row['views'][v]['ok']}/{row['views'][v]['probed']})" for v in views)
+        cells = " | ".join(f"{row['views'][v]['coverage']:.0%} ({row['views'][v]['ok']}/{row['views'][v]['probed']}; "
+                           f"{_top(row['views'][v]['refusals'])})" for v in views)
         lines.append(f"{dx:+5.0f} {dy:+5.0f} {dz:+5.0f} | {cells} | {row['mean_coverage']:.0%}{mark}")
     if rows:
         best = default + np.asarray(rows[0]["offset_cm"]) / 100.0

@@ -24,7 +24,7 @@ def test_a_head_out_of_the_arms_reach_gets_no_stroke_and_the_default_gets_some()
     far = view_reach((60.0, 0.0, 0.0), "right", cell_px=60)
     assert near.probed > 0 and far.probed > 0, "both views have hair to probe"
     assert near.ok > 0 and 0 < near.coverage <= 1
-    assert far.ok == 0 and far.coverage == 0.0
+    assert far.ok == 0 and far.coverage == 0.0 and sum(far.refusals.values()) == far.probed
     text = table([{"offset_cm": [0.0, 0.0, 0.0], "mean_coverage": near.coverage, "views": {"right": near.__dict__}},
                   {"offset_cm": [60.0, 0.0, 0.0], "mean_coverage": 0.0, "views": {"right": far.__dict__}}])
     assert "<- the default" in text.splitlines()[1] and "head_x_m = 0.40" in text.splitlines()[-1]
