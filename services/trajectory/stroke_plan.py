@@ -88,8 +88,10 @@ class PlannerSettings:
     # probes, planned from HOME, ok 26 -> 46 with +-20 degrees (a throwaway script over
     # `start_grid.probe_paths`, 25 Dec), but in the head-shift study one of the strokes only a yaw
     # reached went 5.7 mm into the moved head's skull (allowance 3 mm; `yaw_deg` in its runs).
-    # Neither a check against the skull moved 2-3 cm nor a give-way that holds the comb's tilt kept
-    # it out: the head moved at 0.1 m/s, twice the give-way's speed. (0.35, -0.35) turns it on.
+    # Neither a check against the skull moved 2-3 cm, nor a give-way that holds the comb's tilt or
+    # goes at 0.1 m/s, kept it out: it went in before the driver reacted, as the rest of the stroke
+    # followed the head, so the cause is where the stroke lies (hair whose plane's normal is far
+    # from the skull's), not the turn. (0.35, -0.35) turns it on.
     yaws_rad: tuple[float, ...] = ()
 
 
