@@ -130,7 +130,7 @@ def preview_path(bus: Bus, inbox, path: PathCandidate, args: argparse.Namespace,
         return _outcome(args, report, "no_trajectory", preview.reason)
     _say(args, f"trajectory {preview.trajectory_id}: {preview.duration_s:.1f} s, {len(preview.q)} samples, comb up to "
                f"{preview.peak_comb_speed:.3f} m/s, joints up to {max(preview.peak_joint_speed):.2f} rad/s, "
-               f"hash {preview.content_hash[:12]}")
+               f"hash {preview.content_hash[:12]}" + (f"; {preview.reason}" if preview.reason else ""))
     return preview
 
 

@@ -116,7 +116,7 @@ class PreviewDesk:
         q = np.ascontiguousarray(t.q, dtype=np.float64)
         frame = self.history.frame(c.frame_seq)  # the frame the plan used
         force = expected_force(plan.comb.poses[plan.comb.stroke], frame.depth_mm(), frame.K, np.asarray(frame.T_base_cam))
-        return TrajectoryPreview(**base, ok=True, content_hash=trajectory_hash(base["trajectory_id"], dt, q, poses), dt=dt, q=q,
+        return TrajectoryPreview(**base, ok=True, reason=_cut_words(plan), content_hash=trajectory_hash(base["trajectory_id"], dt, q, poses), dt=dt, q=q,
                                  comb_poses=poses, duration_s=float(t.duration),
                                  peak_joint_speed=np.asarray(t.peak_joint_speed, float),
                                  peak_comb_speed=float(t.peak_comb_speed), expected_force_n=min(force.peak_n, 1000.0),
@@ -216,6 +216,17 @@ def _plain_words(plan: StrokePlan, counted: bool = True) -> str:
                 f"(first at pose {failures[0].index}); try a start point nearer the top of the head")
     kinds = sorted({v.kind.value for v in plan.violations})
     return "; ".join(_LIMIT_WORDS.get(k, f"{k} limit exceeded") for k in kinds)
+
+
+def _cut_words(plan: StrokePlan) -> str:
+    """What an ok preview of a cut stroke says (stroke_plan.plan_stroke): how much shorter, and why."""
+    if plan.whole is None:
+        return ""
+    def length(points: np.ndarray) -> float:
+        return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+    kept, whole = length(plan.comb.surface_points), length(plan.whole.comb.surface_points)
+    return (f"a shorter stroke: {100 * kept:.0f} of the path's {100 * whole:.0f} cm, "
+            f"as beyond that {_plain_words(plan.whole, counted=False)}")
 
 
 def _refusal(base: dict, reason: str, unreachable: list[str] | None = None) -> TrajectoryPreview:

@@ -64,6 +64,7 @@ from services.trajectory.ready import ReadyCache
 _PER_SAMPLE = frozenset({ViolationKind.JOINT_RANGE, ViolationKind.COMB_SPEED, ViolationKind.WORKSPACE,
                          ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT, ViolationKind.SKULL_KEEP_OUT,
                          ViolationKind.FACE_KEEP_OUT})
+_ALONG_STROKE_M = 0.03  # a failure this near the hair lies along the stroke (a cut may avoid it)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -93,6 +94,14 @@ class PlannerSettings:
     # followed the head, so the cause is where the stroke lies (hair whose plane's normal is far
     # from the skull's), not the turn. (0.35, -0.35) turns it on.
     yaws_rad: tuple[float, ...] = ()
+    # When the whole path cannot be combed and what fails first lies along the stroke, the stroke
+    # is cut `cut_before_m` of hair short of it and planned again (`plan_stroke`), up to
+    # `max_cuts` times, each twice as far short of what failed as the one before (the path's points
+    # are ~1 cm apart, and what fails first is often the last of them), while at least
+    # `shortest_stroke_m` of it is left (0 turns it off).
+    shortest_stroke_m: float = 0.06
+    cut_before_m: float = 0.01
+    max_cuts: int = 3
 
 
 def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
@@ -149,6 +158,7 @@ class StrokePlan:
     trajectory: TimedTrajectory | None
     violations: tuple[Violation, ...]
     profile: PlanProfile = field(default_factory=PlanProfile, compare=False)
+    whole: StrokePlan | None = field(default=None, compare=False, repr=False)  # a cut plan: the whole path's, which failed
 
     @property
     def ok(self) -> bool:
@@ -301,15 +311,53 @@ def plan_stroke(
 ) -> StrokePlan:
     """Plan one stroke along `pixels` (N, 2) from the arm's current joint angles q_current (6,).
 
+    Where the whole path cannot be combed but its first part can (the stroke runs on past a
+    joint's limit, out of reach, or toward the shoulders), the plan is of that first part: the
+    stroke is cut short of the first pose that fails (`PlannerSettings.shortest_stroke_m`), and
+    its `comb` is the shorter stroke's (the preview shows the comb's poses) and its `whole` the
+    whole path's plan, whose refusal says why (the preview's reason says it too).
     `ready`: ready configurations found before (share one across clicks); a fresh one if None.
     Raises `depth_lookup.MissingDepthError` when path pixels have no depth nearby. Otherwise
-    always returns a plan: `ok`, or with the IK report / violations that say why not.
+    always returns a plan: `ok`, or with the IK report / violations that say why not (the whole
+    path's, when no shorter stroke passed either).
     """
     settings = settings or PlannerSettings()
+    pixels = np.asarray(pixels, dtype=np.float64)
     profile = PlanProfile()
     with profile.stage("comb_poses"):
         comb = comb_poses(pixels, depth_mm, K, T_base_cam, plane, settings.geometry, safety.skull)
-    return plan_poses(comb, q_current, safety, settings, ready, profile)
+    whole = plan = plan_poses(comb, q_current, safety, settings, ready, profile)
+    for cuts in range(settings.max_cuts):
+        if plan.ok or (keep := _cut(plan, settings, safety, settings.cut_before_m * 2**cuts)) is None:
+            break
+        profile.attempts.append(f"cut to {keep} of {len(pixels)} path points")
+        with profile.stage("comb_poses"):
+            comb = comb_poses(pixels[:keep], depth_mm, K, T_base_cam, plane, settings.geometry, safety.skull)
+        plan = plan_poses(comb, q_current, safety, settings, ready, profile)
+    return replace(plan, whole=whole) if plan.ok and plan is not whole else whole
+
+
+def _cut(plan: StrokePlan, settings: PlannerSettings, safety: SafetyLimits, before_m: float) -> int | None:
+    """How many of the plan's path points a shorter stroke keeps: those at least `before_m` of
+    hair before the first comb pose that failed (out of reach, or its arm configuration fails a
+    per-pose check), or None where that leaves less than `shortest_stroke_m` of stroke, or no comb
+    pose along the stroke failed (e.g. only the transit did)."""
+    if settings.shortest_stroke_m <= 0:
+        return None
+    if plan.ik.failures:
+        first = min(r.index for r in plan.ik.failures)
+    else:  # a violation reports its worst sample: find the first pose that fails, pose by pose
+        first = next((i for i, q in enumerate(plan.ik.q) if pose_violations(q[None], settings.tool, safety)), None)
+        if first is None:
+            return None
+    surface = plan.comb.surface_points
+    gaps = np.linalg.norm(surface - plan.comb.poses[first, :3, 3], axis=1)
+    nearest = int(np.argmin(gaps))
+    if gaps[nearest] > _ALONG_STROKE_M:  # e.g. the top of the approach
+        return None
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(surface, axis=0), axis=1))])
+    keep = int(np.searchsorted(arc, arc[nearest] - before_m, side="right"))
+    return keep if keep >= 2 and arc[keep - 1] >= settings.shortest_stroke_m else None
 
 
 def plan_poses(

@@ -257,9 +257,9 @@ class StrokeSession:
             run.countdown_until = now + run.pause_s
             self._say(self._countdown_text(), "info")
         elif run is not None:
-            self._say("The session's next stroke: Accept to comb, Skip for another, or End session.", "info")
+            self._say(_with_note(p, "The session's next stroke: Accept to comb, Skip for another, or End session."), "info")
         else:
-            self._say("Check the preview, then Accept to comb or Try another point.", "info")
+            self._say(_with_note(p, "Check the preview, then Accept to comb or Try another point."), "info")
 
     def on_arm_event(self, e: ArmEvent) -> None:
         if not self.stroke_id or e.trajectory_id != self.stroke_id:
@@ -381,3 +381,8 @@ class StrokeSession:
 
 def _points(points: np.ndarray) -> list[list[float]]:
     return np.round(np.asarray(points, dtype=np.float64), 1).tolist()
+
+
+def _with_note(p: TrajectoryPreview, text: str) -> str:
+    """`text`, after what an ok preview notes (e.g. a stroke shorter than its path), if anything."""
+    return f"{p.reason[:1].upper()}{p.reason[1:]}. {text}" if p.reason else text

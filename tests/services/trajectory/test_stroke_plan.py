@@ -198,7 +198,7 @@ def test_turning_the_comb_about_its_teeth_reaches_strokes_the_ideal_and_tilted_p
     plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
     planner = FramePlanner(frame.rgb, frame.hair_mask, DepthView(frame.depth_mm.astype(np.float32) * 0.001, frame.K))
     _, paths = probe_paths(planner, 60)
-    fixed = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
+    fixed = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m), shortest_stroke_m=0.0)  # whole strokes
     free = replace(fixed, yaws_rad=(0.35, -0.35))  # off by default (PlannerSettings.yaws_rad)
     plans = [(plan_stroke(p, frame.depth_mm, frame.K, frame.T_base_cam, plane, jm.HOME_Q, limits, fixed),
               plan_stroke(p, frame.depth_mm, frame.K, frame.T_base_cam, plane, jm.HOME_Q, limits, free)) for p in paths]
@@ -210,3 +210,36 @@ def test_turning_the_comb_about_its_teeth_reaches_strokes_the_ideal_and_tilted_p
         teeth = np.einsum("ij,ij->i", plan.comb.poses[:, :3, 2], ideal[:, :3, 2])
         row = np.abs(np.einsum("ij,ij->i", plan.comb.poses[:, :3, 1], ideal[:, :3, 1]))
         assert teeth.min() > 1 - 1e-9 and np.allclose(row, np.cos(0.35), atol=1e-6)
+
+
+def test_a_stroke_whose_end_fails_is_cut_short_of_it_and_shown_as_cut():
+    """The side stroke (9 cm, descending) with a face keep-out whose top lies where its last part
+    begins: the whole path fails, so the plan is of its first part, above the keep-out; a refusal
+    with cuts off or when what is left would be too short."""
+    from dataclasses import replace
+
+    from common.jaco.limits import FaceKeepOut
+    from services.trajectory.preview_desk import _cut_words
+
+    arc = hs.arc_on_sphere(*RIGHT_SIDE_STROKE, 100)
+    top = arc[80, 2] - hs.HEAD_CENTRE_M[2]
+    face = FaceKeepOut(hs.HEAD_CENTRE_M, half_angle_deg=100.0, top_m=top)
+    limits = replace(SAFETY, face=face)
+
+    def plan(shortest_m: float):
+        return plan_stroke(*_request(), jm.HOME_Q, limits, PlannerSettings(shortest_stroke_m=shortest_m))
+
+    whole, cut = plan(0.0), plan(0.04)
+    assert not whole.ok and ViolationKind.FACE_KEEP_OUT in {v.kind for v in whole.violations}
+    assert cut.ok, [str(v) for v in cut.violations]
+    kept = len(cut.comb.surface_points)
+    assert 50 <= kept < 80, kept  # cut before the keep-out, yet most of what lies above it is combed
+    same = kept - PlannerSettings().geometry.smoothing_points  # the smoothing sees the new end
+    np.testing.assert_allclose(cut.comb.surface_points[:same], whole.comb.surface_points[:same], atol=1e-9)
+    assert not np.any(face.comb_intrusion(cut.trajectory.comb_poses) > 0)
+    assert [a for a in cut.profile.attempts if a.startswith("cut to")] and not cut.whole.ok
+    assert len(cut.whole.comb.surface_points) == len(whole.comb.surface_points)
+    assert _cut_words(cut).startswith("a shorter stroke: ") and "over the face" in _cut_words(cut)
+    assert _cut_words(whole) == ""
+    short = plan(0.08)  # what is left above it is shorter than that: the whole path's refusal
+    assert not short.ok and len(short.comb.surface_points) == len(whole.comb.surface_points)
