@@ -3,8 +3,8 @@ the hair does it cover?
 
 For each view (the default left and right), a fresh `hairbot up` on the simulated default (the
 person sways, as by default): wait for the second complete `path/region` (the trajectory service's
-full plan of every probe of the planner's sweep; from the second on, a cell is a yes or a no only
-when two tries agree), and the hair mask of its frame. Then:
+full plan of every probe of the planner's sweep; from the second on, a cell is a no only when two
+tries failed), and the hair mask of its frame. Then:
 - coverage: the share of the visible hair (the mask, off the face) inside the region's cells;
 - inside: `--clicks` hair pixels of the newest mask drawn at random from inside the region (the
   newest complete one at each click, as the page draws it over the live view), each planned as `hairbot stroke --start X,Y` (no --accept: the arm stays where it is, as
@@ -30,7 +30,7 @@ from common.messages import REGION_OK, REGION_REFUSED, HairMask, PathRegion
 VIEWS = ("left", "right")
 DEFAULT_CLICKS = 20
 REGION_WAIT_S = 240.0
-SETTLED_SWEEPS = 2  # a cell is a yes or a no once two tries agree (region_sweep.py): measured from the second sweep
+SETTLED_SWEEPS = 2  # a cell is a no once two tries failed (region_sweep.py): measured from the second sweep
 
 
 class Watch:

@@ -185,7 +185,15 @@ class PlanningDesk:
                 except PlanError as exc:
                     raise PlanError(exc.reason, f"{exc}; start inside the region marked on the camera view") from None
             params = replace(DEFAULT_PATH_PARAMS["straight"], straightness=req.straightness) if req.method == "straight" else None
-            result = planner.plan(start, req.method, flip=req.flip, path_params=params)
+            try:
+                result = planner.plan(start, req.method, flip=req.flip, path_params=params)
+            except PlanError as exc:
+                if start == (req.x, req.y) or exc.reason != "start_outside_hair":
+                    raise
+                # The region's start, checked on an earlier frame, is off this frame's hair (the
+                # head moved): the click's own pixel, which the person saw on the hair.
+                start = (req.x, req.y)
+                result = planner.plan(start, req.method, flip=req.flip, path_params=params)
         except (FrameUnavailable, PlanError) as exc:
             return _refusal(req.request_id, req.method, frame_ref, exc, began)
         if start != (req.x, req.y):

@@ -7,8 +7,9 @@ A probe is one full plan (40-330 ms on the default scene, most under 100 ms), so
 head's ~60 cells takes seconds: the region is the answer for the sweep's frame, and the planner
 sends a new sweep soon after one is complete. Until a new sweep has tried a cell, its region says
 what the sweep before showed there (`tried` tells them apart), so the region never blinks empty
-between sweeps; and a cell is shown as a yes or a no only when its last two tries agree (the class
-says why). Nothing here plans; the service's desk does.
+between sweeps; a cell is a yes when its last try passed, a no when its last two failed, and not
+known when it failed where it passed before (the class says why). Nothing here plans; the
+service's desk does.
 """
 
 from __future__ import annotations
@@ -21,10 +22,14 @@ from common.messages import REGION_OK, REGION_REFUSED, REGION_UNKNOWN, HairMask,
 class RegionSweep:
     """One sweep's probes with the frame and mask they were traced on, and what each gave so far.
 
-    A cell counts as a yes or a no only when its last two tries agree (this sweep's and the one
-    before, each from its own start in the cell and its own frame: the planner moves the starts
-    between sweeps): a cell whose answer flips with the head's sway or the start's place is left
-    unknown, so the region drawn is the part a click can trust, and a click there is planned as any.
+    A cell is a yes when its last try passed: a click there starts at the start that passed
+    (start_region.py), planned on a newer frame. It is a no only when its last two tries failed
+    (this sweep's and the one before, each from its own start in the cell and its own frame: the
+    planner moves the starts between sweeps), and not known when it failed where it had passed: a
+    click there is planned as any. Asking a yes to pass twice too (two starts, two frames) left the
+    left view's region at 0.19-0.22 of the hair against 0.42-0.50, with 82 % of the clicks inside
+    ok against 82-90 % (`hairbot bench region`, one run against two, 25 Dec): a yes cell's click
+    runs the start that passed, not the cell's other starts.
     """
 
     def __init__(self, probes: PathProbes, frame: RgbdFrame, mask: HairMask, before: RegionSweep | None = None) -> None:
@@ -69,8 +74,8 @@ class RegionSweep:
         self.found[index], self.tried[index] = reason, True
         self.plan_ms += plan_ms
         last = self._last.get(self.cells()[index])
-        if last is not None and (last == "") != (reason == ""):
-            self._show(index, REGION_UNKNOWN, "")  # the tries disagree
+        if reason and last == "":
+            self._show(index, REGION_UNKNOWN, "")  # it failed where it passed the try before
         else:
             self._show(index, REGION_REFUSED if reason else REGION_OK, reason)
 

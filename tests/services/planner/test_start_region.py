@@ -94,6 +94,23 @@ def test_a_click_in_a_refused_cell_is_answered_at_once_with_why_and_one_in_a_yes
     assert desk.answer(PathRequest(request_id="old", x=float(rx), y=float(ry))).ok, "a region past max_age_s says nothing"
 
 
+def test_a_click_in_a_yes_cell_whose_start_is_off_the_newest_hair_starts_at_the_click(desk, scene):  # noqa: F811
+    """The head moved since the region's sweep: the start it checked may lie off this frame's hair,
+    while the pixel the person clicked is on it. (One cell as wide as the image holds both.)"""
+    probes = _probes(desk, 100.0)
+    hair = scene[1].astype(bool)
+    ys, xs = np.nonzero(~hair)
+    off = np.array([[xs[0], ys[0]]], np.float32)
+    whole = max(hair.shape)
+    region = PathRegion(frame_stamp_ns=probes.frame_stamp_ns, frame_seq=probes.frame_seq, probe_id=probes.probe_id,
+                        cell_px=whole, starts=off, state=np.array([REGION_OK], np.uint8), why=np.array([-1], np.int16),
+                        tried=np.ones(1, np.uint8), reasons=[], complete=True)
+    desk.add_region(region, now=None)
+    sx, sy = (float(v) for v in probes.starts[0])
+    answer = desk.answer(PathRequest(request_id="moved", x=sx, y=sy))
+    assert answer.ok and np.allclose(answer.points[0], (sx, sy)), answer.reason
+
+
 def test_a_session_passes_over_starts_the_region_refused(desk):
     probes = _probes(desk, 100.0)
     desk.add_region(_region(probes, [REGION_REFUSED] * len(probes.starts)), now=None)

@@ -70,7 +70,7 @@ def test_a_new_sweep_shows_what_the_one_before_found_until_it_tries_each_cell(sc
     assert list(desk.sweep.region().tried) == [1, 0, 0, 0]
 
 
-def test_a_cell_is_a_yes_or_a_no_only_when_its_last_two_tries_agree(scene):  # noqa: F811
+def test_a_cell_is_a_yes_when_its_last_try_passed_and_a_no_when_its_last_two_failed(scene):  # noqa: F811
     from services.trajectory.region_sweep import RegionSweep
 
     probes, _ = _probes(scene, 3)
@@ -82,7 +82,7 @@ def test_a_cell_is_a_yes_or_a_no_only_when_its_last_two_tries_agree(scene):  # n
     second = RegionSweep(PathProbes(**{**probes.__dict__, "probe_id": "q2"}), frame, mask, before=first)
     for k, reason in enumerate(["", "", "the comb would press into the head"]):
         second.record(k, reason, 1.0)
-    assert list(second.state) == [REGION_OK, REGION_UNKNOWN, REGION_UNKNOWN], "flipped either way: not known"
+    assert list(second.state) == [REGION_OK, REGION_OK, REGION_UNKNOWN], "a pass counts; a fail after a pass is not known"
     third = RegionSweep(PathProbes(**{**probes.__dict__, "probe_id": "q3"}), frame, mask, before=second)
     assert list(third.state) == list(second.state), "shown as before until tried"
     third.record(2, "the comb would press into the head", 1.0)
