@@ -90,9 +90,10 @@ class PlannerSettings:
     # `start_grid.probe_paths`, 25 Dec), but in the head-shift study one of the strokes only a yaw
     # reached went 5.7 mm into the moved head's skull (allowance 3 mm; `yaw_deg` in its runs).
     # Neither a check against the skull moved 2-3 cm, nor a give-way that holds the comb's tilt or
-    # goes at 0.1 m/s, kept it out: it went in before the driver reacted, as the rest of the stroke
-    # followed the head, so the cause is where the stroke lies (hair whose plane's normal is far
-    # from the skull's), not the turn. (0.35, -0.35) turns it on.
+    # goes at 0.1 m/s, kept it out: the stroke lies on the side of the head that moved into it, and
+    # un-turned strokes there do the same (the right view's along -y: 7.0 mm, services/arm_jaco/
+    # README.md), so the cause is a head that outruns the arm, not the turn; it stays off while the
+    # head-shift test's case would fail with it. (0.35, -0.35) turns it on.
     yaws_rad: tuple[float, ...] = ()
     # When the whole path cannot be combed and what fails first lies along the stroke, the stroke
     # is cut `cut_before_m` of hair short of it and planned again (`plan_stroke`), up to
