@@ -68,7 +68,9 @@ def click_on_view(page, x: float, y: float, *words: str, attempts: int = 10, tim
 
     text = ""
     for _ in range(attempts):
-        page.wait_for_function("window.hairbot.metrics.mask === true", timeout=30_000)
+        # A system just started on a loaded machine (a CI run beside a benchmark) showed its first
+        # mask after more than 30 s: this is about the click's answer, not that latency.
+        page.wait_for_function("window.hairbot.metrics.mask === true", timeout=90_000)
         before = page.evaluate("window.hairbot.metrics.frames")
         mine = f"c{page.evaluate('Object.keys(window.hairbot.metrics.picks).length') + 1}"
         click_pixel(page, x, y)
