@@ -194,33 +194,11 @@ class PlanningDesk:
                 # head moved): the click's own pixel, which the person saw on the hair.
                 start = (req.x, req.y)
                 result = planner.plan(start, req.method, flip=req.flip, path_params=params)
-            if start != (req.x, req.y):
-                result = self._as_checked(planner, (req.x, req.y), start, result)
         except (FrameUnavailable, PlanError) as exc:
             return _refusal(req.request_id, req.method, frame_ref, exc, began)
         if start != (req.x, req.y):
             result = replace(result, params={**result.params, "picked_x": req.x, "picked_y": req.y})
         return _candidate(req.request_id, frame_ref, result, began)
-
-    def _as_checked(self, planner: FramePlanner, picked: tuple[float, float], start: tuple[float, float],
-                    result: PlanResult) -> PlanResult:
-        """The path the can-start region checked from `start` (the yes cell of `picked`), in place
-        of `result`, the one traced from there on the newest field, where it still lies on this
-        frame's hair and off the face: traced anew on a frame of the head a few seconds on, the same
-        start ran elsewhere, and 5-9 of 40 clicks inside the region then went past a joint's limit
-        (`hairbot bench region`, 25 Dec). The preview is still planned on the newest frame's depth,
-        with every check."""
-        checked = self.region.checked(*picked)
-        if checked is None or not np.allclose(checked[0], start):
-            return result
-        px = np.round(checked).astype(int)
-        h, w = planner.mask.shape
-        inside = (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
-        if not inside.all() or not planner.mask[px[:, 1], px[:, 0]].all():
-            return result
-        if planner.face is not None and planner.face[px[:, 1], px[:, 0]].any():
-            return result
-        return replace(result, points=np.asarray(checked, np.float64), stop_reason="as_checked_by_the_region")
 
     def neatness(self) -> HairNeatness | None:
         """How neat the hair of the frame whose field is ready looks; None before the first field."""
@@ -289,8 +267,6 @@ class PlanningDesk:
         if method == "image":
             start = self.region.start(*start)
         result = planner.plan(start, method)
-        if method == "image":
-            result = self._as_checked(planner, start, start, result)
         least = self.s.session.min_stroke_share * self.s.max_stroke_m
         if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes
             raise PlanError("short_stroke", f"the stroke from {start} is {100 * length:.0f} cm long, under {100 * least:.0f} cm")

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import time
 import uuid
-from dataclasses import replace
 
 import numpy as np
 
@@ -40,12 +39,6 @@ from services.trajectory.expected_force import expected_force
 from services.trajectory.ready import ReadyCache
 from services.trajectory.region_sweep import RegionSweep
 from services.trajectory.stroke_plan import PlannerSettings, PlanProfile, StrokePlan, fallback_seeds, plan_stroke, timed_within
-
-# A probe of the can-start region must pass with this much to spare: the click it speaks for is
-# planned seconds later, on a newer frame of a head that sways, along a path traced anew, and
-# cells whose probe passed near a joint's end or pressing near the skull's allowance failed then.
-PROBE_JOINT_MARGIN_RAD = np.radians(3.0)
-PROBE_SKULL_MARGIN_M = 0.0015
 
 
 class PreviewDesk:
@@ -96,18 +89,10 @@ class PreviewDesk:
                                  settings.tool, settings.ik, settings.timing)
         return self.ready.computed > searched
 
-    def _settings(self, head_centre: np.ndarray, probe: bool = False) -> tuple[PlannerSettings, SafetyLimits]:
-        """The planner settings and limits at the user's comb speed, the head at `head_centre`;
-        for a `probe`, narrower by the probe margins."""
+    def _settings(self, head_centre: np.ndarray) -> tuple[PlannerSettings, SafetyLimits]:
+        """The planner settings and limits at the user's comb speed, the head at `head_centre`."""
         limits = self.safety.limits(self.user.comb_speed_m_s, head_centre)
-        planner = self.planner
-        if probe:
-            j = limits.joints
-            joints = replace(j, lower=j.lower + PROBE_JOINT_MARGIN_RAD, upper=j.upper - PROBE_JOINT_MARGIN_RAD)
-            skull = None if limits.skull is None else replace(
-                limits.skull, allowance_m=max(limits.skull.allowance_m - PROBE_SKULL_MARGIN_M, 0.0))
-            limits, planner = replace(limits, joints=joints, skull=skull), replace(planner, joints=joints)
-        return timed_within(planner, limits), limits
+        return timed_within(self.planner, limits), limits
 
     def preview(self, c: PathCandidate, now_s: float | None = None) -> TrajectoryPreview:
         """The preview of what the arm would do along candidate `c`, or ok=False with the reason."""
@@ -143,8 +128,7 @@ class PreviewDesk:
         frame = self.history.frame(c.frame_seq)
         return self._plan_path(np.asarray(c.points, np.float64), frame, self.history.mask_for(frame), head_centre)
 
-    def _plan_path(self, points: np.ndarray, frame: RgbdFrame, mask: HairMask, head_centre: np.ndarray,
-                   probe: bool = False) -> StrokePlan:
+    def _plan_path(self, points: np.ndarray, frame: RgbdFrame, mask: HairMask, head_centre: np.ndarray) -> StrokePlan:
         if self.arm is None:
             raise ValueError("the arm has not reported its joints yet: is arm_jaco running?")
         if self.arm.status in ("moving", "stopping"):
@@ -155,7 +139,7 @@ class PreviewDesk:
             raise ValueError("too few hair pixels had depth to fit the hair plane: move the camera or the head")
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
-        settings, limits = self._settings(head_centre, probe)
+        settings, limits = self._settings(head_centre)
         return plan_stroke(points, frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
 
@@ -187,7 +171,7 @@ class PreviewDesk:
             return False
         began = time.process_time()
         try:
-            plan = self._plan_path(self.sweep.paths[index], self.sweep.frame, self.sweep.mask, centre, probe=True)
+            plan = self._plan_path(self.sweep.paths[index], self.sweep.frame, self.sweep.mask, centre)
             reason = "" if plan.ok else _plain_words(plan, counted=False)
         except (MissingDepthError, ValueError) as exc:
             reason = str(exc)

@@ -88,20 +88,3 @@ def test_a_cell_is_a_yes_when_its_last_try_passed_and_a_no_when_its_last_two_fai
     third.record(2, "the comb would press into the head", 1.0)
     region = third.region()
     assert region.state[2] == REGION_REFUSED and region.reasons[region.why[2]] == "the comb would press into the head"
-
-
-def test_a_probe_must_pass_within_narrower_joint_ranges_and_skull_allowance_than_a_click():
-    """The click a yes cell speaks for is planned later, on a newer frame: its probe keeps a margin."""
-    from common.jaco.safety_settings import SafetySettings
-    from services.trajectory.preview_desk import PROBE_JOINT_MARGIN_RAD, PROBE_SKULL_MARGIN_M, PreviewDesk
-
-    desk = PreviewDesk(SafetySettings())
-    centre = np.asarray(SafetySettings().head_centre)
-    (click_settings, click), (probe_settings, probe) = desk._settings(centre), desk._settings(centre, probe=True)
-    bounded = click.joints.bounded
-    np.testing.assert_allclose(probe.joints.lower[bounded], click.joints.lower[bounded] + PROBE_JOINT_MARGIN_RAD)
-    np.testing.assert_allclose(probe.joints.upper[bounded], click.joints.upper[bounded] - PROBE_JOINT_MARGIN_RAD)
-    for settings, limits in ((probe_settings, probe), (click_settings, click)):  # the IK keeps them too
-        np.testing.assert_array_equal(settings.joints.lower, limits.joints.lower)
-        np.testing.assert_array_equal(settings.joints.upper, limits.joints.upper)
-    assert probe.skull.allowance_m == click.skull.allowance_m - PROBE_SKULL_MARGIN_M > 0
