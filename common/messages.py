@@ -253,7 +253,7 @@ class TrajectoryPreview(FromFrame):
     path_id: str = _id()
     request_id: str = _id()
     ok: bool = spec()
-    reason: str = spec("")
+    reason: str = spec("", doc="why not, when ok is false; when ok, a note for the person or empty (e.g. a stroke cut shorter than its path)")
     content_hash: str = spec(max_len=64, doc="sha256 hex of trajectory_id, dt, q and comb_poses (see common.messages.trajectory_hash)")
     dt: float = spec(lo=1e-4, hi=1.0, doc="sample period, s")
     q: np.ndarray = spec(dtype="float64", shape=(None, 6), max_elems=6 * 60_000, doc="joint samples, rad")

@@ -27,9 +27,9 @@ class RegionSweep:
     (this sweep's and the one before, each from its own start in the cell and its own frame: the
     planner moves the starts between sweeps), and not known when it failed where it had passed: a
     click there is planned as any. Asking a yes to pass twice too (two starts, two frames) left the
-    left view's region at 0.19-0.22 of the hair against 0.42-0.50, with 82 % of the clicks inside
-    ok against 82-90 % (`hairbot bench region`, one run against two, 25 Dec): a yes cell's click
-    runs the start that passed, not the cell's other starts.
+    left view's region at 0.19 of the hair (one run) against 0.36-0.50 (five), with 82 % of the
+    clicks inside ok against 68-90 % (`hairbot bench region`, 25 Dec, docs/benchmarks.md): a yes
+    cell's click runs the start that passed, not the cell's other starts.
     """
 
     def __init__(self, probes: PathProbes, frame: RgbdFrame, mask: HairMask, before: RegionSweep | None = None) -> None:
