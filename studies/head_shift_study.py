@@ -13,7 +13,8 @@ after the frame (camera, segmenter and bus), as head/estimate does.
 A shift within `[safety] head_moved_m` makes the rest of the stroke follow the head (unless
 `--no-follow`); a larger one stops it. Per run: the time from the start of the shift to the
 driver's reaction (stopping) and to the comb leaving the hair (no force), the estimate's error
-while the head moves, the largest force after the shift began, and the comb's deepest intrusion
+while the head moves, the largest force after the shift began and how long after the head stopped
+the force was last over the driver's limit, and the comb's deepest intrusion
 into the skull keep-out of the head where it truly is at each cycle (`SkullKeepOut`, which allows
 `allowance_mm`).
 
@@ -42,8 +43,8 @@ DT = 0.01
 FRAME_DT = 1.0 / 30.0
 
 
-def _estimate(found, seq: int) -> HeadEstimate:
-    return HeadEstimate(frame_stamp_ns=1, frame_seq=seq, ok=found.ok, centre_m=found.centre_m, motion=found.motion,
+def _estimate(found, seq: int, frame_s: float = 0.0) -> HeadEstimate:
+    return HeadEstimate(frame_stamp_ns=int(round(frame_s * 1e9)), frame_seq=seq, ok=found.ok, centre_m=found.centre_m, motion=found.motion,
                         matched=found.matched, rms_m=min(found.rms_m, 1.0), reason=found.reason)
 
 
@@ -70,6 +71,7 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
     next_frame, seq, errors = 0.0, 0, []
     reacted = clear = passed = None  # when the driver reacted, the comb was clear, the head passed head_moved_m
     peak_after, deepest, allowance, deepest_when = 0.0, -np.inf, None, ("", 0.0)
+    over_limit_at = None  # the last cycle after the shift began with the force over the driver's limit
     now = 0.0
     for _ in range(int((preview.duration_s + 20.0) / DT)):
         now += DT
@@ -82,7 +84,7 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
             if shift is not None and shift.start_s <= next_frame <= shift.start_s + shift.duration_s + 0.2:
                 errors.append(float(np.linalg.norm(found.centre_m - frame.T_base_head[:3, 3])) if found.ok else np.nan)
             seq += 1
-            inbox.append((next_frame + latency_s, _estimate(found, seq)))
+            inbox.append((next_frame + latency_s, _estimate(found, seq, next_frame)))
             next_frame += FRAME_DT
         while inbox and inbox[0][0] <= now:
             driver.head(inbox.pop(0)[1], now)
@@ -93,6 +95,8 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
             if passed is None and np.linalg.norm(world.head_pose(now)[:3, 3] - preview.head_centre_m) > safety.head_moved_m:
                 passed = now
             peak_after = max(peak_after, state.force_n)
+            if state.force_n > driver.next_force_limit():
+                over_limit_at = now
             if reacted is None and state.status == "stopping":
                 reacted = now
             if reacted is not None and clear is None and state.force_n == 0.0:
@@ -113,6 +117,8 @@ def run_shifted(world, plan, head: HeadEstimate, tracker: HeadTracker, view: str
                     "reacted_after_moved_s": None if reacted is None else round(reacted - shift.start_s - shift.duration_s, 3),
                     "out_of_hair_after_s": None if clear is None else round(clear - shift.start_s, 3),
                     "peak_force_after_shift_n": round(peak_after, 2),
+                    "over_force_limit_after_moved_s": None if over_limit_at is None else
+                    round(over_limit_at - shift.start_s - shift.duration_s, 3),
                     "deepest_skull_intrusion_mm": round(deepest * 1000, 1), "allowance_mm": round(allowance * 1000, 1),
                     "deepest_while": deepest_when[0], "deepest_after_shift_s": round(deepest_when[1] - shift.start_s, 3),
                     "tilt_deg": round(float(np.degrees(tilt_of(plan))), 1),
@@ -193,6 +199,7 @@ def study(styles: list[str], views: list[str], clicks: int, shifts: list[tuple[f
             "deepest_skull_intrusion_mm_max": most("deepest_skull_intrusion_mm"),
             "allowance_mm": shifted[0]["allowance_mm"] if shifted else None,
             "peak_force_after_shift_n_max": most("peak_force_after_shift_n"),
+            "over_force_limit_after_moved_s_max": most("over_force_limit_after_moved_s"),
             "estimate_error_while_moving_mm_max": most("estimate_error_while_moving_mm"),
             "every_run": runs}
 

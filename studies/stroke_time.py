@@ -9,7 +9,7 @@ duration; for the stroke, what its length would take at the comb speed alone, it
 speed, the largest share of their speed and acceleration limits the joints use along it, and a
 lower bound on its time: the same joint path, time-optimal under those limits (`optimal_time`).
 
-    python -m studies.stroke_time [--clicks 8] [--views left,right] [--start home|ready] [--json]
+    python -m studies.stroke_time [--clicks 8] [--views left,right] [--start home|ready|chain] [--json]
 """
 
 from __future__ import annotations
@@ -102,6 +102,7 @@ def optimal_time(spline, tool: jm.Tool, limits: jm.JointLimits, settings: Timing
 
 
 def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
+    chain = start == "chain"
     safety = SafetySettings()
     settings = PlannerSettings(geometry=StrokeGeometry(comb_depth_m=safety.comb_depth_m))
     limits = safety.limits(COMB_SPEED_M_S)
@@ -110,7 +111,7 @@ def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
     for frame in render_views("medium-wavy", 0, tuple(safety.head_centre), views).values():
         plane = fit_hair_plane(hair_points(frame.hair_mask, frame.depth_mm, frame.K, 0.001))
         q_start = jm.HOME_Q
-        if start == "ready":
+        if start in ("ready", "chain"):
             seeds = np.vstack([jm.HOME_Q, fallback_seeds(settings.fallback_seeds, settings.joints)])
             q_start = ready_configuration(plane.in_base(frame.T_base_cam)[1], jm.HOME_Q, limits, seeds, settings.tool,
                                           settings.ik, settings.timing)
@@ -124,10 +125,12 @@ def run(clicks: int, views: tuple[str, ...], start: str) -> list[dict]:
                 continue
             ends = plan.comb.poses[[plan.comb.stroke.start, plan.comb.stroke.stop - 1], :3, 3]
             if plan.ok and (parts := breakdown(plan.trajectory, settings.tool, settings.joints, ends)):
+                if chain:  # the next click starts where this stroke ended, as strokes in a row do
+                    q_start = plan.trajectory.q[-1]
                 timing = timed_within(settings, limits).timing
                 spline = path_spline(plan.ik.q[plan.comb.stroke], settings.tool, settings.joints, timing)
                 parts["stroke_optimal"] = optimal_time(spline, settings.tool, settings.joints, timing)
-                rows.append({"view": frame.view, "duration_s": float(plan.trajectory.duration), **parts})
+                rows.append({"view": frame.view, "click": [int(click[0]), int(click[1])], "duration_s": float(plan.trajectory.duration), **parts})
     return rows
 
 
@@ -135,7 +138,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--clicks", type=int, default=8, help="clicks per view")
     parser.add_argument("--views", default="left,right")
-    parser.add_argument("--start", choices=("home", "ready"), default="home", help="the arm's joints when the click comes")
+    parser.add_argument("--start", choices=("home", "ready", "chain"), default="home",
+                        help="the arm's joints when the click comes (chain: from ready, then where the last ok stroke ended)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     rows = run(args.clicks, tuple(args.views.split(",")), args.start)

@@ -50,6 +50,7 @@ from common.messages import (
 from services.arm_jaco.backend import ArmBackend, JointReading
 from services.arm_jaco.force_yield import ForceYield, YieldSettings
 from services.arm_jaco.give_way import GiveWay, GiveWaySettings
+from services.arm_jaco.head_motion import HeadMotion, HeadMotionSettings
 from services.arm_jaco.preview_gate import PreviewGate, Refused
 from services.arm_jaco.stop_ramp import stop_ramp
 from services.arm_jaco.stroke_shift import StrokeShift, shifted_joints
@@ -136,6 +137,7 @@ class ArmDriver:
         self._stroke: SimStroke | None = None
         self._waiting: tuple[Decision, float] | None = None  # an accept whose preview has not arrived
         self._head: tuple[HeadEstimate, float] | None = None  # the latest head/estimate and when it came
+        self._head_motion = HeadMotion(HeadMotionSettings(lead_s=settings.safety.head_lead_s))
 
     # ---- inputs, between cycles ----
 
@@ -147,11 +149,19 @@ class ArmDriver:
 
     def head(self, estimate: HeadEstimate, now_s: float) -> None:
         self._head = (estimate, now_s)
+        self._head_motion.add(estimate.frame_stamp_ns * 1e-9, estimate.centre_m if estimate.ok else None)
 
     def head_centre(self, now_s: float) -> tuple[np.ndarray | None, str]:
         """Where the head is to check against ([safety] follow_head), or (None, why)."""
         estimate, arrived = self._head if self._head is not None else (None, 0.0)
         return self.settings.safety.head_to_plan(estimate, now_s - arrived)
+
+    def head_now(self, now_s: float) -> tuple[np.ndarray | None, str]:
+        """`head_centre` where the head has moved on to since its frame was taken (head_motion.py)."""
+        centre, why = self.head_centre(now_s)
+        if centre is None or self._head is None:
+            return centre, why
+        return self._head_motion.ahead(centre, now_s - self._head[1]), ""
 
     def user_settings(self, settings: UserSettings) -> None:
         self.user = settings
@@ -252,7 +262,7 @@ class ArmDriver:
             self._begin_stop(f"no heartbeat for {self.watchdog.silence_s(now_s):.2f} s "
                              f"(limit {self.watchdog.timeout_s:.2f} s)")
         elif self.settings.safety.follow_head:
-            centre, why = self.head_centre(now_s)
+            centre, why = self.head_now(now_s)
             if centre is None:  # the comb is in the hair of a head no longer seen: out of it
                 self._begin_give_way(f"lost the head: {why}")
             elif (moved := float(np.linalg.norm(centre - run.head_centre))) > self.settings.safety.head_moved_m:

@@ -4,8 +4,8 @@ planned ([safety] follow_head; a move beyond head_moved_m stops the stroke inste
 The stroke starts following once the head is more than `from_m` from where the stroke was planned
 (the estimate's noise and a seated person's sway, a few millimetres, stay inside that), and then
 follows the whole move until the head is back within half of it. The applied shift goes toward
-the wanted one at `speed_m_s` at most, so that it never jumps and the comb's speed stays near the
-planned one. Each planned sample is then moved by the applied shift, in full near the head and
+the wanted one at `speed_m_s` at most, so that it never jumps, and no slower than a person
+shifting in the seat moves. Each planned sample is then moved by the applied shift, in full near the head and
 fading out away from it as the speed zone's slow part does (`SpeedZone.nearness`): a transit from
 where the arm waits passes close to a singular pose, where a shift of millimetres would take
 joint speeds over their limits, and the keep-outs follow the head anyway. The sample is moved (the
@@ -31,7 +31,10 @@ class StrokeShift:
     """The shift of one run (base frame, m): `applied` is where the rest of the stroke is now."""
 
     from_m: float
-    speed_m_s: float = 0.02
+    # At 0.02 m/s the stroke fell ~1 cm behind a head shifting 3 cm over a second (4.5 cm/s at its
+    # fastest) and pressed 8.7 mm into it (6.1 N); at 0.06, with the head looked ahead to now
+    # (head_motion.py), at most 4.9 mm (2.6 N): the head-shift study's 1 s shifts, 25 Dec.
+    speed_m_s: float = 0.06
     applied: np.ndarray = field(default_factory=lambda: np.zeros(3))
     following: bool = False
 

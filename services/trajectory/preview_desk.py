@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 import uuid
+from dataclasses import replace
 
 import numpy as np
 
@@ -128,7 +129,9 @@ class PreviewDesk:
         frame = self.history.frame(c.frame_seq)
         return self._plan_path(np.asarray(c.points, np.float64), frame, self.history.mask_for(frame), head_centre)
 
-    def _plan_path(self, points: np.ndarray, frame: RgbdFrame, mask: HairMask, head_centre: np.ndarray) -> StrokePlan:
+    def _plan_path(self, points: np.ndarray, frame: RgbdFrame, mask: HairMask, head_centre: np.ndarray,
+                   probe: bool = False) -> StrokePlan:
+        """`probe`: whether a stroke can start here, not which plan is fastest (the first that passes)."""
         if self.arm is None:
             raise ValueError("the arm has not reported its joints yet: is arm_jaco running?")
         if self.arm.status in ("moving", "stopping"):
@@ -140,6 +143,8 @@ class PreviewDesk:
         T_cam = np.asarray(frame.T_base_cam)
         plane = HairPlane(mask.plane_point, mask.plane_normal)
         settings, limits = self._settings(head_centre)
+        if probe:
+            settings = replace(settings, more_branches=0)
         return plan_stroke(points, frame.depth_mm(), frame.K, T_cam, plane, self.arm.q,
                            limits, settings, self.ready)
 
@@ -171,7 +176,7 @@ class PreviewDesk:
             return False
         began = time.process_time()
         try:
-            plan = self._plan_path(self.sweep.paths[index], self.sweep.frame, self.sweep.mask, centre)
+            plan = self._plan_path(self.sweep.paths[index], self.sweep.frame, self.sweep.mask, centre, probe=True)
             reason = "" if plan.ok else _plain_words(plan, counted=False)
         except (MissingDepthError, ValueError) as exc:
             reason = str(exc)

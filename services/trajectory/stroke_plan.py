@@ -20,8 +20,8 @@ seeds was the costliest IK of a plan), then the ready configuration of this side
 toward the current state), and then the reachable but poorly conditioned branches, best
 conditioned first. Each reachable branch is timed and
 validated in turn, first with a straight joint move from the current state to the approach, then
-(if that leaves the workspace box or crosses the head) through the ready configuration; the
-first that passes is the plan. The ready configuration is computed only when needed (~0.1-0.3 s)
+(if that leaves the workspace box or crosses the head) through the ready configuration; of the
+first that passes and the next `PlannerSettings.more_branches` branches, the fastest is the plan. The ready configuration is computed only when needed (~0.1-0.3 s)
 and kept in a `ReadyCache` that the caller may share across clicks.
 
 Work is shared where the outcome is known to be the same: each rest-to-rest piece (the transit;
@@ -103,6 +103,12 @@ class PlannerSettings:
     shortest_stroke_m: float = 0.06
     cut_before_m: float = 0.01
     max_cuts: int = 3
+    # After the first branch whose trajectory passes, up to this many more reachable branches are
+    # timed and validated, and the fastest plan is kept: the first to pass is the one IK found
+    # nearest the arm's state, which is not the quickest to get to when that branch flips the
+    # elbow or the wrist on the way (transits up to 21 s, strokes in a row: studies.stroke_time
+    # --start chain). 0: the first that passes (what the can-start region's probes need).
+    more_branches: int = 2
 
 
 def timed_within(settings: PlannerSettings, limits: SafetyLimits) -> PlannerSettings:
@@ -416,6 +422,13 @@ def plan_poses(
 
     tolerant = replace(settings, tilts_rad=safe_turns(comb, settings.tilts_rad, safety),
                        yaws_rad=safe_turns(comb, settings.yaws_rad, safety, yawed))
+    fastest: tuple[StrokePlan, str, str] | None = None  # the fastest that passed: (plan, attempt, origin)
+    passed_at = 0  # how many branches had been tried when the first passed
+
+    def enough() -> bool:
+        """Whether enough branches were tried since one passed (asked before the next one's IK)."""
+        return fastest is not None and profile.branches >= passed_at + settings.more_branches
+
     for targets, ik, origin in branches(comb.poses, q_current, tolerant, ready_seeds, profile, unreachable,
                                         ready.wins(outward, q_current)):
         profile.branches += 1
@@ -426,6 +439,8 @@ def plan_poses(
         if blocked := screen(q):
             refused(StrokePlan(used, ik, None, blocked, profile), f"branch {profile.branches}, any transit", blocked,
                     " (in the stroke, untimed)")
+            if enough():
+                break
             continue
         # Rest at the current state, (the ready pose,) and the top of the approach; the approach,
         # stroke and retreat are one piece, so the comb does not stop where it enters and leaves
@@ -447,11 +462,12 @@ def plan_poses(
                 violations = tuple(validate(trajectory.times, trajectory.q, settings.tool, safety, q_current))
             plan = StrokePlan(used, ik, trajectory, violations, profile)
             if plan.ok:
-                profile.won = attempt
                 profile.attempts.append(attempt + ": ok")
-                if origin != "current":
-                    ready.remember_win(outward, q_current, q[0])
-                return plan
+                if fastest is None:
+                    passed_at = profile.branches
+                if fastest is None or trajectory.duration < fastest[0].trajectory.duration:
+                    fastest = plan, attempt, origin
+                break  # via the ready pose only where the straight transit fails
             # A branch can be reachable and still fail validation, e.g. a transit that leaves the box.
             tail_start = len(trajectory.q) - tail_samples
             in_tail = tuple(v for v in violations if v.kind in _PER_SAMPLE and v.sample >= tail_start)
@@ -460,6 +476,13 @@ def plan_poses(
                     " (in the stroke)" if in_tail else "")
             if in_tail:
                 break
+        if enough():
+            break
+    if fastest is not None:
+        plan, profile.won, origin = fastest
+        if origin != "current":
+            ready.remember_win(outward, q_current, plan.ik.q[0])
+        return plan
     if best is not None:
         return best
     targets, ik = closest_unreachable(unreachable, profile)  # no branch reaches the whole stroke

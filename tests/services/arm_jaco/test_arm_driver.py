@@ -18,6 +18,7 @@ from services.arm_jaco.arm_driver import ArmDriver, DriverSettings
 from services.arm_jaco.force_yield import YieldSettings
 from services.arm_jaco.sim_arm import SimArm, WorldContact
 from services.arm_jaco.stop_ramp import stop_cycles
+from services.arm_jaco.stroke_shift import StrokeShift
 
 from .conftest import LIMITS, TOOL, crafted, into_the_chest, out_of_the_box, slow_move
 
@@ -442,7 +443,7 @@ def test_with_follow_head_the_rest_of_the_stroke_follows_a_head_that_moved_a_lit
     h.run(40, beat_for=preview.trajectory_id)
     before = jm.forward_kinematics(np.asarray(h.states[-1].q), TOOL)
     assert np.allclose(h.states[-1].q, preview.q[38])  # still the plan (a state reads the joints the last command set)
-    for k in range(100):  # the head 1.2 cm over, estimates at 25 Hz; the shift follows at 2 cm/s
+    for k in range(100):  # the head 1.2 cm over, estimates at 25 Hz; the shift follows at 6 cm/s
         if k % 4 == 0:
             h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
         h.run(1, beat_for=preview.trajectory_id)
@@ -452,11 +453,12 @@ def test_with_follow_head_the_rest_of_the_stroke_follows_a_head_that_moved_a_lit
     planned = jm.forward_kinematics(preview.q[k], TOOL)
     assert np.allclose(here[:3, 3] - planned[:3, 3], [0.0, 0.012, 0.0], atol=2e-4), here[:3, 3] - planned[:3, 3]
     assert np.allclose(here[:3, :3], planned[:3, :3], atol=1e-3) and not np.allclose(here, before)
-    # No jump on the way: the comb's speed stayed near the plan's (at most the shift's 2 cm/s more).
+    # No jump on the way: the comb's speed stayed near the plan's (at most the shift's 6 cm/s more,
+    # and the joints are solved to ~0.1 mm a sample).
     poses = jm.forward_kinematics(np.asarray([s.q for s in h.states[1:]]), TOOL)[:, :3, 3]
     plan = jm.forward_kinematics(preview.q[:len(h.states) - 1], TOOL)[:, :3, 3]
     extra = np.linalg.norm(np.diff(poses, axis=0), axis=1) - np.linalg.norm(np.diff(plan, axis=0), axis=1)
-    assert extra.max() / DT < 0.025  # 2 cm/s, and the joints are solved to a few hundredths of a mm
+    assert extra.max() / DT < StrokeShift(0.005).speed_m_s + 0.025
     while h.driver.status == "moving":
         h.driver.head(head_at((0.0, 0.012, 0.0)), h.now)
         h.run(4, beat_for=preview.trajectory_id)
@@ -495,3 +497,21 @@ def test_the_state_says_which_force_limit_the_arm_applies():
     h.driver.user_settings(UserSettings(force_limit_n=7.5, comb_speed_m_s=0.1))
     h.run(2)
     assert (h.states[-1].force_limit_n, h.states[-1].comb_speed_m_s) == (7.5, 0.1)
+
+
+def test_with_follow_head_the_driver_checks_the_head_where_it_has_moved_on_to_since_its_frame():
+    h = Harness(safety=FOLLOW)
+    v = np.array([0.0, 0.04, 0.0])
+    for k in range(6):  # frames every 33 ms, each estimate arriving at the driver as it is taken
+        t = k / 30
+        seen = replace(head_at(v * t), frame_stamp_ns=int(t * 1e9), frame_seq=k + 1)
+        h.driver.head(seen, h.now + t)
+    centre, why = h.driver.head_now(h.now + 5 / 30 + 0.02)
+    assert why == ""
+    np.testing.assert_allclose(centre, seen.centre_m + v * (FOLLOW.head_lead_s + 0.02), atol=1e-9)
+    np.testing.assert_allclose(h.driver.head_centre(h.now + 5 / 30)[0], seen.centre_m)  # the estimate itself
+    still = replace(FOLLOW, head_lead_s=0.0)
+    h = Harness(safety=still)
+    for k in range(6):
+        h.driver.head(replace(head_at(v * k / 30), frame_stamp_ns=int(k / 30 * 1e9), frame_seq=k + 1), h.now + k / 30)
+    np.testing.assert_allclose(h.driver.head_now(h.now + 5 / 30)[0], still.head_centre + v * 5 / 30)

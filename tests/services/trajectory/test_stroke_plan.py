@@ -101,11 +101,16 @@ def _front_request():
     return pixels, depth, hs.KINECT_K, T_base_cam, hs.sphere_hair_plane(depth)
 
 
+# The first branch that passes, as the can-start region's probes plan: the tests of the order in
+# which branches and transits are tried count what the planner did until then.
+FIRST_PASS = PlannerSettings(more_branches=0)
+
+
 def test_a_shared_ready_cache_gives_the_same_plan_without_searching_again():
-    fresh = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY)
+    fresh = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, FIRST_PASS)
     cache = ReadyCache()
-    first = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
-    again = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, ready=cache)
+    first = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
+    again = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
     assert fresh.ok and first.ok and again.ok and cache.computed == 1
     np.testing.assert_array_equal(again.trajectory.q, fresh.trajectory.q)
     assert again.profile.won == fresh.profile.won == "branch 1, via ready"
@@ -145,14 +150,39 @@ def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration(
         return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
 
     cache = ReadyCache()
-    first = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY, ready=cache)
+    first = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
     assert first.ok and "ready: offered" in first.profile.ik_log  # not reached from HOME: remembered
     nearby = request((0.5, -0.5, 0.5), (0.7, -0.6, 0.0))
-    second = plan_stroke(*nearby, jm.HOME_Q, SAFETY, ready=cache)
+    second = plan_stroke(*nearby, jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
     assert second.ok and second.profile.ik_log[-1] == "remembered: offered", second.profile.ik_log
-    alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY)
+    alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY, FIRST_PASS)
     assert "remembered" not in " ".join(alone.profile.ik_log)
     np.testing.assert_allclose(second.ik.q, alone.ik.q, atol=1e-5)  # here the same branch either way
+
+
+def test_of_the_branches_that_pass_the_fastest_plan_is_kept():
+    # A stroke on the front of the head, then one lower down from where the first left the arm:
+    # the first branch that passes is not the quickest to reach from there.
+    T_base_cam = hs.camera_pose("front")
+    depth = hs.render_sphere_depth(T_base_cam)
+    plane = hs.sphere_hair_plane(depth)
+
+    def request(start, end):
+        return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
+
+    before = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY)
+    assert before.ok
+    after = request((0.3, -0.7, 0.5), (0.4, -0.9, 0.0))
+    q_start = before.trajectory.q[-1]
+    first = plan_stroke(*after, q_start, SAFETY, FIRST_PASS)
+    fastest = plan_stroke(*after, q_start, SAFETY, PlannerSettings(more_branches=2))
+    assert first.ok and fastest.ok
+    assert fastest.trajectory.duration < first.trajectory.duration - 1.0  # 24.7 -> 22.3 s when written
+    assert fastest.profile.won != first.profile.won and fastest.profile.branches > first.profile.branches
+    assert validate(fastest.trajectory.times, fastest.trajectory.q, PlannerSettings().tool, SAFETY, q_start) == []
+    # Never slower than the first that passes, whatever it is.
+    for more in (1, 4):
+        assert plan_stroke(*after, q_start, SAFETY, PlannerSettings(more_branches=more)).trajectory.duration <= first.trajectory.duration
 
 
 def test_only_tilts_that_keep_the_comb_as_far_from_the_skull_are_tried():
