@@ -194,11 +194,38 @@ class PlanningDesk:
                 # head moved): the click's own pixel, which the person saw on the hair.
                 start = (req.x, req.y)
                 result = planner.plan(start, req.method, flip=req.flip, path_params=params)
+            if start != (req.x, req.y):
+                result = self._as_checked(planner, (req.x, req.y), start, result)
         except (FrameUnavailable, PlanError) as exc:
             return _refusal(req.request_id, req.method, frame_ref, exc, began)
         if start != (req.x, req.y):
             result = replace(result, params={**result.params, "picked_x": req.x, "picked_y": req.y})
         return _candidate(req.request_id, frame_ref, result, began)
+
+    def _as_checked(self, planner: FramePlanner, picked: tuple[float, float], start: tuple[float, float],
+                    result: PlanResult) -> PlanResult:
+        """The path the can-start region checked from `start` (the yes cell of `picked`), in place
+        of `result`, the one traced from there on the newest field: up to where it leaves this
+        frame's hair or meets the face, while that keeps at least half of it (else `result`). The
+        same start traced anew on a frame of the swaying head a few seconds on runs elsewhere, and
+        fails where the checked path does not: of the clicks at the yes starts of the default
+        scene 1-5 s later, 36/60 (left) and 114/123 (right) passed traced anew, 48/60 and 120/123
+        along the checked path (`python -m studies.region_truth`, 25 Dec). The preview is still
+        planned on the newest frame's depth, with every check."""
+        checked = self.region.checked(*picked)
+        if checked is None or not np.allclose(checked[0], start):
+            return result
+        px = np.round(checked).astype(int)
+        h, w = planner.mask.shape
+        usable = (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
+        at = np.clip(px, 0, [w - 1, h - 1])
+        usable &= planner.mask[at[:, 1], at[:, 0]]
+        if planner.face is not None:
+            usable &= ~planner.face[at[:, 1], at[:, 0]]
+        keep = len(checked) if usable.all() else int(np.argmin(usable))
+        if keep < max(2, len(checked) / 2):
+            return result
+        return replace(result, points=np.asarray(checked[:keep], np.float64), stop_reason="as_checked_by_the_region")
 
     def neatness(self) -> HairNeatness | None:
         """How neat the hair of the frame whose field is ready looks; None before the first field."""
@@ -267,6 +294,8 @@ class PlanningDesk:
         if method == "image":
             start = self.region.start(*start)
         result = planner.plan(start, method)
+        if method == "image":
+            result = self._as_checked(planner, start, start, result)
         least = self.s.session.min_stroke_share * self.s.max_stroke_m
         if (length := planner.length_m(result.points)) < least:  # NaN (no depth under it) passes
             raise PlanError("short_stroke", f"the stroke from {start} is {100 * length:.0f} cm long, under {100 * least:.0f} cm")

@@ -77,16 +77,33 @@ class StartRegion:
         arm accepts far less often, `hairbot bench region`); at (x, y) itself where it has not
         tried the cell, its tries disagree, or it is too old. PlanError "cannot_start_here" where
         it said no, with why."""
+        region, k = self._cell(x, y, now)
+        if k is None:
+            return x, y
+        if region.state[k] == REGION_REFUSED:
+            raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {region.reasons[region.why[k]]}")
+        return float(region.starts[k][0]), float(region.starts[k][1])
+
+    def checked(self, x: float, y: float, now: float | None = None) -> np.ndarray | None:
+        """The path (K, 2) the region's probe checked in the yes cell holding pixel (x, y), where
+        its sweep's paths are still kept; None elsewhere."""
+        region, k = self._cell(x, y, now)
+        if k is None or region.state[k] != REGION_OK:
+            return None
+        paths = self._probed.get(region.probe_id)
+        return None if paths is None or len(paths) != len(region.starts) else paths[k]
+
+    def _cell(self, x: float, y: float, now: float | None) -> tuple[PathRegion | None, int | None]:
+        """The newest region and the index of its start in the cell of (x, y), if it said yes or
+        no there (None: no region, no start there, or not known)."""
         region = self._fresh(now)
         if region is None:
-            return x, y
+            return None, None
         cells = np.floor(np.asarray(region.starts, np.float64) / region.cell_px)
         hit = np.nonzero((cells == np.floor(np.array([x, y]) / region.cell_px)).all(axis=1))[0]
         if len(hit) == 0 or region.state[hit[0]] not in (REGION_OK, REGION_REFUSED):
-            return x, y
-        if region.state[hit[0]] == REGION_REFUSED:
-            raise PlanError("cannot_start_here", f"the arm cannot comb a stroke from here: {region.reasons[region.why[hit[0]]]}")
-        return float(region.starts[hit[0]][0]), float(region.starts[hit[0]][1])
+            return region, None
+        return region, int(hit[0])
 
     def yes(self, now: float | None = None) -> tuple[np.ndarray, list[np.ndarray]]:
         """The starts (K, 2) the newest region said yes to, with the paths traced from them; none

@@ -111,6 +111,27 @@ def test_a_click_in_a_yes_cell_whose_start_is_off_the_newest_hair_starts_at_the_
     assert answer.ok and np.allclose(answer.points[0], (sx, sy)), answer.reason
 
 
+def test_a_click_in_a_yes_cell_gets_the_path_its_probe_checked_while_that_lies_on_the_hair(desk, scene):  # noqa: F811
+    probes = _probes(desk, 100.0)
+    desk.add_region(_region(probes, [REGION_OK] * len(probes.starts)), now=None)
+    (ox, oy), kept = probes.starts[0], desk.region._probed[probes.probe_id]
+    traced = desk.answer(PathRequest(request_id="a", x=float(ox) + 4, y=float(oy) + 4))
+    assert traced.ok and np.allclose(traced.points, kept[0]), "the same frame: the same path"
+    hair = scene[1].astype(bool)
+    bent = np.array([[ox, oy], [ox + 2, oy + 3], [ox + 4, oy + 6]], np.float64)  # another path from the same start
+    assert hair[np.round(bent[:, 1]).astype(int), np.round(bent[:, 0]).astype(int)].all()
+    kept[0] = bent
+    checked = desk.answer(PathRequest(request_id="b", x=float(ox) + 4, y=float(oy) + 4))
+    assert checked.ok and np.allclose(checked.points, bent) and checked.stop_reason == "as_checked_by_the_region"
+    ys, xs = np.nonzero(~hair)
+    kept[0] = np.vstack([bent, [[xs[0], ys[0]]]])  # the head moved: its last point is off the hair now
+    cut = desk.answer(PathRequest(request_id="c", x=float(ox) + 4, y=float(oy) + 4))
+    assert cut.ok and np.allclose(cut.points, bent), "the checked path up to where it leaves the hair"
+    kept[0] = np.array([[ox, oy], [xs[0], ys[0]]], np.float64)  # it leaves the hair at once
+    retraced = desk.answer(PathRequest(request_id="d", x=float(ox) + 4, y=float(oy) + 4))
+    assert retraced.ok and np.allclose(retraced.points, traced.points)
+
+
 def test_a_session_passes_over_starts_the_region_refused(desk):
     probes = _probes(desk, 100.0)
     desk.add_region(_region(probes, [REGION_REFUSED] * len(probes.starts)), now=None)
