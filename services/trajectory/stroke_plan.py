@@ -64,7 +64,6 @@ from services.trajectory.ready import ReadyCache
 _PER_SAMPLE = frozenset({ViolationKind.JOINT_RANGE, ViolationKind.COMB_SPEED, ViolationKind.WORKSPACE,
                          ViolationKind.HEAD_KEEP_OUT, ViolationKind.BODY_KEEP_OUT, ViolationKind.SKULL_KEEP_OUT,
                          ViolationKind.FACE_KEEP_OUT})
-_ALONG_STROKE_M = 0.03  # a failure this near the hair lies along the stroke (a cut may avoid it)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -347,8 +346,11 @@ def plan_stroke(
 def _cut(plan: StrokePlan, settings: PlannerSettings, safety: SafetyLimits, before_m: float) -> int | None:
     """How many of the plan's path points a shorter stroke keeps: those at least `before_m` of
     hair before the first comb pose that failed (out of reach, or its arm configuration fails a
-    per-pose check), or None where that leaves less than `shortest_stroke_m` of stroke, or no comb
-    pose along the stroke failed (e.g. only the transit did)."""
+    per-pose check; one on the retreat line counts as at the stroke's end, where the comb lifts
+    out: of 5 clicks inside the region that failed on the left view, 2 failed only at the
+    retreat's top, `hairbot bench region`, 25 Dec), or None where that leaves less than
+    `shortest_stroke_m` of stroke, or no comb pose after the approach failed (e.g. only the
+    transit did)."""
     if settings.shortest_stroke_m <= 0:
         return None
     if plan.ik.failures:
@@ -357,11 +359,14 @@ def _cut(plan: StrokePlan, settings: PlannerSettings, safety: SafetyLimits, befo
         first = next((i for i, q in enumerate(plan.ik.q) if pose_violations(q[None], settings.tool, safety)), None)
         if first is None:
             return None
-    surface = plan.comb.surface_points
-    gaps = np.linalg.norm(surface - plan.comb.poses[first, :3, 3], axis=1)
-    nearest = int(np.argmin(gaps))
-    if gaps[nearest] > _ALONG_STROKE_M:  # e.g. the top of the approach
+    surface, stroke = plan.comb.surface_points, plan.comb.stroke
+    if first < stroke.start:  # the approach: a shorter stroke comes down there too
         return None
+    if first >= stroke.stop:  # the retreat: a shorter stroke lifts out before the end
+        nearest = len(surface) - 1
+    else:
+        gaps = np.linalg.norm(surface - plan.comb.poses[first, :3, 3], axis=1)
+        nearest = int(np.argmin(gaps))
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(surface, axis=0), axis=1))])
     keep = int(np.searchsorted(arc, arc[nearest] - before_m, side="right"))
     return keep if keep >= 2 and arc[keep - 1] >= settings.shortest_stroke_m else None

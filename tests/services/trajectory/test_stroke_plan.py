@@ -273,3 +273,25 @@ def test_a_stroke_whose_end_fails_is_cut_short_of_it_and_shown_as_cut():
     assert _cut_words(whole) == ""
     short = plan(0.08)  # what is left above it is shorter than that: the whole path's refusal
     assert not short.ok and len(short.comb.surface_points) == len(whole.comb.surface_points)
+
+
+def test_a_stroke_whose_retreat_fails_is_cut_so_that_it_lifts_out_sooner_and_one_whose_approach_fails_is_not():
+    from dataclasses import replace
+
+    from common.jaco.inverse_kinematics import PoseReport
+    from services.trajectory.stroke_plan import _cut
+
+    plan = plan_stroke(*_request(), jm.HOME_Q, SAFETY)
+    assert plan.ok
+    stroke, settings = plan.comb.stroke, PlannerSettings()
+
+    def failing_at(index: int):
+        reports = tuple(PoseReport(k, 0.0, 0.0, IKFailure.JOINT_LIMIT if k >= index else None) for k in range(len(plan.ik.q)))
+        return replace(plan, ik=replace(plan.ik, reports=reports))
+
+    surface = plan.comb.surface_points
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(surface, axis=0), axis=1))])
+    # Past a joint's limit only at the retreat's top: the stroke ends about 1 cm of hair before its end.
+    keep = _cut(failing_at(len(plan.ik.q) - 1), settings, SAFETY, 0.01)
+    assert keep is not None and 0.01 <= arc[-1] - arc[keep - 1] < 0.012, (keep, arc[-1] - arc[keep - 1])
+    assert _cut(failing_at(stroke.start - 1), settings, SAFETY, 0.01) is None  # in the approach
