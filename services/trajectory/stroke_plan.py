@@ -92,7 +92,10 @@ class PlannerSettings:
     # goes at 0.1 m/s, kept it out: the stroke lies on the side of the head that moved into it, and
     # un-turned strokes there do the same (the right view's along -y: 7.0 mm, services/arm_jaco/
     # README.md), so the cause is a head that outruns the arm, not the turn; it stays off while the
-    # head-shift test's case would fail with it. (0.35, -0.35) turns it on.
+    # head-shift test's case would fail with it. (0.35, -0.35) turns it on. Session 24, with the
+    # head looked ahead to (arm_jaco's head_motion.py): the left view's yes probes 20 -> 31 of 77,
+    # but clicks along their checked paths 1-8 s later passed less often (51/63 -> 45/62,
+    # `studies.region_truth`), and in the head-shift test a 1.2 cm shift took a stroke 7.3 mm in.
     yaws_rad: tuple[float, ...] = ()
     # When the whole path cannot be combed and what fails first lies along the stroke, the stroke
     # is cut `cut_before_m` of hair short of it and planned again (`plan_stroke`), up to

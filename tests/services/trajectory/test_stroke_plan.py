@@ -94,11 +94,15 @@ def test_when_the_straight_transit_is_refused_the_arm_goes_through_the_ready_pos
     assert at_ready[0] < np.argmin(np.max(np.abs(plan.trajectory.q - q[0]), axis=1))
 
 
-def _front_request():
+def _front_arc(start, end):
+    """A request along an arc on the front of the sphere head, from `start` to `end` (directions)."""
     T_base_cam = hs.camera_pose("front")
     depth = hs.render_sphere_depth(T_base_cam)
-    pixels = hs.project(hs.arc_on_sphere((0.6, -0.5, 0.4), (0.7, -0.6, -0.2), 100), T_base_cam)
-    return pixels, depth, hs.KINECT_K, T_base_cam, hs.sphere_hair_plane(depth)
+    return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, hs.sphere_hair_plane(depth)
+
+
+def _front_request():
+    return _front_arc((0.6, -0.5, 0.4), (0.7, -0.6, -0.2))
 
 
 # The first branch that passes, as the can-start region's probes plan: the tests of the order in
@@ -142,17 +146,10 @@ def test_a_branch_whose_stroke_fails_a_per_sample_check_gets_no_second_transit()
 
 
 def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration():
-    T_base_cam = hs.camera_pose("front")
-    depth = hs.render_sphere_depth(T_base_cam)
-    plane = hs.sphere_hair_plane(depth)
-
-    def request(start, end):
-        return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
-
     cache = ReadyCache()
-    first = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
+    first = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
     assert first.ok and "ready: offered" in first.profile.ik_log  # not reached from HOME: remembered
-    nearby = request((0.5, -0.5, 0.5), (0.7, -0.6, 0.0))
+    nearby = _front_arc((0.5, -0.5, 0.5), (0.7, -0.6, 0.0))
     second = plan_stroke(*nearby, jm.HOME_Q, SAFETY, FIRST_PASS, ready=cache)
     assert second.ok and second.profile.ik_log[-1] == "remembered: offered", second.profile.ik_log
     alone = plan_stroke(*nearby, jm.HOME_Q, SAFETY, FIRST_PASS)
@@ -163,16 +160,9 @@ def test_a_branch_that_won_on_this_side_is_tried_before_the_ready_configuration(
 def test_of_the_branches_that_pass_the_fastest_plan_is_kept():
     # A stroke on the front of the head, then one lower down from where the first left the arm:
     # the first branch that passes is not the quickest to reach from there.
-    T_base_cam = hs.camera_pose("front")
-    depth = hs.render_sphere_depth(T_base_cam)
-    plane = hs.sphere_hair_plane(depth)
-
-    def request(start, end):
-        return hs.project(hs.arc_on_sphere(start, end, 100), T_base_cam), depth, hs.KINECT_K, T_base_cam, plane
-
-    before = plan_stroke(*request((0.6, -0.5, 0.4), (0.7, -0.6, -0.2)), jm.HOME_Q, SAFETY)
+    before = plan_stroke(*_front_request(), jm.HOME_Q, SAFETY)
     assert before.ok
-    after = request((0.3, -0.7, 0.5), (0.4, -0.9, 0.0))
+    after = _front_arc((0.3, -0.7, 0.5), (0.4, -0.9, 0.0))
     q_start = before.trajectory.q[-1]
     first = plan_stroke(*after, q_start, SAFETY, FIRST_PASS)
     fastest = plan_stroke(*after, q_start, SAFETY, PlannerSettings(more_branches=2))
