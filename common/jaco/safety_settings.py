@@ -54,8 +54,8 @@ class SafetySettings:
                                       "stroke was planned (and at most head_moved_m) shifts the rest of the stroke "
                                       "with it; head_moved_m or more: no shifting")
     head_estimate_max_age_s: float = spec(0.5, lo=0.05, hi=5.0, doc="follow_head: an older estimate is none")
-    head_lead_s: float = spec(0.08, lo=0.0, hi=0.2, doc="follow_head: how long after its frame an estimate reaches the "
-                              "arm; the stroke follows, and the driver checks, the head that far ahead at its "
+    head_lead_s: float = spec(0.04, lo=0.0, hi=0.2, doc="follow_head: how long after its frame an estimate reaches the "
+                              "arm; the stroke follows, and the driver checks, the head this far ahead at its "
                               "latest speed (services/arm_jaco/head_motion.py); 0: where the estimate saw it")
 
     @property

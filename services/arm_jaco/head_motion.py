@@ -9,8 +9,12 @@ study, 1 s shifts). So the stroke follows, and the driver checks, the head at
     centre + v * min(lead_s + time since that estimate arrived, max_ahead_s)
 
 with v the least-squares slope of the centres of the ok estimates from the last `window_s` of
-frame time (their frames' own stamps, one clock: the camera's), and `lead_s` the latency from a
-frame to its estimate at the driver ([safety] head_lead_s). Fitting over a window rather than
+frame time (their frames' own stamps, one clock: the camera's), and `lead_s` ([safety]
+head_lead_s) up to the latency from a frame to its estimate at the driver. Looking ahead by the
+whole latency (0.08 s in the head-shift study) served a person shifting 3 cm over a second best
+(4.9 mm into the skull, 2.6 N) but a person only swaying worst (7.8 mm, 5.0 N: a force stop),
+the sway's turns being what a constant velocity gets wrong; 0.04 s: 6.4 mm, 3.8 N and 2.6 mm,
+1.9 N; none: 8.0 mm, 5.1 N and 1.3 mm, 1.5 N (the same six plans, 25 Dec). Fitting over a window rather than
 differencing two estimates keeps the estimate's millimetre of noise from turning into centimetres
 per second; fewer than `min_estimates` in the window, or a gap, look ahead nothing.
 """
@@ -25,7 +29,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class HeadMotionSettings:
-    lead_s: float = 0.08
+    lead_s: float = 0.04
     window_s: float = 0.12
     min_estimates: int = 3
     max_speed_m_s: float = 0.2  # a faster fit is noise or a lost track: no look ahead

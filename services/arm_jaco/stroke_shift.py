@@ -32,8 +32,9 @@ class StrokeShift:
 
     from_m: float
     # At 0.02 m/s the stroke fell ~1 cm behind a head shifting 3 cm over a second (4.5 cm/s at its
-    # fastest) and pressed 8.7 mm into it (6.1 N); at 0.06, with the head looked ahead to now
-    # (head_motion.py), at most 4.9 mm (2.6 N): the head-shift study's 1 s shifts, 25 Dec.
+    # fastest) and pressed 8.7 mm into it (6.1 N); at 0.06, with the head looked ahead 0.04 s
+    # (head_motion.py), 6.4 mm (3.8 N), and a swaying person's stroke 2.6 mm (1.9 N) where it
+    # had gone 7.0 mm (4.1 N): the head-shift study, 25 Dec.
     speed_m_s: float = 0.06
     applied: np.ndarray = field(default_factory=lambda: np.zeros(3))
     following: bool = False
