@@ -29,7 +29,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class HeadMotionSettings:
-    lead_s: float = 0.04
+    lead_s: float  # [safety] head_lead_s: its one home
     window_s: float = 0.12
     min_estimates: int = 3
     max_speed_m_s: float = 0.2  # a faster fit is noise or a lost track: no look ahead

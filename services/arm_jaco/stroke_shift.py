@@ -5,8 +5,8 @@ The stroke starts following once the head is more than `from_m` from where the s
 (the estimate's noise and a seated person's sway, a few millimetres, stay inside that), and then
 follows the whole move until the head is back within half of it. The applied shift goes toward
 the wanted one at `speed_m_s` at most, so that it never jumps, and no slower than a person
-shifting in the seat moves. Each planned sample is then moved by the applied shift, in full near the head and
-fading out away from it as the speed zone's slow part does (`SpeedZone.nearness`): a transit from
+shifting in the seat moves. Each planned sample is then moved by the applied shift, in full near
+the head and fading out away from it as the speed zone's slow part does (`SpeedZone.nearness`): a transit from
 where the arm waits passes close to a singular pose, where a shift of millimetres would take
 joint speeds over their limits, and the keep-outs follow the head anyway. The sample is moved (the
 comb's pose translated, its orientation kept) by two damped Gauss-Newton steps from the planned

@@ -44,11 +44,11 @@ def test_too_few_estimates_a_lost_head_a_repeated_stamp_or_an_implausible_speed_
     motion, latest = _fed(np.array([0.5, 0.0, 0.0]), 6)  # half a metre a second: a lost track, not a head
     np.testing.assert_array_equal(motion.ahead(latest, 0.05), latest)
     with pytest.raises(ValueError):
-        HeadMotionSettings(min_estimates=1)
+        HeadMotionSettings(lead_s=0.08, min_estimates=1)
 
 
 def test_only_the_estimates_of_the_last_window_count():
-    motion = HeadMotion(HeadMotionSettings(window_s=0.12))
+    motion = HeadMotion(HeadMotionSettings(lead_s=0.08, window_s=0.12))
     for k in range(10):  # still, then moving at 3 cm/s for the last five frames
         motion.add(k * FRAME_S, START + np.array([0.0, 0.03, 0.0]) * max(k - 5, 0) * FRAME_S)
     np.testing.assert_allclose(motion.velocity(), [0.0, 0.03, 0.0], atol=1e-9)
