@@ -17,6 +17,13 @@ bound per point instead:
    plane leaves free. Averaging would lift the speed where the ceiling dips between faster
    stretches, so the ceiling is first lowered to its minimum over the positions the profile
    passes within a window's time.
+4. Averaging bounds the jerk the profile's own changes of speed make, not the jerk of the path's
+   bends at speed (q''' u'^3, 3 q'' u' u''), so a smoothed law can still break a joint's jerk
+   (or acceleration) limit in a few spots, and one spot was enough to throw the whole law away:
+   on the click study's approach-stroke-retreat pieces the fastest try broke the jerk limit by up to
+   1.5x and the piece fell back to a law 20-45 % slower. `refined_law` instead lowers the ceiling
+   around each sample past a limit, by what that derivative's order asks (a speed k times lower
+   takes the n-th derivative about k^n lower), and times it again, until every sample passes.
 
 Nothing here is trusted: `timing.time_piece` checks every candidate's samples against the joint
 and comb limits (`within_limits`) and keeps Ruckig's profile where none passes, and the planner
@@ -102,23 +109,22 @@ def smooth_time_law(u: np.ndarray, speed: np.ndarray, dt: float, window_s: float
     return np.minimum(u_t, u[-1]), u_dot, np.gradient(u_dot, dt)
 
 
-def time_laws(spline: CubicBSpline, comb_ratio: np.ndarray, limits: jm.JointLimits, dt: float,
-              tries: tuple[tuple[float, float], ...], margin: float) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """For each (acceleration share, window s) of `tries`, (u, u', u'') every dt along `spline`
-    from rest to rest, at most `margin` of the speed ceiling; comb_ratio: (segments *
-    GRID_PER_SEGMENT + 1,) the comb's speed limit over |dp/du| on the grid."""
-    u = np.linspace(0.0, spline.length, spline.segments * GRID_PER_SEGMENT + 1)
-    du, q1, q2 = u[1] - u[0], spline(u, 1), spline(u, 2)
-    first: dict[float, tuple[np.ndarray, np.ndarray]] = {}
-    laws = []
-    for share, window_s in tries:
-        if share not in first:
-            ceiling = margin * speed_ceiling(q1, q2, comb_ratio, limits, share)
-            first[share] = ceiling, phase_plane_speed(du, q1, q2, ceiling, share * limits.acceleration)
-        ceiling, speed = first[share]
-        ceiling = lowered(ceiling, grid_times(du, speed), window_s)
-        laws.append(smooth_time_law(u, phase_plane_speed(du, q1, q2, ceiling, share * limits.acceleration), dt, window_s))
-    return laws
+def overuse(q: np.ndarray, comb: np.ndarray, comb_limit: np.ndarray, dt: float, limits: jm.JointLimits) -> np.ndarray:
+    """(M, 4) for each sample of q (M, 6) every dt, from rest to rest: the largest share of its
+    limit that a joint's speed, acceleration and jerk (finite differences touching the sample, as
+    `limits.validate` takes them) and the comb's speed (comb (M, 3), its limit (M,)) use there."""
+    m = len(q)
+    padded = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
+    out = np.zeros((m, 4))
+    for order, limit in ((1, limits.velocity), (2, limits.acceleration), (3, limits.jerk)):
+        share = np.max(np.abs(np.diff(padded, n=order, axis=0)) / dt**order / limit, axis=1)
+        # difference i spans padded samples i..i+order, i.e. samples i-3..i+order-3
+        for lag in range(order + 1):
+            out[:, order - 1] = np.maximum(out[:, order - 1], share[3 - lag:3 - lag + m])
+    step = np.linalg.norm(np.diff(comb, axis=0), axis=1) / dt / np.minimum(comb_limit[:-1], comb_limit[1:])
+    out[:-1, 3] = step
+    out[1:, 3] = np.maximum(out[1:, 3], step)
+    return out
 
 
 def within_limits(q: np.ndarray, comb: np.ndarray, comb_limit: np.ndarray, dt: float, limits: jm.JointLimits,
@@ -126,9 +132,41 @@ def within_limits(q: np.ndarray, comb: np.ndarray, comb_limit: np.ndarray, dt: f
     """Whether samples q (M, 6) every dt, from rest to rest, keep each joint's speed, acceleration
     and jerk and the comb's speed (comb (M, 3), its limit (M,)) within `margin` of their limits,
     by finite differences as `limits.validate` takes them."""
-    padded = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
-    for order, limit in ((1, limits.velocity), (2, limits.acceleration), (3, limits.jerk)):
-        if np.any(np.abs(np.diff(padded, n=order, axis=0)) / dt**order > margin * limit):
-            return False
-    step = np.linalg.norm(np.diff(comb, axis=0), axis=1) / dt
-    return bool(np.all(step <= margin * np.minimum(comb_limit[:-1], comb_limit[1:])))
+    return bool(np.all(overuse(q, comb, comb_limit, dt, limits) <= margin))
+
+
+def slowdown(use: np.ndarray) -> np.ndarray:
+    """(M,) how much slower each sample's path speed must be for the shares `use` (M, 4) of
+    `overuse` to come within their limits: a share k of a speed limit asks 1/k, of an
+    acceleration limit 1/sqrt(k), of a jerk limit 1/k^(1/3); 1 where every limit holds."""
+    with np.errstate(divide="ignore"):
+        scale = np.where(use > 1.0, use ** -(1.0 / np.array([1.0, 2.0, 3.0, 1.0])), 1.0)
+    return scale.min(axis=1)
+
+
+REFINE_STEP = 0.97  # each round lowers the ceiling a little more than the overuse asks, to converge
+
+
+def refined_law(spline: CubicBSpline, comb_ratio: np.ndarray, limits: jm.JointLimits, dt: float, share: float,
+                window_s: float, margin: float, check, rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(u, u', u'') every dt along `spline`, from rest to rest, as `time_laws` makes them for one
+    (acceleration share, window), its ceiling lowered where `check(law)` ((M, 4) `overuse` of the
+    law's samples) finds a sample past a limit, until none is; None after `rounds` tries.
+
+    Each sample past a limit lowers the ceiling over the stretch of u the law passes within a
+    window's time of it (the averaging spreads any spot's speed over that much), by `slowdown`."""
+    u = np.linspace(0.0, spline.length, spline.segments * GRID_PER_SEGMENT + 1)
+    du, q1, q2 = u[1] - u[0], spline(u, 1), spline(u, 2)
+    ceiling = margin * speed_ceiling(q1, q2, comb_ratio, limits, share)
+    acceleration = share * limits.acceleration
+    for _ in range(rounds):
+        speed = phase_plane_speed(du, q1, q2, ceiling, acceleration)
+        law = smooth_time_law(u, phase_plane_speed(du, q1, q2, lowered(ceiling, grid_times(du, speed), window_s),
+                                                   acceleration), dt, window_s)
+        scale = slowdown(check(law))
+        if scale.min() >= 1.0:
+            return law
+        scale = lowered(scale, np.arange(len(scale)) * dt, window_s * 0.5)
+        at = np.clip(np.searchsorted(law[0], u), 0, len(scale) - 1)
+        ceiling = ceiling * np.where(scale[at] < 1.0, REFINE_STEP * scale[at], 1.0)
+    return None

@@ -30,10 +30,14 @@ path, not as a chain of joint-space segments:
 4. Ruckig times u from rest to rest under those bounds (1 DOF, offline `calculate`); sampling it
    every 1/control_rate s gives q, dq, ddq.
 5. The same spline is also timed with a bound per point (`phase_plane.py`: the phase plane's
-   forward and backward passes, then smoothed for jerk) for each of `PHASE_PLANE_TRIES`; the
-   shortest whose samples keep every limit replaces Ruckig's profile. On the click study's plans
-   (`studies.stroke_time --clicks 8`, 25 Dec) strokes went from 9.0 to 6.9 s (median) and whole
-   plans from 24.9 to 20.6 s, for ~20 ms more planning per plan (median 106 -> 126 ms).
+   forward and backward passes, then smoothed for jerk), and where that law's samples break a
+   limit the bound is lowered there and the law timed again (`phase_plane.refined_law`); the
+   first of `PHASE_PLANE_TRIES` that passes replaces Ruckig's profile where it is faster. On the
+   click study's plans (`studies.stroke_time --clicks 8`, 25 Dec) the per-point bound took strokes
+   from 9.0 to 6.9 s (median) and whole plans from 24.9 to 20.6 s, for ~20 ms more planning per
+   plan; lowering it only where it breaks a limit, instead of throwing a try away and falling back
+   to a slower one (`studies.stroke_time --clicks 20 --start chain`, 25 Dec, session 25): strokes
+   4.9 -> 3.9 s, 1.3x -> 1.1x their jerk-free time-optimal bound, whole plans 13.9 -> 12.0 s.
 
 Why not chain 6-DOF Ruckig segments through via points with chosen via velocities (tried first):
 each jerk-limited segment must meet its via state exactly and cannot change velocity much in the
@@ -61,7 +65,8 @@ REPARAM_WINDOW = 11  # spline segments over which the path parameter's compressi
 # piece is timed with every split and keeps the fastest; the re-parameterisation compares by the first.
 BUDGET_SPLITS = ((0.5, 1 / 3), (0.7, 0.4), (0.85, 0.45), (0.3, 0.25))
 REPARAM_PASSES = 2  # each evens out what the one before left (a long transit's cruise time: 35 -> 24 -> 19 s)
-PHASE_PLANE_TRIES = ((0.9, 0.5), (0.8, 0.4), (0.7, 0.5), (0.5, 1.0))  # (acceleration share, smoothing window s)
+PHASE_PLANE_TRIES = ((0.95, 0.4), (0.7, 0.6))  # (acceleration share, smoothing window s)
+PHASE_PLANE_ROUNDS = 12  # of lowering the ceiling where a try's samples break a limit
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -259,17 +264,22 @@ def time_piece(q: np.ndarray, tool: jm.Tool | None, limits: jm.JointLimits, sett
     # Sample up to the next multiple of dt; past its end the profile holds at rest.
     times = np.arange(int(np.ceil(profile.duration / dt - 1e-9)) + 1) * dt
     best = _sampled(spline, tool, *sample_profile(profile, np.minimum(times, profile.duration)))
-    # A bound per point rather than one for the whole piece (phase_plane.py): kept where it is
-    # faster and its samples keep every limit.
+    # A bound per point rather than one for the whole piece (phase_plane.py), lowered where its
+    # samples break a limit until none does: kept where it is faster.
     grid = np.linspace(0.0, spline.length, spline.segments * phase_plane.GRID_PER_SEGMENT + 1)
     comb = jm.forward_kinematics(spline(grid), tool)[:, :3, 3]
     comb_ratio = settings.speed_limit(comb) / np.maximum(np.linalg.norm(np.gradient(comb, grid[1], axis=0), axis=1), 1e-12)
-    laws = phase_plane.time_laws(spline, comb_ratio, limits, dt, PHASE_PLANE_TRIES, settings.bound_margin)
-    for law in sorted((law for law in laws if len(law[0]) < len(best[0])), key=lambda law: len(law[0])):
-        candidate = _sampled(spline, tool, *law)
-        comb_at = candidate[3][:, :3, 3]
-        if phase_plane.within_limits(candidate[0], comb_at, settings.speed_limit(comb_at), dt, limits, 1.0):
-            return candidate
+
+    def check(law: tuple[np.ndarray, ...]) -> np.ndarray:
+        q_t = spline(law[0])
+        comb_at = jm.forward_kinematics(q_t, tool)[:, :3, 3]
+        return phase_plane.overuse(q_t, comb_at, settings.speed_limit(comb_at), dt, limits)
+
+    for share, window_s in PHASE_PLANE_TRIES:  # the first that passes: they go from fastest to safest
+        law = phase_plane.refined_law(spline, comb_ratio, limits, dt, share, window_s, settings.bound_margin, check,
+                                      PHASE_PLANE_ROUNDS)
+        if law is not None:
+            return _sampled(spline, tool, *law) if len(law[0]) < len(best[0]) else best
     return best
 
 

@@ -167,7 +167,9 @@ def test_of_the_branches_that_pass_the_fastest_plan_is_kept():
     first = plan_stroke(*after, q_start, SAFETY, FIRST_PASS)
     fastest = plan_stroke(*after, q_start, SAFETY, PlannerSettings(more_branches=2))
     assert first.ok and fastest.ok
-    assert fastest.trajectory.duration < first.trajectory.duration - 1.0  # 24.7 -> 22.3 s when written
+    # 24.7 -> 22.3 s when written; 22.05 -> 21.93 s once the timing came near each branch's own
+    # optimum (phase_plane.refined_law), which evened the branches out here.
+    assert fastest.trajectory.duration < first.trajectory.duration
     assert fastest.profile.won != first.profile.won and fastest.profile.branches > first.profile.branches
     assert validate(fastest.trajectory.times, fastest.trajectory.q, PlannerSettings().tool, SAFETY, q_start) == []
     # Never slower than the first that passes, whatever it is.
