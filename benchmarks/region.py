@@ -78,7 +78,7 @@ def _click(bus, x: float, y: float) -> dict:
     path = report.get("path", {})
     return {"ok": report["outcome"]["outcome"] == "previewed", "at_once": not path.get("ok", False),
             "reason": report["outcome"]["reason"], "answer_s": time.monotonic() - began,
-            "path_ms": path.get("compute_ms", float("nan"))}
+            "path_ms": path.get("compute_ms", float("nan")), "as_checked": path.get("stop_reason") == "as_checked_by_the_region"}
 
 
 def run_view(settings: BusSettings, clicks: int, rng: np.random.Generator) -> dict:
@@ -131,7 +131,12 @@ def bench_command(args: argparse.Namespace) -> dict:
                          "inside_answer_s": round(float(np.median([c["answer_s"] for c in inside])), 2) if inside else "",
                          "first_sweep_s": round(r["sweep_plan_s"], 1), "run_s": round(time.monotonic() - began)})
             notes.append(f"{view}: refusals of the first sweep: " + "; ".join(f"{v} x {k}" for k, v in r["reasons"].items()))
-            notes += [f"{view}: inside, not ok: {c['reason'][:140]}" for c in inside if not c["ok"]]
+            checked = [c for c in inside if c["as_checked"]]
+            notes.append(f"{view}: inside, along the path the region checked: {sum(c['ok'] for c in checked)}/{len(checked)} ok; "
+                         f"traced anew (the checked path left the newest hair, or its start did): "
+                         f"{sum(c['ok'] for c in inside if not c['as_checked'])}/{len(inside) - len(checked)} ok")
+            notes += [f"{view}: inside, not ok ({'checked path' if c['as_checked'] else 'traced anew'}): {c['reason'][:140]}"
+                      for c in inside if not c["ok"]]
     total_in = sum(int(r["inside_ok"].split("/")[1]) for r in rows)
     ok_in = sum(int(r["inside_ok"].split("/")[0]) for r in rows)
     notes.insert(0, f"clicks inside the region giving a preview the arm accepts: {ok_in}/{total_in}"
