@@ -43,6 +43,7 @@ from common.messages import (
     SessionRequest,
     SessionState,
 )
+from common.path_region import points_before
 from services.planner.combing_session import CombingSession, SessionSettings
 from services.planner.frame_planner import DEFAULT_MAX_STROKE_M, DEFAULT_PATH_PARAMS, DepthView, FramePlanner
 from services.planner.hair_neatness import hair_neatness
@@ -220,9 +221,9 @@ class PlanningDesk:
         usable = (px[:, 0] >= 0) & (px[:, 0] < w) & (px[:, 1] >= 0) & (px[:, 1] < h)
         at = np.clip(px, 0, [w - 1, h - 1])
         usable &= planner.mask[at[:, 1], at[:, 0]]
-        if planner.face is not None:
-            usable &= ~planner.face[at[:, 1], at[:, 0]]
         keep = len(checked) if usable.all() else int(np.argmin(usable))
+        if planner.face is not None:  # as the trajectory service judges it: the way between points too
+            keep = min(keep, points_before(planner.face, checked))
         if keep < max(2, len(checked) / 2):
             return result
         return replace(result, points=np.asarray(checked[:keep], np.float64), stop_reason="as_checked_by_the_region")

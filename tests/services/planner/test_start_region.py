@@ -132,6 +132,23 @@ def test_a_click_in_a_yes_cell_gets_the_path_its_probe_checked_while_that_lies_o
     assert retraced.ok and np.allclose(retraced.points, traced.points)
 
 
+def test_a_checked_path_ends_before_the_face_even_where_only_the_way_between_two_points_meets_it(desk, scene):  # noqa: F811
+    """The trajectory service refuses a path whose steps cross the face (`points_before`), so the
+    click's checked path is cut there, not only at points that lie on it."""
+    probes = _probes(desk, 100.0)
+    desk.add_region(_region(probes, [REGION_OK] * len(probes.starts)), now=None)
+    (ox, oy), kept = probes.starts[0], desk.region._probed[probes.probe_id]
+    path = np.array([[ox, oy], [ox + 2, oy + 3], [ox + 4, oy + 6], [ox + 12, oy + 18]], np.float64)
+    hair = scene[1].astype(bool)
+    assert hair[np.round(path[:, 1]).astype(int), np.round(path[:, 0]).astype(int)].all()
+    kept[0] = path
+    planner = desk._planner[2]
+    planner.face = np.zeros_like(hair)
+    planner.face[int(oy) + 12, int(ox) + 8] = True  # a sliver between the last two points
+    cut = desk.answer(PathRequest(request_id="f", x=float(ox) + 1, y=float(oy) + 1))
+    assert cut.ok and cut.stop_reason == "as_checked_by_the_region" and np.allclose(cut.points, path[:3])
+
+
 def test_a_session_passes_over_starts_the_region_refused(desk):
     probes = _probes(desk, 100.0)
     desk.add_region(_region(probes, [REGION_REFUSED] * len(probes.starts)), now=None)
