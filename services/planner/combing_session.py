@@ -61,6 +61,11 @@ class SessionSettings:
     picks_per_request: int = 40  # start points one request may try before it says none is left
     max_refused_in_row: int = 12  # the arm could not comb this many picks in a row: the rest is out of its reach
     band_px: int = 60  # checked starts are taken from the top down, in bands of rows this tall
+    # Within a band, of the checked starts whose paths are worth at least this share of the best
+    # one's, the nearest to the last stroke's start first: the arm's moves between strokes are
+    # most of a session's time, and a session that jumped across the head took 15-18 s a stroke
+    # where clicks down one column took 7-9 s (short-straight, 25 Dec).
+    near_share: float = 0.8
 
 
 @dataclass
@@ -74,6 +79,7 @@ class CombingSession:
     combed: list[float] = field(default_factory=lambda: [0.0])  # the combed share at the start, then after each stroke done
     strokes_done: int = 0
     refused_in_row: int = 0
+    last_start: tuple[float, float] | None = None  # where the last stroke done started (pixels)
     ended: str = ""  # why it ended; empty while it runs
     _answered: dict[str, tuple[np.ndarray, int, tuple[float, float]]] = field(default_factory=dict)
 
@@ -100,6 +106,7 @@ class CombingSession:
             drawn = self.swaths.view(np.uint8)
             cv2.polylines(drawn, [np.round(points).astype(np.int32)], False, 1, width_px)
             self.strokes_done += 1
+            self.last_start = float(points[0][0]), float(points[0][1])
             self.neatness.append(score)
             self.combed.append(self.combed_share(hair))
             self.refused_in_row = 0
@@ -160,7 +167,9 @@ class CombingSession:
         curly hair messier than clicks from the top down), and within a band those whose paths
         would comb the least neat hair not yet combed: a path's worth is the mean of (1 - neatness)
         over its points on cells with hair, counting points under the swaths as nothing; one with
-        over half its points under them, or that starts near a refused start, is left out."""
+        over half its points under them, or that starts near a refused start, is left out. After a
+        stroke, those within `near_share` of the band's best worth go first, nearest to where the
+        last stroke started."""
         scored = []
         c = neat.cell_px
         rows, cols = neat.cells.shape
@@ -181,7 +190,20 @@ class CombingSession:
                 mess = np.where(combed, 0.0, mess)
             if np.isfinite(mess).any():
                 scored.append((float(y) // self.settings.band_px, -float(np.nanmean(mess)), float(y), (float(x), float(y))))
-        return [start for *_, start in sorted(scored)]
+        scored.sort()
+        if self.last_start is None:
+            return [start for *_, start in scored]
+        lx, ly = self.last_start
+        best: dict[float, float] = {}
+        for band, worth, *_ in scored:
+            best.setdefault(band, -worth)  # sorted: a band's first is its best
+
+        def order(k: int) -> tuple:
+            band, worth, _, (x, y) = scored[k]
+            close = -worth >= self.settings.near_share * best[band]
+            return band, not close, float(np.hypot(x - lx, y - ly)) if close else float(k)
+
+        return [scored[k][-1] for k in sorted(range(len(scored)), key=order)]
 
     def summary(self, hair: np.ndarray) -> str:
         """What the session did, in plain words."""

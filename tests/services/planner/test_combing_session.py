@@ -50,6 +50,23 @@ def test_combed_cells_refused_starts_and_the_face_are_not_picked():
     assert session.strokes_done == 1 and session.refused == [(60.0, 12.0)] and session.neatness == [0.5]
 
 
+def test_checked_starts_go_from_the_top_down_and_after_a_stroke_near_where_it_started():
+    """Within a band, the start whose path combs the least neat hair first; once a stroke is done,
+    of those worth nearly as much, the one nearest the last stroke's start (the arm moves less)."""
+    session = CombingSession("s", 10, SessionSettings(band_px=48, near_share=0.8))
+    cells = neat([[0.1, 0.2, 0.8, 0.1], [0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5]])
+    # (x, y) starts, each with a vertical path down its own column of cells: worth 1 - neatness
+    starts = np.array([[84.0, 10.0], [36.0, 10.0], [12.0, 10.0], [60.0, 12.0], [12.0, 60.0]])
+    paths = [np.array([[x, y], [x, y + 10.0]]) for x, y in starts]
+    first = session.checked_picks(cells, HAIR, starts, paths)
+    assert first == [(12.0, 10.0), (84.0, 10.0), (36.0, 10.0), (60.0, 12.0), (12.0, 60.0)], "the top band by worth, then the next"
+    session.answered("a", np.array([[80.0, 30.0], [80.0, 60.0]]), 8, (80.0, 30.0))
+    session.record("a", "done", 0.5, HAIR)
+    after = session.checked_picks(cells, HAIR, starts, paths)
+    assert after[:3] == [(84.0, 10.0), (36.0, 10.0), (12.0, 10.0)], "0.9 and 0.8 are within 0.8 of the best 0.9: nearest first"
+    assert after[3:] == [(60.0, 12.0), (12.0, 60.0)], "0.2 is not: it keeps its place, and the next band comes after"
+
+
 def test_a_path_is_told_once_and_only_its_own_session_counts_it():
     session = CombingSession("s", 10)
     session.begin(0.4)
