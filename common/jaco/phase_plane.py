@@ -25,18 +25,21 @@ bound per point instead:
    around each sample past a limit, by what that derivative's order asks (a speed k times lower
    takes the n-th derivative about k^n lower), and times it again, until every sample passes.
 
-Nothing here is trusted: `timing.time_piece` checks every candidate's samples against the joint
-and comb limits (`within_limits`) and keeps Ruckig's profile where none passes, and the planner
-validates the whole trajectory again (`limits.validate`).
+Nothing here is trusted: every law's samples are checked against the joint and comb limits
+(`overuse`, the validator's finite differences) before `timing.time_piece` keeps it (else Ruckig's
+profile), and the planner validates the whole trajectory again (`limits.validate`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
 from common.jaco import model as jm
 from common.jaco.bspline import CubicBSpline
 
+Law = tuple[np.ndarray, np.ndarray, np.ndarray]  # (u, u', u'') every dt
 GRID_PER_SEGMENT = 2  # phase-plane grid points per spline segment (4: the same durations within 1 %)
 
 
@@ -127,14 +130,6 @@ def overuse(q: np.ndarray, comb: np.ndarray, comb_limit: np.ndarray, dt: float, 
     return out
 
 
-def within_limits(q: np.ndarray, comb: np.ndarray, comb_limit: np.ndarray, dt: float, limits: jm.JointLimits,
-                  margin: float) -> bool:
-    """Whether samples q (M, 6) every dt, from rest to rest, keep each joint's speed, acceleration
-    and jerk and the comb's speed (comb (M, 3), its limit (M,)) within `margin` of their limits,
-    by finite differences as `limits.validate` takes them."""
-    return bool(np.all(overuse(q, comb, comb_limit, dt, limits) <= margin))
-
-
 def slowdown(use: np.ndarray) -> np.ndarray:
     """(M,) how much slower each sample's path speed must be for the shares `use` (M, 4) of
     `overuse` to come within their limits: a share k of a speed limit asks 1/k, of an
@@ -148,13 +143,14 @@ REFINE_STEP = 0.97  # each round lowers the ceiling a little more than the overu
 
 
 def refined_law(spline: CubicBSpline, comb_ratio: np.ndarray, limits: jm.JointLimits, dt: float, share: float,
-                window_s: float, margin: float, check, rounds: int) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(u, u', u'') every dt along `spline`, from rest to rest, as `time_laws` makes them for one
-    (acceleration share, window), its ceiling lowered where `check(law)` ((M, 4) `overuse` of the
+                window_s: float, margin: float, check: Callable[[Law], np.ndarray], rounds: int) -> Law | None:
+    """(u, u', u'') every dt along `spline`, from rest to rest, for one (acceleration share,
+    window): the phase plane's profile under the ceiling, then smoothed (steps 1-3), its ceiling lowered where `check(law)` ((M, 4) `overuse` of the
     law's samples) finds a sample past a limit, until none is; None after `rounds` tries.
 
-    Each sample past a limit lowers the ceiling over the stretch of u the law passes within a
-    window's time of it (the averaging spreads any spot's speed over that much), by `slowdown`."""
+    Each sample past a limit lowers the ceiling over the stretch of u the law passes within half a
+    window's time of it (the two box averages of window / 2 spread a spot's speed over that much),
+    by `slowdown`."""
     u = np.linspace(0.0, spline.length, spline.segments * GRID_PER_SEGMENT + 1)
     du, q1, q2 = u[1] - u[0], spline(u, 1), spline(u, 2)
     ceiling = margin * speed_ceiling(q1, q2, comb_ratio, limits, share)
